@@ -1,0 +1,1 @@
+# algos: nn, sac, planners, online.

@@ -1,0 +1,1 @@
+# datasets: HDF5 I/O, OfflineDataset, ActionFreeView, generation.

@@ -1,0 +1,1 @@
+# reports: metric sinks, aggregation, tables, plots.

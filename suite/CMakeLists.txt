@@ -1,0 +1,14 @@
+# suite: task registry, CLI, benchmarks.
+add_library(afb_suite STATIC tasks.cc)
+target_link_libraries(afb_suite PUBLIC afb_core)
+
+add_executable(afbench
+  cli/main.cc
+  cli/cmd_list.cc
+  cli/cmd_run.cc)
+target_link_libraries(afbench PRIVATE afb_suite afb_envs CLI11::CLI11)
+
+if(AFB_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

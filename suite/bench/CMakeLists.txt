@@ -1,0 +1,1 @@
+# suite/bench: Google Benchmark binaries (BM_<Area>_<What>), JSON output.

@@ -1,0 +1,33 @@
+// afbench list: the tasks and envs, with observation/action dims and episode limits.
+#include <fmt/format.h>
+
+#include "envs/env_spec.h"
+#include "suite/cli/commands.h"
+#include "suite/tasks.h"
+
+namespace afb::cli {
+
+void AddListCommand(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand("list", "List tasks and envs (dims, episode limits)");
+  cmd->callback([] {
+    fmt::print("Tasks (--task; D4RL ids accepted as aliases)\n");
+    fmt::print("  {:<26} {:<24} {:<15} {:>4} {:>4} {:>6}  {}\n", "task", "d4rl id", "env", "obs",
+               "act", "limit", "paper");
+    for (const TaskSpec& t : AllTasks()) {
+      const envs::EnvSpec e = envs::MakeEnvSpec(t.env);
+      fmt::print("  {:<26} {:<24} {:<15} {:>4} {:>4} {:>6}  {}\n", t.name, t.d4rl_id, t.env,
+                 e.obs_dim, e.act_dim, e.max_episode_steps, t.in_paper ? "yes" : "");
+    }
+    fmt::print("\nEnvs\n");
+    fmt::print("  {:<15} {:<11} {:>4} {:>4} {:>6} {:>4} {:>4} {:>7}\n", "env", "family", "obs",
+               "act", "limit", "nq", "nv", "dt");
+    for (const std::string& name : envs::EnvNames()) {
+      const envs::EnvSpec e = envs::MakeEnvSpec(name);
+      fmt::print("  {:<15} {:<11} {:>4} {:>4} {:>6} {:>4} {:>4} {:>7.3f}\n", e.name, e.family,
+                 e.obs_dim, e.act_dim, e.max_episode_steps, e.nq, e.nv,
+                 e.timestep * e.frame_skip);
+    }
+  });
+}
+
+}  // namespace afb::cli

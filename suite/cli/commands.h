@@ -1,0 +1,11 @@
+// Each afbench subcommand registers itself on the app through one function; main() lists them.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace afb::cli {
+
+void AddListCommand(CLI::App& app);
+void AddRunCommand(CLI::App& app);
+
+}  // namespace afb::cli

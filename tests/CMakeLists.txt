@@ -1,0 +1,30 @@
+# tests: GoogleTest through CTest, mirroring the source tree. One line per test binary:
+#   afb_add_test(NAME <name> SOURCES <files...> LIBS <targets...> [LABELS <labels...>])
+# Label "long" marks checks kept out of the default run (ci/test.sh excludes it).
+include(GoogleTest)
+
+function(afb_add_test)
+  cmake_parse_arguments(T "" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${T_NAME} ${T_SOURCES})
+  target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} afb_test_main)
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 600)
+  endif()
+  set(labels unit ${T_LABELS})
+  gtest_discover_tests(${T_NAME}
+    DISCOVERY_MODE PRE_TEST
+    WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+    PROPERTIES LABELS "${labels}" TIMEOUT ${T_TIMEOUT}
+               ENVIRONMENT "AFB_TESTDATA=${CMAKE_CURRENT_SOURCE_DIR}/testdata")
+endfunction()
+
+# Shared main: configures malloc like the CLI does.
+add_library(afb_test_main STATIC test_main.cc)
+target_link_libraries(afb_test_main PUBLIC afb_core GTest::gtest GTest::gmock)
+
+add_subdirectory(core)
+foreach(dir envs algos datasets reports suite)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
