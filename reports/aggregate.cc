@@ -1,0 +1,195 @@
+#include "reports/aggregate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+
+#include <fmt/format.h>
+
+#include "suite/core/rng.h"
+
+namespace afb::reports {
+namespace {
+
+double Mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? NAN : s / v.size();
+}
+
+// Sample standard deviation (n − 1); 0 for a single value.
+double Std(const std::vector<double>& v) {
+  if (v.size() < 2) return 0.0;
+  const double m = Mean(v);
+  double s = 0;
+  for (double x : v) s += (x - m) * (x - m);
+  return std::sqrt(s / (v.size() - 1));
+}
+
+using Key = std::pair<std::string, std::string>;
+
+// (task, method) keys in order of first appearance.
+std::vector<Key> KeysInOrder(const std::vector<MetricRow>& rows, std::string_view metric) {
+  std::vector<Key> keys;
+  for (const MetricRow& r : rows) {
+    if (r.metric != metric) continue;
+    Key k{r.task, r.method};
+    if (std::find(keys.begin(), keys.end(), k) == keys.end()) keys.push_back(k);
+  }
+  return keys;
+}
+
+}  // namespace
+
+double InterquartileMean(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const size_t cut = v.size() / 4;
+  return Mean(std::vector<double>(v.begin() + cut, v.end() - cut));
+}
+
+std::vector<Curve> Curves(const std::vector<MetricRow>& rows, std::string_view metric) {
+  std::vector<Curve> out;
+  for (const Key& k : KeysInOrder(rows, metric)) {
+    std::map<int64_t, std::map<int, double>> by_step;  // step -> seed -> value (last wins)
+    for (const MetricRow& r : rows)
+      if (r.metric == metric && r.task == k.first && r.method == k.second)
+        by_step[r.env_step][r.seed] = r.value;
+    Curve c{k.first, k.second, {}};
+    for (const auto& [step, seeds] : by_step) {
+      std::vector<double> v;
+      for (const auto& [seed, value] : seeds) v.push_back(value);
+      c.points.push_back({step, Mean(v), Std(v), static_cast<int>(v.size())});
+    }
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+std::vector<FinalScore> FinalScores(const std::vector<MetricRow>& rows, std::string_view metric,
+                                    int last_k, int bootstrap_samples, uint64_t bootstrap_seed) {
+  std::vector<FinalScore> out;
+  for (const Key& k : KeysInOrder(rows, metric)) {
+    std::map<int, std::map<int64_t, double>> by_seed;
+    for (const MetricRow& r : rows)
+      if (r.metric == metric && r.task == k.first && r.method == k.second)
+        by_seed[r.seed][r.env_step] = r.value;
+    FinalScore f;
+    f.task = k.first;
+    f.method = k.second;
+    f.env_step = std::numeric_limits<int64_t>::max();
+    for (const auto& [seed, series] : by_seed) {
+      std::vector<double> tail;
+      for (auto it = series.rbegin(); it != series.rend() && static_cast<int>(tail.size()) < last_k;
+           ++it)
+        tail.push_back(it->second);
+      f.per_seed.push_back(Mean(tail));
+      f.env_step = std::min(f.env_step, series.rbegin()->first);
+    }
+    f.seeds = static_cast<int>(f.per_seed.size());
+    f.mean = Mean(f.per_seed);
+    f.std = Std(f.per_seed);
+    f.iqm = InterquartileMean(f.per_seed);
+    // Percentile bootstrap over seeds.
+    Rng rng(SeedFor(bootstrap_seed, k.first + "/" + k.second));
+    std::vector<double> boots;
+    boots.reserve(bootstrap_samples);
+    std::vector<double> sample(f.per_seed.size());
+    for (int b = 0; b < bootstrap_samples; ++b) {
+      for (double& x : sample) x = f.per_seed[rng.UniformInt(f.per_seed.size())];
+      boots.push_back(InterquartileMean(sample));
+    }
+    std::sort(boots.begin(), boots.end());
+    if (!boots.empty()) {
+      f.iqm_lo = boots[static_cast<size_t>(0.025 * (boots.size() - 1))];
+      f.iqm_hi = boots[static_cast<size_t>(0.975 * (boots.size() - 1))];
+    }
+    out.push_back(std::move(f));
+  }
+  return out;
+}
+
+std::string FinalScoresMarkdown(const std::vector<FinalScore>& scores, std::string_view unit) {
+  std::string s = fmt::format("| task | method | seeds | env steps | {} mean ± std | IQM [95% CI] | per seed |\n",
+                              unit);
+  s += "|---|---|---|---|---|---|---|\n";
+  for (const FinalScore& f : scores) {
+    std::string per;
+    for (double x : f.per_seed) per += fmt::format("{}{:.1f}", per.empty() ? "" : ", ", x);
+    s += fmt::format("| {} | {} | {} | {} | {:.1f} ± {:.1f} | {:.1f} [{:.1f}, {:.1f}] | {} |\n",
+                     f.task, f.method, f.seeds, f.env_step, f.mean, f.std, f.iqm, f.iqm_lo,
+                     f.iqm_hi, per);
+  }
+  return s;
+}
+
+std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
+                      std::string_view y_label) {
+  constexpr double kW = 640, kH = 400, kL = 70, kR = 150, kT = 40, kB = 50;
+  static const char* kColors[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e",
+                                  "#8c564b", "#e377c2", "#7f7f7f"};
+  double x0 = 0, x1 = 1, y0 = std::numeric_limits<double>::max(), y1 = -y0;
+  for (const Curve& c : curves)
+    for (const CurvePoint& p : c.points) {
+      x1 = std::max(x1, static_cast<double>(p.env_step));
+      y0 = std::min(y0, p.mean - p.std);
+      y1 = std::max(y1, p.mean + p.std);
+    }
+  if (!(y1 > y0)) {
+    y0 = 0;
+    y1 = 1;
+  }
+  const double pad = 0.05 * (y1 - y0);
+  y0 -= pad;
+  y1 += pad;
+  auto X = [&](double x) { return kL + (x - x0) / (x1 - x0) * (kW - kL - kR); };
+  auto Y = [&](double y) { return kH - kB - (y - y0) / (y1 - y0) * (kH - kT - kB); };
+  std::string s = fmt::format(
+      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" "
+      "font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" "
+      "fill=\"white\"/>\n<text x=\"{}\" y=\"22\" font-size=\"14\">{}</text>\n",
+      kW, kH, kL, title);
+  // Axes and ticks.
+  s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{2}\" y2=\"{1}\" stroke=\"black\"/>\n", kL,
+                   kH - kB, kW - kR);
+  s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{0}\" y2=\"{2}\" stroke=\"black\"/>\n", kL,
+                   kT, kH - kB);
+  for (int i = 0; i <= 4; ++i) {
+    const double xv = x0 + (x1 - x0) * i / 4, yv = y0 + (y1 - y0) * i / 4;
+    s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">{:.3g}</text>\n", X(xv),
+                     kH - kB + 18, xv);
+    s += fmt::format("<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\">{:.4g}</text>\n", kL - 6,
+                     Y(yv) + 4, yv);
+  }
+  s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">env steps</text>\n",
+                   (kL + kW - kR) / 2, kH - 12);
+  s += fmt::format(
+      "<text x=\"16\" y=\"{:.1f}\" transform=\"rotate(-90 16 {:.1f})\" "
+      "text-anchor=\"middle\">{}</text>\n",
+      (kT + kH - kB) / 2, (kT + kH - kB) / 2, y_label);
+  // Bands, lines, legend.
+  for (size_t i = 0; i < curves.size(); ++i) {
+    const Curve& c = curves[i];
+    const char* color = kColors[i % 8];
+    std::string band, line;
+    for (const CurvePoint& p : c.points)
+      band += fmt::format("{:.1f},{:.1f} ", X(p.env_step), Y(p.mean + p.std));
+    for (auto it = c.points.rbegin(); it != c.points.rend(); ++it)
+      band += fmt::format("{:.1f},{:.1f} ", X(it->env_step), Y(it->mean - it->std));
+    for (const CurvePoint& p : c.points)
+      line += fmt::format("{:.1f},{:.1f} ", X(p.env_step), Y(p.mean));
+    s += fmt::format("<polygon points=\"{}\" fill=\"{}\" fill-opacity=\"0.18\" stroke=\"none\"/>\n",
+                     band, color);
+    s += fmt::format("<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"2\"/>\n",
+                     line, color);
+    const double ly = kT + 16 * i;
+    s += fmt::format("<rect x=\"{}\" y=\"{}\" width=\"12\" height=\"3\" fill=\"{}\"/>\n",
+                     kW - kR + 10, ly, color);
+    s += fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", kW - kR + 26, ly + 5, c.method);
+  }
+  s += "</svg>\n";
+  return s;
+}
+
+}  // namespace afb::reports

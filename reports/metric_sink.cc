@@ -1,0 +1,117 @@
+#include "reports/metric_sink.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <sstream>
+
+#include <fmt/format.h>
+
+#include "suite/core/atomic_file.h"
+#include "suite/core/error.h"
+
+namespace afb::reports {
+namespace {
+
+std::vector<std::string> SplitCsv(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : line) {
+    if (c == ',') {
+      out.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
+std::string RowLine(const MetricRow& r) {
+  return fmt::format("{},{},{},{},{},{:.9g},{:.3f}\n", r.task, r.method, r.seed, r.env_step,
+                     r.metric, r.value, r.wall_s);
+}
+
+}  // namespace
+
+MetricSink::MetricSink(std::string path, std::string task, std::string method, int seed,
+                       int64_t keep_until_step)
+    : path_(std::move(path)), task_(std::move(task)), method_(std::move(method)), seed_(seed) {
+  for (const std::string* s : {&task_, &method_})
+    AFB_CHECK(s->find(',') == std::string::npos, "metric names cannot hold commas: '{}'", *s);
+  // Rewrite the kept prefix atomically, then append.
+  std::string kept = std::string(kMetricHeader) + "\n";
+  if (keep_until_step >= 0 && std::filesystem::exists(path_)) {
+    for (const MetricRow& r : ReadMetrics(path_))
+      if (r.env_step <= keep_until_step) kept += RowLine(r);
+  }
+  WriteFileAtomic(path_, kept);
+  file_ = std::fopen(path_.c_str(), "a");
+  if (!file_) Fail("cannot append to {}", path_);
+}
+
+MetricSink::~MetricSink() {
+  if (file_) std::fclose(file_);
+}
+
+void MetricSink::Log(int64_t env_step, std::string_view metric, double value, double wall_s) {
+  MetricRow r{task_, method_, seed_, env_step, std::string(metric), value, wall_s};
+  const std::string line = RowLine(r);
+  std::fwrite(line.data(), 1, line.size(), file_);
+}
+
+void MetricSink::Flush() {
+  std::fflush(file_);
+  ::fsync(fileno(file_));
+}
+
+std::vector<MetricRow> ReadMetrics(const std::string& path) {
+  const std::string text = ReadFile(path);
+  std::istringstream in(text);
+  std::string line;
+  std::vector<MetricRow> rows;
+  int lineno = 0;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (lineno == 1) {
+      if (line != kMetricHeader) Fail("{}: not a metrics CSV (header '{}')", path, line);
+      continue;
+    }
+    if (line.empty()) continue;
+    // A last line without its newline was cut short by a crash mid-write: skip it.
+    const bool torn = in.peek() == EOF && !text.empty() && text.back() != '\n';
+    const auto f = SplitCsv(line);
+    try {
+      if (f.size() != 7) Fail("{}:{}: expected 7 fields, found {}", path, lineno, f.size());
+      rows.push_back({f[0], f[1], std::stoi(f[2]), std::stoll(f[3]), f[4], std::stod(f[5]),
+                      std::stod(f[6])});
+    } catch (const Error&) {
+      if (torn) break;
+      throw;
+    } catch (const std::exception&) {
+      if (torn) break;
+      Fail("{}:{}: malformed row '{}'", path, lineno, line);
+    }
+  }
+  return rows;
+}
+
+std::vector<MetricRow> ReadMetricsTree(const std::string& root) {
+  std::vector<std::string> files;
+  std::error_code ec;
+  for (auto it = std::filesystem::recursive_directory_iterator(root, ec);
+       !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec))
+    if (it->path().filename() == "progress.csv") files.push_back(it->path().string());
+  if (ec) Fail("cannot read run folder {}: {}", root, ec.message());
+  std::sort(files.begin(), files.end());
+  std::vector<MetricRow> rows;
+  for (const auto& f : files) {
+    auto r = ReadMetrics(f);
+    rows.insert(rows.end(), r.begin(), r.end());
+  }
+  return rows;
+}
+
+}  // namespace afb::reports

@@ -1,0 +1,52 @@
+// MetricSink: one long-format CSV row per (task, method, seed, env_step, metric, value, wall_s).
+// Reports are computed from these rows alone, so any set of run folders can be merged.
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace afb::reports {
+
+struct MetricRow {
+  std::string task;
+  std::string method;
+  int seed = 0;
+  int64_t env_step = 0;
+  std::string metric;
+  double value = 0.0;
+  double wall_s = 0.0;
+};
+
+inline constexpr std::string_view kMetricHeader = "task,method,seed,env_step,metric,value,wall_s";
+
+class MetricSink {
+ public:
+  // Appends to `path` (created with a header if missing). Rows already there with env_step >
+  // keep_until_step are dropped first (atomically), so a resumed run continues cleanly from
+  // its checkpoint; pass -1 to start empty (the file is replaced).
+  MetricSink(std::string path, std::string task, std::string method, int seed,
+             int64_t keep_until_step);
+  ~MetricSink();
+  MetricSink(const MetricSink&) = delete;
+  MetricSink& operator=(const MetricSink&) = delete;
+
+  void Log(int64_t env_step, std::string_view metric, double value, double wall_s);
+  // Flushes and fsyncs (called at checkpoints).
+  void Flush();
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_, task_, method_;
+  int seed_;
+  std::FILE* file_ = nullptr;
+};
+
+// Reads a progress CSV written by MetricSink; throws afb::Error naming the file and line.
+std::vector<MetricRow> ReadMetrics(const std::string& path);
+// Reads every progress.csv below `root` (recursively).
+std::vector<MetricRow> ReadMetricsTree(const std::string& root);
+
+}  // namespace afb::reports

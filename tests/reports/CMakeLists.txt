@@ -1,0 +1,1 @@
+afb_add_test(NAME reports_test SOURCES metric_sink_test.cc aggregate_test.cc LIBS afb_reports)
