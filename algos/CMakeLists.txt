@@ -1,1 +1,4 @@
 # algos: nn, sac, planners, online.
+add_subdirectory(nn)
+add_subdirectory(sac)
+add_subdirectory(online)

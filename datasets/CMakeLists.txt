@@ -1,1 +1,15 @@
-# datasets: HDF5 I/O, OfflineDataset, ActionFreeView, generation.
+# datasets: HDF5 I/O in D4RL's layout, OfflineDataset and its action-free view, training
+# windows, the dataset cache, inspection and validation (with the env replay check, hence
+# afb_envs). datasets/gen/ holds the generators (D4RL recipes).
+add_library(afb_datasets STATIC
+  action_free_view.cc
+  cache.cc
+  hdf5_file.cc
+  inspect.cc
+  offline_dataset.cc
+  replay_check.cc
+  window_sampler.cc)
+target_link_libraries(afb_datasets
+  PUBLIC afb_core hdf5::hdf5
+  PRIVATE afb_envs nlohmann_json::nlohmann_json)
+add_subdirectory(gen)

@@ -7,17 +7,17 @@
 namespace afb::envs {
 
 struct EnvSpec {
-  std::string name;               // registry name: "halfcheetah", "maze2d-umaze", "antmaze-umaze"
-  std::string family;             // "locomotion" | "maze2d" | "antmaze"
+  std::string name;    // registry name: "halfcheetah", "maze2d-umaze", "antmaze-umaze"
+  std::string family;  // "locomotion" | "maze2d" | "antmaze"
   int obs_dim = 0;
   int act_dim = 0;
-  int max_episode_steps = 0;      // truncation limit
-  int nq = 0;                     // MuJoCo generalized positions
-  int nv = 0;                     // MuJoCo generalized velocities
+  int max_episode_steps = 0;  // truncation limit
+  int nq = 0;                 // MuJoCo generalized positions
+  int nv = 0;                 // MuJoCo generalized velocities
   int frame_skip = 1;
-  double timestep = 0.0;          // MuJoCo timestep; env dt = timestep * frame_skip
+  double timestep = 0.0;                  // MuJoCo timestep; env dt = timestep * frame_skip
   std::vector<std::string> reward_terms;  // rows of StepBatch::reward_terms; they sum to reward
-  bool has_goal = false;          // maze tasks: success and goal distance are meaningful
+  bool has_goal = false;                  // maze tasks: success and goal distance are meaningful
 };
 
 // Registry names of every env, in a fixed order.

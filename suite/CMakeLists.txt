@@ -5,8 +5,11 @@ target_link_libraries(afb_suite PUBLIC afb_core)
 add_executable(afbench
   cli/main.cc
   cli/cmd_list.cc
-  cli/cmd_run.cc)
-target_link_libraries(afbench PRIVATE afb_suite afb_envs CLI11::CLI11)
+  cli/cmd_run.cc
+  cli/cmd_dataset.cc
+  cli/cmd_train.cc
+  cli/cmd_report.cc)
+target_link_libraries(afbench PRIVATE afb_suite afb_envs afb_datasets afb_datagen afb_online CLI11::CLI11)
 
 if(AFB_BUILD_BENCH)
   find_package(benchmark REQUIRED)

@@ -72,7 +72,7 @@ std::vector<TaskSpec> MakeTasks() {
     const char* file;
     bool in_paper;
   };
-  // D4RL antmaze v0 files (ant_maze_v2 folder on D4RL's server).
+  // D4RL antmaze v0 files (ant_maze_new folder on D4RL's server; v2 files add "_fixed").
   const Ant ants[] = {
       {"antmaze-umaze", "antmaze-umaze", "antmaze-umaze",
        "Ant_maze_u-maze_noisy_multistart_False_multigoal_False_sparse.hdf5", true},

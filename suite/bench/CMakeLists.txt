@@ -1,1 +1,13 @@
 # suite/bench: Google Benchmark binaries (BM_<Area>_<What>), JSON output.
+
+# nn_bench: SAC update and Linear layer throughput (algos/nn, algos/sac).
+add_executable(nn_bench nn_bench.cc)
+target_link_libraries(nn_bench PRIVATE afb_sac benchmark::benchmark)
+
+# env_bench: BatchedEnv::Step vs a bare mj_step loop, per env family, N envs x threads (envs/).
+add_executable(env_bench env_bench.cc)
+target_link_libraries(env_bench PRIVATE afb_envs benchmark::benchmark)
+
+# datagen_bench: dataset collectors (datasets/gen/), transitions per second.
+add_executable(datagen_bench datagen_bench.cc)
+target_link_libraries(datagen_bench PRIVATE afb_datagen benchmark::benchmark)

@@ -17,6 +17,9 @@ int main(int argc, char** argv) {
   app.fallthrough(false);
   afb::cli::AddListCommand(app);
   afb::cli::AddRunCommand(app);
+  afb::cli::AddDatasetCommand(app);
+  afb::cli::AddTrainCommand(app);
+  afb::cli::AddReportCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,275 @@
+// Layers as Forward/Backward pairs over column-major batches (columns = samples).
+//
+// Conventions (ARCHITECTURE.md "Layers"):
+// - Forward(params, x, [cache,] y) writes y; Backward(params, x, [cache,] dy, dx, grads) ADDS
+//   into dx and into the parameter gradients. Zeroing is one ParamStore::ZeroGrad() per step.
+// - dx may be NoInputGrad<T>() (empty) when the input gradient is not needed; grads may be
+//   nullptr when parameter gradients are not needed (the critic in SAC's actor loss).
+// - Caches are caller-owned, so one network can run several forwards at once.
+// - Shapes: N samples (or B*T tokens), C channels; (C x N) means C rows, N columns.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <string>
+
+#include "algos/nn/param_store.h"
+#include "suite/core/error.h"
+#include "suite/core/rng.h"
+
+namespace afb::nn {
+
+// ---------------------------------------------------------------------------------------------
+// Linear: y = W x + b, W (out x in), b (out x 1). PyTorch's layout: W[o, i] is weight[o][i].
+template <typename T>
+class Linear {
+ public:
+  Linear() = default;
+  Linear(ParamStore<T>* ps, const std::string& name, int in, int out, bool bias = true)
+      : in_(in), out_(out), has_bias_(bias) {
+    w_ = ps->Add(name + ".weight", out, in);
+    if (bias) b_ = ps->Add(name + ".bias", out, 1);
+  }
+
+  // PyTorch default: kaiming_uniform(a = sqrt(5)) = U(+-1/sqrt(in)) for W, U(+-1/sqrt(in)) for b.
+  void Init(ParamStore<T>* ps, Rng& rng) const {
+    const double bound = 1.0 / std::sqrt(double(in_));
+    auto w = ps->Param(w_);
+    // Row-major draw order (PyTorch's memory order), so a seed means the same thing everywhere.
+    for (int o = 0; o < out_; ++o)
+      for (int i = 0; i < in_; ++i) w(o, i) = T(rng.Uniform(-bound, bound));
+    if (has_bias_) {
+      auto b = ps->Param(b_);
+      for (int o = 0; o < out_; ++o) b(o, 0) = T(rng.Uniform(-bound, bound));
+    }
+  }
+
+  // x (in x N) -> y (out x N)
+  void Forward(const ParamStore<T>& ps, CMatRef<T> x, MatRef<T> y) const {
+    y.noalias() = ps.Param(w_) * x;
+    if (has_bias_) y.colwise() += ps.Param(b_).col(0);
+  }
+
+  // dW += dy x^T;  db += sum_n dy;  dx += W^T dy
+  // overwrite_grads: dW, db = ... instead of += (saves zeroing when this is the only backward).
+  void Backward(const ParamStore<T>& ps, CMatRef<T> x, CMatRef<T> dy, MatRef<T> dx,
+                ParamStore<T>* grads, bool overwrite_grads = false) const {
+    if (grads) {
+      auto dw = grads->Grad(w_);
+      if (overwrite_grads)
+        dw.noalias() = dy * x.transpose();
+      else
+        dw.noalias() += dy * x.transpose();
+      if (has_bias_) {
+        auto db = grads->Grad(b_).col(0);
+        if (overwrite_grads) db.setZero();
+        for (Eigen::Index n = 0; n < dy.cols(); ++n) db += dy.col(n);  // column adds vectorise
+      }
+    }
+    if (dx.size()) dx.noalias() += ps.Param(w_).transpose() * dy;
+  }
+
+  int in() const { return in_; }
+  int out() const { return out_; }
+  const ParamSlice& weight() const { return w_; }
+  const ParamSlice& bias() const { return b_; }
+  // Multiply-adds of one forward for N samples (for GFLOP/s counters: 2 * MacsPerSample * N).
+  int64_t MacsPerSample() const { return int64_t{in_} * out_; }
+
+ private:
+  int in_ = 0, out_ = 0;
+  bool has_bias_ = true;
+  ParamSlice w_, b_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Element-wise activations. Forward may run in place (y aliasing x).
+
+// y = max(x, 0)
+template <typename T>
+void ReluForward(CMatRef<T> x, MatRef<T> y) {
+  y = x.cwiseMax(T(0));
+}
+// dx += dy * [y > 0]   (needs only the output)
+template <typename T>
+void ReluBackward(CMatRef<T> y, CMatRef<T> dy, MatRef<T> dx) {
+  dx.array() += (y.array() > T(0)).select(dy.array(), T(0));
+}
+
+// y = tanh(x)
+template <typename T>
+void TanhForward(CMatRef<T> x, MatRef<T> y) {
+  y = x.array().tanh().matrix();
+}
+// dx += dy * (1 - y^2)
+template <typename T>
+void TanhBackward(CMatRef<T> y, CMatRef<T> dy, MatRef<T> dx) {
+  dx.array() += dy.array() * (T(1) - y.array().square());
+}
+
+// PyTorch's exact GELU: y = x/2 * (1 + erf(x / sqrt 2))
+template <typename T>
+void GeluForward(CMatRef<T> x, MatRef<T> y) {
+  for (Eigen::Index c = 0; c < x.cols(); ++c)
+    for (Eigen::Index r = 0; r < x.rows(); ++r) {
+      const T v = x(r, c);
+      y(r, c) = T(0.5) * v * (T(1) + std::erf(v * T(M_SQRT1_2)));
+    }
+}
+// dx += dy * (Phi(x) + x phi(x)),  Phi = normal cdf, phi = normal pdf   (needs the input)
+template <typename T>
+void GeluBackward(CMatRef<T> x, CMatRef<T> dy, MatRef<T> dx) {
+  const T inv_sqrt_2pi = T(0.3989422804014327);
+  for (Eigen::Index c = 0; c < x.cols(); ++c)
+    for (Eigen::Index r = 0; r < x.rows(); ++r) {
+      const T v = x(r, c);
+      const T cdf = T(0.5) * (T(1) + std::erf(v * T(M_SQRT1_2)));
+      const T pdf = inv_sqrt_2pi * std::exp(T(-0.5) * v * v);
+      dx(r, c) += dy(r, c) * (cdf + v * pdf);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Dropout (inverted): y = x * mask, mask = 1/(1-p) with probability 1-p, else 0. Identity in
+// eval mode or with p = 0 (mask is left empty then). The mask is the cache.
+template <typename T>
+class Dropout {
+ public:
+  explicit Dropout(double p = 0.0) : p_(p) {
+    AFB_CHECK(p >= 0.0 && p < 1.0, "dropout probability {} is not in [0, 1)", p);
+  }
+  bool Active(bool training) const { return training && p_ > 0.0; }
+
+  // x (C x N) -> y (C x N); draws C*N uniforms from rng in column-major order when active.
+  void Forward(bool training, Rng& rng, CMatRef<T> x, Mat<T>* mask, MatRef<T> y) const {
+    if (!Active(training)) {
+      if (y.data() != x.data()) y = x;
+      return;
+    }
+    const T scale = T(1.0 / (1.0 - p_));
+    for (Eigen::Index c = 0; c < x.cols(); ++c)
+      for (Eigen::Index r = 0; r < x.rows(); ++r) (*mask)(r, c) = rng.Uniform() < p_ ? T(0) : scale;
+    y = x.cwiseProduct(*mask);
+  }
+  // dx += dy * mask
+  void Backward(bool training, const Mat<T>& mask, CMatRef<T> dy, MatRef<T> dx) const {
+    if (!Active(training))
+      dx += dy;
+    else
+      dx += dy.cwiseProduct(mask);
+  }
+  double p() const { return p_; }
+
+ private:
+  double p_ = 0.0;
+};
+
+// ---------------------------------------------------------------------------------------------
+// LayerNorm over channels (rows), per column: y = (x - mean) * rstd * gamma + beta,
+// rstd = 1/sqrt(var + eps), var biased. gamma = 1, beta = 0 at init (PyTorch).
+template <typename T>
+struct LayerNormCache {
+  Mat<T> xhat;   // (C x N) normalised input
+  Mat<T> rstd;   // (1 x N)
+  Mat<T> dxhat;  // (C x N) backward workspace
+  void Allocate(int C, int N) {
+    xhat.resize(C, N);
+    rstd.resize(1, N);
+    dxhat.resize(C, N);
+  }
+};
+
+template <typename T>
+class LayerNorm {
+ public:
+  LayerNorm() = default;
+  LayerNorm(ParamStore<T>* ps, const std::string& name, int C, double eps = 1e-5)
+      : C_(C), eps_(eps) {
+    g_ = ps->Add(name + ".weight", C, 1);
+    b_ = ps->Add(name + ".bias", C, 1);
+  }
+  void Init(ParamStore<T>* ps) const {
+    ps->Param(g_).setOnes();
+    ps->Param(b_).setZero();
+  }
+
+  // x (C x N) -> y (C x N)
+  void Forward(const ParamStore<T>& ps, CMatRef<T> x, LayerNormCache<T>* cache, MatRef<T> y) const {
+    const auto g = ps.Param(g_).col(0);
+    const auto b = ps.Param(b_).col(0);
+    for (Eigen::Index n = 0; n < x.cols(); ++n) {
+      const T mean = x.col(n).mean();
+      const T var = (x.col(n).array() - mean).square().mean();
+      const T rstd = T(1) / std::sqrt(var + T(eps_));
+      cache->rstd(0, n) = rstd;
+      cache->xhat.col(n) = (x.col(n).array() - mean) * rstd;
+      y.col(n) = cache->xhat.col(n).cwiseProduct(g) + b;
+    }
+  }
+
+  // dgamma += sum_n dy*xhat;  dbeta += sum_n dy;
+  // dx += rstd * (dxhat - mean_c(dxhat) - xhat * mean_c(dxhat*xhat)),  dxhat = dy*gamma
+  void Backward(const ParamStore<T>& ps, LayerNormCache<T>* cache, CMatRef<T> dy, MatRef<T> dx,
+                ParamStore<T>* grads) const {
+    const auto g = ps.Param(g_).col(0);
+    if (grads) {
+      grads->Grad(g_).col(0) += dy.cwiseProduct(cache->xhat).rowwise().sum();
+      grads->Grad(b_).col(0) += dy.rowwise().sum();
+    }
+    if (!dx.size()) return;
+    cache->dxhat = dy.array().colwise() * g.array();
+    for (Eigen::Index n = 0; n < dy.cols(); ++n) {
+      const T m1 = cache->dxhat.col(n).mean();
+      const T m2 = cache->dxhat.col(n).dot(cache->xhat.col(n)) / T(C_);
+      dx.col(n).array() +=
+          cache->rstd(0, n) * (cache->dxhat.col(n).array() - m1 - cache->xhat.col(n).array() * m2);
+    }
+  }
+
+  int channels() const { return C_; }
+
+ private:
+  int C_ = 0;
+  double eps_ = 1e-5;
+  ParamSlice g_, b_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Embedding: y[:, n] = table[:, idx[n]], table (C x V) (the transpose of PyTorch's (V x C)
+// weight, so an entry is one contiguous column). Init N(0, 1) (PyTorch).
+template <typename T>
+class Embedding {
+ public:
+  Embedding() = default;
+  Embedding(ParamStore<T>* ps, const std::string& name, int V, int C) : V_(V), C_(C) {
+    w_ = ps->Add(name + ".weight", C, V);
+  }
+  void Init(ParamStore<T>* ps, Rng& rng) const {
+    auto w = ps->Param(w_);
+    for (int v = 0; v < V_; ++v)
+      for (int c = 0; c < C_; ++c) w(c, v) = T(rng.Normal());
+  }
+
+  // idx (N indices in [0, V)) -> y (C x N)
+  void Forward(const ParamStore<T>& ps, const int32_t* idx, MatRef<T> y) const {
+    const auto w = ps.Param(w_);
+    for (Eigen::Index n = 0; n < y.cols(); ++n) {
+      AFB_CHECK(idx[n] >= 0 && idx[n] < V_, "embedding index {} at {} not in [0, {})", idx[n], n,
+                V_);
+      y.col(n) = w.col(idx[n]);
+    }
+  }
+  // dtable[:, idx[n]] += dy[:, n]
+  void Backward(const int32_t* idx, CMatRef<T> dy, ParamStore<T>* grads) const {
+    if (!grads) return;
+    auto gw = grads->Grad(w_);
+    for (Eigen::Index n = 0; n < dy.cols(); ++n) gw.col(idx[n]) += dy.col(n);
+  }
+  const ParamSlice& weight() const { return w_; }
+
+ private:
+  int V_ = 0, C_ = 0;
+  ParamSlice w_;
+};
+
+}  // namespace afb::nn

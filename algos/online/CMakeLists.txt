@@ -1,0 +1,3 @@
+# algos/online: the one online loop shared by the five methods, and the evaluation protocol.
+add_library(afb_online STATIC evaluate.cc methods.cc online_loop.cc)
+target_link_libraries(afb_online PUBLIC afb_sac afb_envs afb_reports nlohmann_json::nlohmann_json)

@@ -1,0 +1,123 @@
+// nn_bench: the learner's hot paths. SAC update (obs 17, act 6, batch 256, 256-256 networks),
+// with and without the guiding critic, and one Linear layer at 256 x 256 x 256.
+// Counters: GFLOP/s = 2 * multiply-adds / second (GEMM work only).
+//
+//   build/<dir>/suite/bench/nn_bench --benchmark_format=json > reports/bench/nn_bench.json
+#include <benchmark/benchmark.h>
+
+#include "algos/nn/layers.h"
+#include "algos/sac/sac.h"
+#include "suite/core/malloc_config.h"
+
+namespace {
+
+using afb::nn::Mat;
+
+// Random transitions: which values they hold does not change the work.
+void FillBuffer(afb::sac::ReplayBuffer* buf, int n) {
+  afb::Rng rng(1);
+  const int O = buf->obs_dim(), A = buf->act_dim();
+  Mat<float> obs(O, n), act(A, n), next(O, n);
+  std::vector<float> rew(n), rg(n);
+  std::vector<uint8_t> term(n);
+  for (Eigen::Index i = 0; i < obs.size(); ++i) obs.data()[i] = float(rng.Normal());
+  for (Eigen::Index i = 0; i < next.size(); ++i) next.data()[i] = float(rng.Normal());
+  for (Eigen::Index i = 0; i < act.size(); ++i) act.data()[i] = float(rng.Uniform(-1, 1));
+  for (int i = 0; i < n; ++i) {
+    rew[i] = float(rng.Normal());
+    rg[i] = -float(rng.Uniform());
+    term[i] = rng.Uniform() < 0.01;
+  }
+  buf->Add(obs, act, rew.data(), next, term.data(), rg.data());
+}
+
+// One gradient step on a fixed batch (sampling excluded; BM_Sac_TrainStep includes it).
+void RunSacUpdate(benchmark::State& state, afb::sac::GuideMode guide, bool sample) {
+  afb::sac::SacConfig cfg;
+  cfg.obs_dim = 17;
+  cfg.act_dim = 6;
+  cfg.buffer_size = 100000;
+  cfg.guide = guide;
+  cfg.num_threads = int(state.range(0));
+  afb::sac::SacAgent agent(cfg);
+  FillBuffer(&agent.buffer(), 100000);
+  afb::sac::SacBatch batch;
+  batch.Allocate(17, 6, cfg.batch_size);
+  afb::Rng rng(2);
+  agent.buffer().Sample(rng, &batch);
+  for (int i = 0; i < 20; ++i) agent.Update(batch);  // warm-up outside the timed loop
+  for (auto _ : state) {
+    if (sample)
+      benchmark::DoNotOptimize(agent.TrainStep());
+    else
+      benchmark::DoNotOptimize(agent.Update(batch));
+  }
+  state.counters["GFLOP/s"] = benchmark::Counter(2.0 * double(agent.UpdateMacs()) * 1e-9,
+                                                 benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["updates/s"] =
+      benchmark::Counter(1.0, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["threads"] = double(cfg.num_threads);
+}
+
+void BM_Sac_Update(benchmark::State& state) {
+  RunSacUpdate(state, afb::sac::GuideMode::kNone, false);
+}
+void BM_Sac_UpdateGuided(benchmark::State& state) {
+  RunSacUpdate(state, afb::sac::GuideMode::kCritic, false);
+}
+void BM_Sac_TrainStep(benchmark::State& state) {
+  RunSacUpdate(state, afb::sac::GuideMode::kNone, true);
+}
+BENCHMARK(BM_Sac_Update)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Sac_UpdateGuided)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Sac_TrainStep)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Linear (out 256, in 256) on a batch of 256: forward = 1 GEMM, backward = 2 GEMMs (dW, dx).
+struct LinearFixture {
+  afb::nn::ParamStore<float> ps;
+  afb::nn::Linear<float> lin;
+  Mat<float> x, y, dy, dx;
+  LinearFixture() : lin(&ps, "fc", 256, 256) {
+    ps.Allocate();
+    afb::Rng rng(3);
+    lin.Init(&ps, rng);
+    x = Mat<float>::Random(256, 256);
+    dy = Mat<float>::Random(256, 256);
+    y.resize(256, 256);
+    dx = Mat<float>::Zero(256, 256);
+  }
+};
+
+void BM_Linear_Forward(benchmark::State& state) {
+  Eigen::setNbThreads(1);
+  LinearFixture f;
+  for (auto _ : state) {
+    f.lin.Forward(f.ps, f.x, f.y);
+    benchmark::DoNotOptimize(f.y.data());
+  }
+  state.counters["GFLOP/s"] = benchmark::Counter(2.0 * 256 * 256 * 256 * 1e-9,
+                                                 benchmark::Counter::kIsIterationInvariantRate);
+}
+void BM_Linear_Backward(benchmark::State& state) {
+  Eigen::setNbThreads(1);
+  LinearFixture f;
+  for (auto _ : state) {
+    f.lin.Backward(f.ps, f.x, f.dy, f.dx, &f.ps);
+    benchmark::DoNotOptimize(f.dx.data());
+  }
+  state.counters["GFLOP/s"] = benchmark::Counter(2.0 * 2 * 256 * 256 * 256 * 1e-9,
+                                                 benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_Linear_Forward)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Linear_Backward)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  afb::ConfigureMalloc();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

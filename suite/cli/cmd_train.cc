@@ -1,0 +1,99 @@
+// afbench train: one (task or env, method, seed) online run, the unit of work that `run` and
+// `sweep` schedule. Resumes from the run folder's checkpoint when there is one.
+#include <fmt/format.h>
+
+#include <memory>
+
+#include "algos/online/methods.h"
+#include "algos/online/online_loop.h"
+#include "envs/env_spec.h"
+#include "suite/cli/commands.h"
+#include "suite/core/error.h"
+#include "suite/tasks.h"
+
+namespace afb::cli {
+namespace {
+
+struct TrainArgs {
+  std::string task, env, method = "sac", run_dir, progress = "auto";
+  online::OnlineConfig c;
+};
+
+ProgressBar::Mode ParseProgress(const std::string& s) {
+  if (s == "auto") return ProgressBar::Mode::kAuto;
+  if (s == "always") return ProgressBar::Mode::kAlways;
+  if (s == "never") return ProgressBar::Mode::kNever;
+  Fail("--progress must be auto, always or never (got '{}')", s);
+}
+
+}  // namespace
+
+void AddTrainCommand(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand(
+      "train", "One online run (task or env, method, seed); resumes from its checkpoint");
+  auto a = std::make_shared<TrainArgs>();
+  online::OnlineConfig& c = a->c;
+  auto* task = cmd->add_option("--task", a->task, "Task (its env and D4RL score references)");
+  auto* env = cmd->add_option("--env", a->env, "Env, for runs without a dataset (see `list`)");
+  task->excludes(env);
+  cmd->add_option("--method", a->method, "sac | af-guide | af-guide-sac | af-guide-imi | af-guide-tt")
+      ->capture_default_str();
+  cmd->add_option("--seed", c.seed, "Run seed (everything is seeded from it)")->capture_default_str();
+  cmd->add_option("--steps", c.total_steps, "Env steps")->capture_default_str();
+  cmd->add_option("--train-every", c.train_every,
+                  "One gradient step every N env steps (SB3: 1; AF-Guide's code: 5)")
+      ->capture_default_str();
+  cmd->add_option("--learning-starts", c.learning_starts, "Random-action steps before learning")
+      ->capture_default_str();
+  cmd->add_option("--eval-every", c.eval_every, "Env steps between evaluations")
+      ->capture_default_str();
+  cmd->add_option("--eval-episodes", c.eval_episodes, "Deterministic episodes per evaluation")
+      ->capture_default_str();
+  cmd->add_option("--checkpoint-every", c.checkpoint_every, "Env steps between checkpoints (0: end)")
+      ->capture_default_str();
+  cmd->add_option("--num-envs", c.num_envs, "Training envs stepped together")->capture_default_str();
+  cmd->add_option("--batch-size", c.batch_size, "SAC batch size")->capture_default_str();
+  cmd->add_option("--buffer-size", c.buffer_size, "Replay capacity (0: --steps)")
+      ->capture_default_str();
+  cmd->add_option("--threads", c.threads, "Learner and env threads")->capture_default_str();
+  cmd->add_option("--run-dir", a->run_dir, "Run folder (default runs/<task>/<method>/seed-<k>)");
+  cmd->add_flag("--overwrite", c.overwrite, "Replace an existing run folder");
+  cmd->add_option("--progress", a->progress, "auto | always | never")->capture_default_str();
+  cmd->callback([a] {
+    online::OnlineConfig c = a->c;
+    if (a->task.empty() == a->env.empty()) Fail("train needs --task T or --env E");
+    if (!a->task.empty()) {
+      const TaskSpec& t = FindTask(a->task);
+      c.task = t.name;
+      c.env = t.env;
+      c.ref_min = t.ref_min;
+      c.ref_max = t.ref_max;
+    } else {
+      c.task = envs::MakeEnvSpec(a->env).name;  // validates the name
+      c.env = c.task;
+      // Score references of the env's first task (the locomotion tasks share them).
+      for (const TaskSpec& t : AllTasks())
+        if (t.env == c.env) {
+          c.ref_min = t.ref_min;
+          c.ref_max = t.ref_max;
+          break;
+        }
+    }
+    const online::MethodSpec& m = online::FindMethod(a->method);
+    c.method = m.cli_name;
+    c.run_dir = a->run_dir.empty() ? fmt::format("runs/{}/{}/seed-{}", c.task, m.cli_name, c.seed)
+                                   : a->run_dir;
+    c.progress = ParseProgress(a->progress);
+    const online::OnlineResult r = online::RunOnline(c);
+    if (r.already_finished) {
+      fmt::print("{}: already finished ({} env steps); pass --overwrite to run it again\n",
+                 c.run_dir, r.env_steps);
+      return;
+    }
+    fmt::print("{}: {} env steps in {:.1f} s{}; last eval return {:.2f} (± {:.2f})\n", c.run_dir,
+               r.env_steps, r.wall_s, r.resumed ? " (resumed)" : "", r.last_eval.mean_return,
+               r.last_eval.std_return);
+  });
+}
+
+}  // namespace afb::cli

@@ -1,0 +1,285 @@
+// Finite-difference checks of every layer's input and parameter gradients, in double.
+#include "algos/nn/layers.h"
+
+#include <gtest/gtest.h>
+
+#include "algos/nn/attention.h"
+#include "algos/nn/losses.h"
+#include "algos/nn/mlp.h"
+#include "tests/algos/nn/grad_check.h"
+
+namespace afb::nn {
+namespace {
+
+using testing::ExpectGradMatches;
+using testing::MatD;
+using testing::Project;
+using testing::RandomMat;
+
+TEST(LinearTest, Gradients) {
+  Rng rng(1);
+  ParamStore<double> ps;
+  Linear<double> lin(&ps, "fc", 5, 4);
+  ps.Allocate();
+  lin.Init(&ps, rng);
+  MatD x = RandomMat(5, 3, rng), r = RandomMat(4, 3, rng), y(4, 3), dx = MatD::Zero(5, 3);
+  auto loss = [&] {
+    lin.Forward(ps, x, y);
+    return Project(r, y);
+  };
+  loss();
+  lin.Backward(ps, x, r, dx, &ps);
+  ExpectGradMatches("linear params", ps.params(), ps.size(), ps.grads(), loss, &ps);
+  ExpectGradMatches("linear input", x.data(), x.size(), dx.data(), loss);
+}
+
+TEST(LinearTest, DefaultInitBound) {
+  Rng rng(2);
+  ParamStore<float> ps;
+  Linear<float> lin(&ps, "fc", 64, 32);
+  ps.Allocate();
+  lin.Init(&ps, rng);
+  const float bound = 1.0f / 8.0f;
+  for (int64_t i = 0; i < ps.size(); ++i) ASSERT_LE(std::abs(ps.params()[i]), bound) << i;
+  EXPECT_GT(ps.Param(lin.weight()).cwiseAbs().maxCoeff(), 0.9f * bound);
+}
+
+// Two backwards add: the gradient doubles.
+TEST(LinearTest, BackwardAccumulates) {
+  Rng rng(3);
+  ParamStore<double> ps;
+  Linear<double> lin(&ps, "fc", 3, 2);
+  ps.Allocate();
+  lin.Init(&ps, rng);
+  MatD x = RandomMat(3, 4, rng), r = RandomMat(2, 4, rng), y(2, 4);
+  MatD dx1 = MatD::Zero(3, 4);
+  lin.Forward(ps, x, y);
+  lin.Backward(ps, x, r, dx1, &ps);
+  const std::vector<double> once(ps.grads(), ps.grads() + ps.size());
+  MatD dx2 = dx1;
+  lin.Backward(ps, x, r, dx2, &ps);
+  for (int64_t i = 0; i < ps.size(); ++i) EXPECT_DOUBLE_EQ(ps.grads()[i], 2 * once[i]) << i;
+  EXPECT_TRUE(dx2.isApprox(2 * dx1));
+}
+
+template <typename F, typename B>
+void CheckActivation(const char* name, F forward, B backward, bool needs_output) {
+  Rng rng(4);
+  MatD x = RandomMat(6, 5, rng), r = RandomMat(6, 5, rng), y(6, 5), dx = MatD::Zero(6, 5);
+  auto loss = [&] {
+    forward(x, y);
+    return Project(r, y);
+  };
+  loss();
+  backward(needs_output ? y : x, r, dx);
+  ExpectGradMatches(name, x.data(), x.size(), dx.data(), loss);
+}
+
+TEST(ActivationTest, Gradients) {
+  CheckActivation(
+      "relu", [](const MatD& x, MatD& y) { ReluForward<double>(x, y); },
+      [](const MatD& y, const MatD& dy, MatD& dx) { ReluBackward<double>(y, dy, dx); }, true);
+  CheckActivation(
+      "tanh", [](const MatD& x, MatD& y) { TanhForward<double>(x, y); },
+      [](const MatD& y, const MatD& dy, MatD& dx) { TanhBackward<double>(y, dy, dx); }, true);
+  CheckActivation(
+      "gelu", [](const MatD& x, MatD& y) { GeluForward<double>(x, y); },
+      [](const MatD& x, const MatD& dy, MatD& dx) { GeluBackward<double>(x, dy, dx); }, false);
+}
+
+TEST(GeluTest, MatchesErfDefinition) {
+  MatD x(1, 3);
+  x << -1.0, 0.5, 2.0;
+  MatD y(1, 3);
+  GeluForward<double>(x, y);
+  // x * Phi(x) with Phi from erfc
+  for (int i = 0; i < 3; ++i)
+    EXPECT_NEAR(y(0, i), x(0, i) * 0.5 * std::erfc(-x(0, i) / std::sqrt(2.0)), 1e-15);
+}
+
+TEST(DropoutTest, GradientsWithFixedMaskAndEvalIdentity) {
+  Dropout<double> drop(0.3);
+  Rng rng(5);
+  MatD x = RandomMat(4, 50, rng), r = RandomMat(4, 50, rng), y(4, 50), mask(4, 50);
+  MatD dx = MatD::Zero(4, 50);
+  auto loss = [&] {
+    Rng fixed(77);  // same mask every call
+    drop.Forward(true, fixed, x, &mask, y);
+    return Project(r, y);
+  };
+  loss();
+  drop.Backward(true, mask, r, dx);
+  ExpectGradMatches("dropout input", x.data(), x.size(), dx.data(), loss);
+  const double zeros = (mask.array() == 0).cast<double>().mean();
+  EXPECT_NEAR(zeros, 0.3, 0.1);
+  MatD y_eval(4, 50);
+  drop.Forward(false, rng, x, &mask, y_eval);
+  EXPECT_EQ(y_eval, x);
+}
+
+TEST(LayerNormTest, Gradients) {
+  Rng rng(6);
+  ParamStore<double> ps;
+  LayerNorm<double> ln(&ps, "ln", 7);
+  ps.Allocate();
+  ln.Init(&ps);
+  for (int64_t i = 0; i < ps.size(); ++i) ps.params()[i] += 0.3 * rng.Normal();  // not 1/0
+  LayerNormCache<double> cache;
+  cache.Allocate(7, 4);
+  MatD x = RandomMat(7, 4, rng, 2.0), r = RandomMat(7, 4, rng), y(7, 4), dx = MatD::Zero(7, 4);
+  auto loss = [&] {
+    ln.Forward(ps, x, &cache, y);
+    return Project(r, y);
+  };
+  loss();
+  ln.Backward(ps, &cache, r, dx, &ps);
+  ExpectGradMatches("layernorm params", ps.params(), ps.size(), ps.grads(), loss, &ps);
+  ExpectGradMatches("layernorm input", x.data(), x.size(), dx.data(), loss);
+}
+
+TEST(EmbeddingTest, Gradients) {
+  Rng rng(7);
+  ParamStore<double> ps;
+  Embedding<double> emb(&ps, "emb", 5, 3);
+  ps.Allocate();
+  emb.Init(&ps, rng);
+  const int32_t idx[6] = {0, 3, 3, 4, 1, 3};
+  MatD r = RandomMat(3, 6, rng), y(3, 6);
+  auto loss = [&] {
+    emb.Forward(ps, idx, y);
+    return Project(r, y);
+  };
+  loss();
+  emb.Backward(idx, r, &ps);
+  ExpectGradMatches("embedding params", ps.params(), ps.size(), ps.grads(), loss, &ps);
+  const int32_t bad[1] = {5};
+  MatD y1(3, 1);
+  EXPECT_THROW(emb.Forward(ps, bad, y1), Error);
+}
+
+void CheckMlp(Activation act, const char* name) {
+  Rng rng(8);
+  ParamStore<double> ps;
+  Mlp<double> mlp(&ps, "mlp", {4, 6, 5, 3}, act);
+  ps.Allocate();
+  mlp.Init(&ps, rng);
+  MlpCache<double> cache;
+  mlp.AllocateCache(&cache, 5);
+  MatD x = RandomMat(4, 5, rng), r = RandomMat(3, 5, rng), y(3, 5), dx = MatD::Zero(4, 5);
+  auto loss = [&] {
+    mlp.Forward(ps, x, &cache, y);
+    return Project(r, y);
+  };
+  loss();
+  mlp.Backward(ps, x, &cache, r, dx, &ps);
+  ExpectGradMatches(std::string(name) + " params", ps.params(), ps.size(), ps.grads(), loss, &ps);
+  ExpectGradMatches(std::string(name) + " input", x.data(), x.size(), dx.data(), loss);
+  // Input-gradient-only backward (SAC's actor loss through the critic) gives the same dx.
+  MatD dx2 = MatD::Zero(4, 5);
+  mlp.Forward(ps, x, &cache, y);
+  mlp.Backward(ps, x, &cache, r, dx2, nullptr);
+  EXPECT_TRUE(dx2.isApprox(dx, 1e-12));
+  // overwrite_grads: the same gradients without zeroing first
+  const std::vector<double> want(ps.grads(), ps.grads() + ps.size());
+  for (int64_t i = 0; i < ps.size(); ++i) ps.grads()[i] = 123.0;
+  mlp.Backward(ps, x, &cache, r, NoInputGrad<double>(), &ps, /*overwrite_grads=*/true);
+  for (int64_t i = 0; i < ps.size(); ++i) ASSERT_NEAR(ps.grads()[i], want[i], 1e-12) << i;
+  // the split backward (fixed tasks per layer) gives the same gradients
+  for (int parts : {1, 2, 3}) {
+    for (int64_t i = 0; i < ps.size(); ++i) ps.grads()[i] = -7.0;
+    mlp.Forward(ps, x, &cache, y);
+    mlp.BackwardSplit(ps, x, &cache, r, &ps, parts, [](int n, auto&& f) {
+      for (int k = n; k-- > 0;) f(k);  // any order
+    });
+    for (int64_t i = 0; i < ps.size(); ++i)
+      ASSERT_NEAR(ps.grads()[i], want[i], 1e-12) << "parts " << parts << " index " << i;
+  }
+}
+
+TEST(MlpTest, GradientsRelu) { CheckMlp(Activation::kRelu, "mlp relu"); }
+TEST(MlpTest, GradientsTanh) { CheckMlp(Activation::kTanh, "mlp tanh"); }
+TEST(MlpTest, GradientsGelu) { CheckMlp(Activation::kGelu, "mlp gelu"); }
+
+void CheckAttention(int NH, double pdrop) {
+  const int C = 8, B = 2, T = 5;
+  Rng rng(9);
+  ParamStore<double> ps;
+  CausalSelfAttention<double> attn(&ps, "attn", C, NH, pdrop, pdrop);
+  ps.Allocate();
+  attn.Init(&ps, rng);
+  AttentionCache<double> cache;
+  attn.AllocateCache(&cache, B, T);
+  MatD x = RandomMat(C, B * T, rng), r = RandomMat(C, B * T, rng), y(C, B * T);
+  MatD dx = MatD::Zero(C, B * T);
+  auto loss = [&] {
+    Rng fixed(11);
+    attn.Forward(ps, x, pdrop > 0, fixed, &cache, y);
+    return Project(r, y);
+  };
+  loss();
+  attn.Backward(ps, x, &cache, r, dx, &ps);
+  const std::string what = "attention NH=" + std::to_string(NH) + " p=" + std::to_string(pdrop);
+  ExpectGradMatches(what + " params", ps.params(), ps.size(), ps.grads(), loss, &ps);
+  ExpectGradMatches(what + " input", x.data(), x.size(), dx.data(), loss);
+}
+
+TEST(AttentionTest, GradientsOneHead) { CheckAttention(1, 0.0); }
+TEST(AttentionTest, GradientsTwoHeads) { CheckAttention(2, 0.0); }
+TEST(AttentionTest, GradientsWithDropout) { CheckAttention(2, 0.2); }
+
+// Changing token t never changes outputs at positions < t; it does change position t.
+TEST(AttentionTest, Causal) {
+  const int C = 8, B = 2, T = 6;
+  Rng rng(10);
+  ParamStore<double> ps;
+  CausalSelfAttention<double> attn(&ps, "attn", C, 2, 0.0, 0.0);
+  ps.Allocate();
+  attn.Init(&ps, rng);
+  AttentionCache<double> cache;
+  attn.AllocateCache(&cache, B, T);
+  MatD x = RandomMat(C, B * T, rng), y0(C, B * T), y1(C, B * T);
+  attn.Forward(ps, x, false, rng, &cache, y0);
+  for (int t = 0; t < T; ++t) {
+    MatD x1 = x;
+    x1.col(1 * T + t) += RandomMat(C, 1, rng);  // perturb token t of sequence 1
+    attn.Forward(ps, x1, false, rng, &cache, y1);
+    for (int s = 0; s < T; ++s) {
+      const double d0 = (y1.col(s) - y0.col(s)).norm();  // sequence 0 untouched
+      const double d1 = (y1.col(T + s) - y0.col(T + s)).norm();
+      EXPECT_EQ(d0, 0.0) << "sequence 0 position " << s << " changed by token " << t;
+      if (s < t)
+        EXPECT_EQ(d1, 0.0) << "position " << s << " saw future token " << t;
+      else if (s == t)
+        EXPECT_GT(d1, 0.0) << "position " << s << " ignores its own token";
+    }
+  }
+}
+
+TEST(GptBlockTest, Gradients) {
+  const int C = 8, B = 2, T = 4;
+  for (double pdrop : {0.0, 0.1}) {
+    Rng rng(12);
+    ParamStore<double> ps;
+    GptBlock<double> block(&ps, "blocks.0", C, 2, pdrop);
+    ps.Allocate();
+    block.Init(&ps, rng);
+    for (int64_t i = 0; i < ps.size(); ++i) ps.params()[i] += 0.05 * rng.Normal();
+    GptBlockCache<double> cache;
+    block.AllocateCache(&cache, B, T);
+    MatD x = RandomMat(C, B * T, rng), r = RandomMat(C, B * T, rng), y(C, B * T);
+    MatD dx = MatD::Zero(C, B * T);
+    auto loss = [&] {
+      Rng fixed(13);
+      block.Forward(ps, x, pdrop > 0, fixed, &cache, y);
+      return Project(r, y);
+    };
+    loss();
+    block.Backward(ps, x, &cache, r, dx, &ps);
+    const std::string what = "gpt block p=" + std::to_string(pdrop);
+    ExpectGradMatches(what + " params", ps.params(), ps.size(), ps.grads(), loss, &ps);
+    ExpectGradMatches(what + " input", x.data(), x.size(), dx.data(), loss);
+  }
+}
+
+}  // namespace
+}  // namespace afb::nn

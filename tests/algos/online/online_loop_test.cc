@@ -1,0 +1,153 @@
+#include "algos/online/online_loop.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "algos/online/methods.h"
+#include "reports/metric_sink.h"
+#include "suite/core/atomic_file.h"
+#include "suite/core/error.h"
+
+namespace afb::online {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string TempDir(const std::string& name) {
+  fs::path p = fs::temp_directory_path() / ("afb_online_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(p);
+  return p.string();
+}
+
+// A small but complete run: random steps, updates, three evaluations, checkpoints.
+OnlineConfig Small(const std::string& dir) {
+  OnlineConfig c;
+  c.task = "hopper";
+  c.env = "hopper";
+  c.seed = 5;
+  c.total_steps = 600;
+  c.learning_starts = 100;
+  c.train_every = 5;
+  c.eval_every = 200;
+  c.eval_episodes = 2;
+  c.checkpoint_every = 200;
+  c.batch_size = 32;
+  c.ref_min = -20.272305;
+  c.ref_max = 3234.3;
+  c.run_dir = dir;
+  c.progress = ProgressBar::Mode::kNever;
+  return c;
+}
+
+// Metric values without wall-clock columns (time/* and wall_s differ between runs).
+std::vector<std::tuple<int64_t, std::string, double>> Values(const std::string& dir) {
+  std::vector<std::tuple<int64_t, std::string, double>> v;
+  for (const auto& r : reports::ReadMetrics(dir + "/progress.csv"))
+    if (r.metric.rfind("time/", 0) != 0) v.emplace_back(r.env_step, r.metric, r.value);
+  return v;
+}
+
+TEST(OnlineLoopTest, SmokeRunWritesMetricsConfigAndCheckpoint) {
+  const std::string dir = TempDir("smoke");
+  const OnlineResult r = RunOnline(Small(dir));
+  EXPECT_EQ(r.env_steps, 600);
+  EXPECT_FALSE(r.resumed);
+  const auto rows = reports::ReadMetrics(dir + "/progress.csv");
+  int evals = 0;
+  for (const auto& row : rows) {
+    EXPECT_TRUE(std::isfinite(row.value)) << row.metric;
+    EXPECT_EQ(row.method, "SAC");
+    if (row.metric == kEvalReturn) ++evals;
+  }
+  EXPECT_EQ(evals, 3);
+  EXPECT_TRUE(fs::exists(dir + "/config.json"));
+  EXPECT_TRUE(fs::exists(dir + "/checkpoint/LATEST"));
+  EXPECT_EQ(ReadFile(dir + "/checkpoint/LATEST"), "600");
+  // Only the newest checkpoint is kept.
+  EXPECT_TRUE(fs::exists(dir + "/checkpoint/agent-600.bin"));
+  EXPECT_FALSE(fs::exists(dir + "/checkpoint/agent-400.bin"));
+  // A finished run is not redone.
+  const OnlineResult again = RunOnline(Small(dir));
+  EXPECT_TRUE(again.already_finished);
+  fs::remove_all(dir);
+}
+
+TEST(OnlineLoopTest, ResumeAfterACrashGivesTheSameMetrics) {
+  const std::string a = TempDir("uninterrupted"), b = TempDir("crashed");
+  RunOnline(Small(a));
+  OnlineConfig crash = Small(b);
+  crash.on_step = [](int64_t step) {
+    if (step == 500) throw std::runtime_error("simulated crash");
+  };
+  EXPECT_THROW(RunOnline(crash), std::runtime_error);
+  EXPECT_EQ(ReadFile(b + "/checkpoint/LATEST"), "400");
+  const OnlineResult r = RunOnline(Small(b));
+  EXPECT_TRUE(r.resumed);
+  EXPECT_EQ(Values(a), Values(b));
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
+TEST(OnlineLoopTest, OneAndTwoThreadsGiveTheSameMetrics) {
+  const std::string a = TempDir("t1"), b = TempDir("t2");
+  OnlineConfig c1 = Small(a);
+  c1.total_steps = 400;
+  OnlineConfig c2 = Small(b);
+  c2.total_steps = 400;
+  c2.threads = 2;
+  RunOnline(c1);
+  RunOnline(c2);
+  EXPECT_EQ(Values(a), Values(b));
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
+TEST(OnlineLoopTest, DifferentConfigInTheRunFolderIsAnError) {
+  const std::string dir = TempDir("conflict");
+  OnlineConfig c = Small(dir);
+  c.total_steps = 200;
+  RunOnline(c);
+  c.seed = 6;
+  try {
+    RunOnline(c);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("different config"), std::string::npos) << e.what();
+  }
+  c.overwrite = true;
+  EXPECT_FALSE(RunOnline(c).resumed);
+  fs::remove_all(dir);
+}
+
+TEST(OnlineLoopTest, CorruptCheckpointIsOneClearError) {
+  const std::string dir = TempDir("corrupt");
+  OnlineConfig c = Small(dir);
+  c.total_steps = 400;
+  c.on_step = [](int64_t step) {
+    if (step == 300) throw std::runtime_error("stop");
+  };
+  EXPECT_THROW(RunOnline(c), std::runtime_error);
+  std::string bytes = ReadFile(dir + "/checkpoint/agent-200.bin");
+  bytes[bytes.size() / 2] ^= 0x5a;
+  WriteFileAtomic(dir + "/checkpoint/agent-200.bin", bytes);
+  c.on_step = nullptr;
+  try {
+    RunOnline(c);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("agent-200.bin"), std::string::npos) << e.what();
+  }
+  fs::remove_all(dir);
+}
+
+TEST(OnlineLoopTest, MethodsRegistry) {
+  EXPECT_EQ(AllMethods().size(), 5u);
+  EXPECT_EQ(FindMethod("af-guide-sac").report_name, "AF-Guide[SAC]");
+  EXPECT_EQ(FindMethod("AF-Guide[TT]").planner, PlannerKind::kTrajectory);
+  EXPECT_THROW(FindMethod("ppo"), Error);
+}
+
+}  // namespace
+}  // namespace afb::online

@@ -1,0 +1,134 @@
+// Runs the afbench binary as a user would and checks output and exit codes.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <thread>
+#include <tuple>
+#include <vector>
+
+#include "reports/metric_sink.h"
+#include "suite/core/atomic_file.h"
+
+namespace {
+
+struct Result {
+  int code;
+  std::string out;  // stdout and stderr together
+};
+
+Result RunCli(const std::string& args) {
+  const std::string cmd = std::string(AFB_BINARY) + " " + args + " 2>&1";
+  Result r{-1, ""};
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+TEST(CliTest, HelpListsSubcommands) {
+  const Result r = RunCli("--help");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("list"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("run"), std::string::npos) << r.out;
+}
+
+TEST(CliTest, ListShowsTasksEnvsDimsAndLimits) {
+  const Result r = RunCli("list");
+  ASSERT_EQ(r.code, 0) << r.out;
+  for (const char* s : {"antmaze-umaze-diverse", "halfcheetah-medium-expert", "maze2d-large",
+                        "walker2d", "antmaze-large"})
+    EXPECT_NE(r.out.find(s), std::string::npos) << s << "\n" << r.out;
+  // hopper: obs 11, act 3, limit 1000
+  EXPECT_NE(r.out.find("hopper          locomotion    11    3   1000"), std::string::npos)
+      << r.out;
+}
+
+TEST(CliTest, UnknownTaskIsOneLineAndNonZero) {
+  const Result r = RunCli("run --task hopper-random");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("unknown task 'hopper-random'"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find('\n'), r.out.size() - 1) << "expected exactly one line:\n" << r.out;
+}
+
+TEST(CliTest, WrongFlagIsAnErrorNotACrash) {
+  const Result r = RunCli("list --no-such-flag");
+  EXPECT_NE(r.code, 0) << r.out;
+  EXPECT_LT(r.code, 128) << r.out;
+  EXPECT_NE(r.out.find("no-such-flag"), std::string::npos) << r.out;
+}
+
+// A training run killed with SIGKILL and then resumed gives the same metric values as one that
+// was never interrupted.
+TEST(CliTest, SigkilledTrainRunResumesToIdenticalMetrics) {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::temp_directory_path() / ("afb_cli_kill_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  const std::string clean = (root / "clean").string(), killed = (root / "killed").string();
+  const std::string common =
+      " train --env hopper --seed 3 --steps 3000 --eval-every 250 --checkpoint-every 250"
+      " --eval-episodes 2 --batch-size 32 --progress never --run-dir ";
+  ASSERT_EQ(RunCli(common + clean).code, 0);
+
+  // Start the run, wait for a checkpoint past the first one, kill it mid-run.
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const std::string args = std::string(AFB_BINARY) + common + killed + " >/dev/null 2>&1";
+    execl("/bin/sh", "sh", "-c", ("exec " + args).c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  const std::string latest = killed + "/checkpoint/LATEST";
+  std::string at;
+  for (int i = 0; i < 60000; ++i) {
+    if (fs::exists(latest)) {
+      at = afb::ReadFile(latest);
+      if (!at.empty() && std::stoll(at) >= 500) break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  ASSERT_EQ(kill(pid, SIGKILL), 0);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the run finished before it could be killed";
+  at = afb::ReadFile(latest);
+  EXPECT_LT(std::stoll(at), 3000);
+
+  const Result resumed = RunCli(common + killed);
+  ASSERT_EQ(resumed.code, 0) << resumed.out;
+  EXPECT_NE(resumed.out.find("(resumed)"), std::string::npos) << resumed.out;
+  auto values = [](const std::string& dir) {
+    std::vector<std::tuple<int64_t, std::string, double>> v;
+    for (const auto& r : afb::reports::ReadMetrics(dir + "/progress.csv"))
+      if (r.metric.rfind("time/", 0) != 0) v.emplace_back(r.env_step, r.metric, r.value);
+    return v;
+  };
+  const auto a = values(clean), b = values(killed);
+  EXPECT_GT(a.size(), 50u);
+  EXPECT_EQ(a, b);
+  fs::remove_all(root);
+}
+
+TEST(CliTest, TrainRejectsBadArguments) {
+  Result r = RunCli("train --env hopper --steps 0 --run-dir /tmp/afb_never");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("--steps"), std::string::npos) << r.out;
+  r = RunCli("train --env pendulum");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("halfcheetah"), std::string::npos) << r.out;  // lists the known envs
+  r = RunCli("train --env hopper --method ppo");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("af-guide-sac"), std::string::npos) << r.out;
+}
+
+}  // namespace
