@@ -1,11 +1,11 @@
 #include "reports/aggregate.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
-
-#include <fmt/format.h>
 
 #include "suite/core/rng.h"
 
@@ -111,8 +111,8 @@ std::vector<FinalScore> FinalScores(const std::vector<MetricRow>& rows, std::str
 }
 
 std::string FinalScoresMarkdown(const std::vector<FinalScore>& scores, std::string_view unit) {
-  std::string s = fmt::format("| task | method | seeds | env steps | {} mean ± std | IQM [95% CI] | per seed |\n",
-                              unit);
+  std::string s = fmt::format(
+      "| task | method | seeds | env steps | {} mean ± std | IQM [95% CI] | per seed |\n", unit);
   s += "|---|---|---|---|---|---|---|\n";
   for (const FinalScore& f : scores) {
     std::string per;
@@ -127,8 +127,8 @@ std::string FinalScoresMarkdown(const std::vector<FinalScore>& scores, std::stri
 std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
                       std::string_view y_label) {
   constexpr double kW = 640, kH = 400, kL = 70, kR = 150, kT = 40, kB = 50;
-  static const char* kColors[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e",
-                                  "#8c564b", "#e377c2", "#7f7f7f"};
+  static const char* kColors[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd",
+                                  "#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f"};
   double x0 = 0, x1 = 1, y0 = std::numeric_limits<double>::max(), y1 = -y0;
   for (const Curve& c : curves)
     for (const CurvePoint& p : c.points) {
@@ -153,8 +153,8 @@ std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
   // Axes and ticks.
   s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{2}\" y2=\"{1}\" stroke=\"black\"/>\n", kL,
                    kH - kB, kW - kR);
-  s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{0}\" y2=\"{2}\" stroke=\"black\"/>\n", kL,
-                   kT, kH - kB);
+  s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{0}\" y2=\"{2}\" stroke=\"black\"/>\n", kL, kT,
+                   kH - kB);
   for (int i = 0; i <= 4; ++i) {
     const double xv = x0 + (x1 - x0) * i / 4, yv = y0 + (y1 - y0) * i / 4;
     s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">{:.3g}</text>\n", X(xv),

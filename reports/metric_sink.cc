@@ -1,12 +1,11 @@
 #include "reports/metric_sink.h"
 
+#include <fmt/format.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <filesystem>
 #include <sstream>
-
-#include <fmt/format.h>
 
 #include "suite/core/atomic_file.h"
 #include "suite/core/error.h"
@@ -85,8 +84,8 @@ std::vector<MetricRow> ReadMetrics(const std::string& path) {
     const auto f = SplitCsv(line);
     try {
       if (f.size() != 7) Fail("{}:{}: expected 7 fields, found {}", path, lineno, f.size());
-      rows.push_back({f[0], f[1], std::stoi(f[2]), std::stoll(f[3]), f[4], std::stod(f[5]),
-                      std::stod(f[6])});
+      rows.push_back(
+          {f[0], f[1], std::stoi(f[2]), std::stoll(f[3]), f[4], std::stod(f[5]), std::stod(f[6])});
     } catch (const Error&) {
       if (torn) break;
       throw;

@@ -10,16 +10,16 @@
 namespace afb {
 
 struct TaskSpec {
-  std::string name;        // what users type: "antmaze-umaze"
-  std::string d4rl_id;     // D4RL's id: "antmaze-umaze-v0"
-  std::string env;         // envs/ registry name: "antmaze-umaze"
-  std::string family;      // "locomotion" | "maze2d" | "antmaze"
-  std::string dataset;     // recipe: "medium" | "medium-replay" | "medium-expert" | "maze2d" |
-                           // "antmaze-play" | "antmaze-diverse" | "antmaze-umaze"
-  std::string d4rl_file;   // D4RL's file name for this dataset (cache and ~/.d4rl lookup)
-  double rtg_target = 0;   // AFDT return-to-go at episode start (facts.md §1.3)
-  double rtg_scale = 1;    // AFDT return-to-go scale
-  double ref_min = 0;      // D4RL normalised-score reference (facts.md §2.4)
+  std::string name;       // what users type: "antmaze-umaze"
+  std::string d4rl_id;    // D4RL's id: "antmaze-umaze-v0"
+  std::string env;        // envs/ registry name: "antmaze-umaze"
+  std::string family;     // "locomotion" | "maze2d" | "antmaze"
+  std::string dataset;    // recipe: "medium" | "medium-replay" | "medium-expert" | "maze2d" |
+                          // "antmaze-play" | "antmaze-diverse" | "antmaze-umaze"
+  std::string d4rl_file;  // D4RL's file name for this dataset (cache and ~/.d4rl lookup)
+  double rtg_target = 0;  // AFDT return-to-go at episode start (facts.md §1.3)
+  double rtg_scale = 1;   // AFDT return-to-go scale
+  double ref_min = 0;     // D4RL normalised-score reference (facts.md §2.4)
   double ref_max = 1;
   int planner_blocks = 3;  // AFDT transformer blocks (1 for maze2d)
   bool in_paper = true;    // one of the paper's Action-Free D4RL tasks

@@ -26,10 +26,14 @@ const MethodSpec& FindMethod(const std::string& name) {
 
 const char* PlannerName(PlannerKind kind) {
   switch (kind) {
-    case PlannerKind::kNone: return "none";
-    case PlannerKind::kAfdt: return "afdt";
-    case PlannerKind::kImitation: return "imi";
-    case PlannerKind::kTrajectory: return "tt";
+    case PlannerKind::kNone:
+      return "none";
+    case PlannerKind::kAfdt:
+      return "afdt";
+    case PlannerKind::kImitation:
+      return "imi";
+    case PlannerKind::kTrajectory:
+      return "tt";
   }
   return "?";
 }

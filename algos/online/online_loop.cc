@@ -1,10 +1,10 @@
 #include "algos/online/online_loop.h"
 
+#include <fmt/format.h>
+
 #include <filesystem>
 #include <fstream>
 #include <memory>
-
-#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "algos/online/methods.h"
@@ -101,9 +101,10 @@ OnlineResult RunOnline(const OnlineConfig& config) {
   if (fs::exists(dir + "/config.json")) {
     const std::string old = ReadFile(dir + "/config.json");
     if (old != config_json)
-      Fail("run folder {} holds a run with a different config; pass --overwrite to replace it "
-           "or choose another --run-dir",
-           dir);
+      Fail(
+          "run folder {} holds a run with a different config; pass --overwrite to replace it "
+          "or choose another --run-dir",
+          dir);
   } else {
     WriteFileAtomic(dir + "/config.json", config_json);
   }
@@ -134,15 +135,14 @@ OnlineResult RunOnline(const OnlineConfig& config) {
   nn::Mat<float> obs(spec.obs_dim, N), actions(A, N);
   std::vector<float> zero_rg(N, 0.0f);
   std::vector<double> episode_return(N, 0.0);
-  int64_t step = 0;       // env steps taken
+  int64_t step = 0;        // env steps taken
   int64_t eval_index = 0;  // evaluations done
 
   // --- resume from the last checkpoint ---
-  const int64_t ckpt_every =
-      config.checkpoint_every == 0
-          ? 0
-          : (config.checkpoint_every + config.eval_every - 1) / config.eval_every *
-                config.eval_every;
+  const int64_t ckpt_every = config.checkpoint_every == 0
+                                 ? 0
+                                 : (config.checkpoint_every + config.eval_every - 1) /
+                                       config.eval_every * config.eval_every;
   const std::string latest_path = ckpt_dir + "/LATEST";
   if (fs::exists(latest_path)) {
     const std::string latest = ReadFile(latest_path);
@@ -151,8 +151,9 @@ OnlineResult RunOnline(const OnlineConfig& config) {
       at = std::stoll(latest);
     } catch (const std::exception&) {
     }
-    if (at < 0) Fail("{}: corrupt checkpoint pointer '{}'; remove the run folder or pass --overwrite",
-                     latest_path, latest);
+    if (at < 0)
+      Fail("{}: corrupt checkpoint pointer '{}'; remove the run folder or pass --overwrite",
+           latest_path, latest);
     agent.Load(fmt::format("{}/agent-{}.bin", ckpt_dir, at));
     const std::string loop_path = fmt::format("{}/loop-{}.bin", ckpt_dir, at);
     const std::string payload = LoadBinaryFile(loop_path, kLoopMagic, kLoopVersion, "checkpoint");
@@ -173,8 +174,8 @@ OnlineResult RunOnline(const OnlineConfig& config) {
     LogEvent(dir, fmt::format("resume step={}", step));
   } else {
     env.Reset(SeedFor(config.seed, "train"), &batch);
-    LogEvent(dir, fmt::format("start method={} seed={} steps={}", method.report_name,
-                              config.seed, config.total_steps));
+    LogEvent(dir, fmt::format("start method={} seed={} steps={}", method.report_name, config.seed,
+                              config.total_steps));
   }
   reports::MetricSink sink(dir + "/progress.csv", config.task, method.report_name, config.seed,
                            result.resumed ? step : -1);
@@ -232,8 +233,8 @@ OnlineResult RunOnline(const OnlineConfig& config) {
 
     // Step; the replay buffer gets the real final observation of ended episodes.
     env.Step(actions, &batch);
-    agent.buffer().Add(obs, actions, batch.reward.data(), batch.final_obs,
-                       batch.terminated.data(), zero_rg.data());
+    agent.buffer().Add(obs, actions, batch.reward.data(), batch.final_obs, batch.terminated.data(),
+                       zero_rg.data());
     for (int i = 0; i < N; ++i) {
       episode_return[i] += batch.reward[i];
       if (batch.terminated[i] || batch.truncated[i]) {
@@ -279,8 +280,7 @@ OnlineResult RunOnline(const OnlineConfig& config) {
       result.last_eval = ev;
       status = scored ? fmt::format("eval return {:.1f} score {:.1f}", ev.mean_return, score)
                       : fmt::format("eval return {:.2f}", ev.mean_return);
-      if (ckpt_every > 0 && step % ckpt_every == 0 && step < config.total_steps)
-        save_checkpoint();
+      if (ckpt_every > 0 && step % ckpt_every == 0 && step < config.total_steps) save_checkpoint();
     }
     bar.Update(step, status);
   }

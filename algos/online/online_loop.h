@@ -44,10 +44,10 @@ struct OnlineConfig {
   int64_t checkpoint_every = 50000;  // rounded up to a multiple of eval_every; 0 = end only
   int64_t buffer_size = 0;           // 0 = total_steps
   int batch_size = 256;
-  int threads = 1;                   // learner threads (over whole networks)
-  double ref_min = 0, ref_max = 0;   // D4RL score references; ref_max > ref_min enables it
+  int threads = 1;                  // learner threads (over whole networks)
+  double ref_min = 0, ref_max = 0;  // D4RL score references; ref_max > ref_min enables it
   std::string run_dir;
-  bool overwrite = false;            // discard an existing run folder's progress
+  bool overwrite = false;  // discard an existing run folder's progress
   ProgressBar::Mode progress = ProgressBar::Mode::kAuto;
   // Test hook: called after every batch of env steps with the env step count.
   std::function<void(int64_t)> on_step;

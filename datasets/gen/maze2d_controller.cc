@@ -28,8 +28,8 @@ std::vector<std::array<int, 2>> GridPath(const std::vector<std::string>& layout,
   const int rows = static_cast<int>(layout.size());
   AFB_CHECK_GT(rows, 0);
   const int cols = static_cast<int>(layout[0].size());
-  AFB_CHECK(Free(layout, start[0], start[1]), "start cell ({}, {}) is a wall or outside",
-            start[0], start[1]);
+  AFB_CHECK(Free(layout, start[0], start[1]), "start cell ({}, {}) is a wall or outside", start[0],
+            start[1]);
   AFB_CHECK(Free(layout, target[0], target[1]), "target cell ({}, {}) is a wall or outside",
             target[0], target[1]);
   // Q-iteration: Q(s, a) = R(s) + γ V(next(s, a)), V = max_a Q; R = 1 at the target.
@@ -53,8 +53,8 @@ std::vector<std::array<int, 2>> GridPath(const std::vector<std::string>& layout,
   for (int t = 0; t < 100 && s != goal; ++t) {
     const int a = static_cast<int>(std::max_element(&q[s * 5], &q[s * 5 + 5]) - &q[s * 5]);
     const int ns = next(s, a);
-    AFB_CHECK(ns != s, "maze target ({}, {}) is not reachable from ({}, {})", target[0],
-              target[1], start[0], start[1]);
+    AFB_CHECK(ns != s, "maze target ({}, {}) is not reachable from ({}, {})", target[0], target[1],
+              start[0], start[1]);
     s = ns;
     path.push_back({s / cols, s % cols});
   }

@@ -1,10 +1,10 @@
 #include "datasets/gen/maze2d_recipe.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
-
-#include <fmt/format.h>
 
 #include "datasets/gen/maze2d_controller.h"
 #include "envs/env.h"
@@ -36,7 +36,7 @@ OfflineDataset MakeMaze2dDataset(const Maze2dRecipe& recipe) {
   options.num_threads = recipe.threads;
   options.max_episode_steps = std::numeric_limits<int>::max();
   envs::BatchedEnv env(task.env, n_env, options);
-  const int limit = envs::MakeEnvSpec(task.env).max_episode_steps;  // new target after this
+  const int limit = envs::MakeEnvSpec(task.env).max_episode_steps;         // new target after this
   const Eigen::Vector2d task_goal = envs::Maze2dCellPoint(layout.goal());  // the env's goal
 
   OfflineDataset d;
@@ -58,10 +58,10 @@ OfflineDataset MakeMaze2dDataset(const Maze2dRecipe& recipe) {
   for (int i = 0; i <= n_env; ++i) begin[i] = size * i / n_env;
   const int64_t steps = begin[1] - begin[0] + 1;  // longest segment (sizes differ by <= 1)
 
-  std::vector<Maze2dWaypointController> controllers(n_env,
-                                                    Maze2dWaypointController(layout.grid()));
+  std::vector<Maze2dWaypointController> controllers(n_env, Maze2dWaypointController(layout.grid()));
   std::vector<Rng> rngs;
-  for (int i = 0; i < n_env; ++i) rngs.emplace_back(SeedFor(recipe.seed, fmt::format("maze2d/{}", i)));
+  for (int i = 0; i < n_env; ++i)
+    rngs.emplace_back(SeedFor(recipe.seed, fmt::format("maze2d/{}", i)));
   std::vector<Vec2> targets(n_env);
   std::vector<int> since_target(n_env, 0);
   const auto& cells = layout.open_cells();  // D4RL: empty and goal cells

@@ -18,12 +18,12 @@
 namespace afb::data {
 
 struct Maze2dRecipe {
-  std::string task;      // maze2d-umaze | maze2d-medium | maze2d-large
-  int64_t size = 0;      // transitions; 0 = D4RL's size (1M, 2M, 4M)
+  std::string task;  // maze2d-umaze | maze2d-medium | maze2d-large
+  int64_t size = 0;  // transitions; 0 = D4RL's size (1M, 2M, 4M)
   uint64_t seed = 0;
-  int num_envs = 64;     // parallel trajectories
-  bool noisy = false;    // D4RL's --noisy: N(0, 0.5^2) added to actions before clipping
-  int threads = 1;       // env threads (0: all); maze2d physics is too cheap to split (bench)
+  int num_envs = 64;   // parallel trajectories
+  bool noisy = false;  // D4RL's --noisy: N(0, 0.5^2) added to actions before clipping
+  int threads = 1;     // env threads (0: all); maze2d physics is too cheap to split (bench)
   ProgressBar::Mode progress = ProgressBar::Mode::kAuto;
 };
 

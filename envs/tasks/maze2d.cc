@@ -20,9 +20,7 @@
 namespace afb::envs {
 namespace {
 
-double Sq(double x) { return x * x; }
-
-class Maze2dTask : public Task {
+class Maze2dTask : public XyGoalTask {
  public:
   Maze2dTask(const std::string& size, const EnvOptions& options)
       : layout_(Maze2dLayout(size)), options_(options) {
@@ -91,25 +89,9 @@ class Maze2dTask : public Task {
     obs[3] = static_cast<float>(d->qvel[1]);
   }
 
-  StepOutcome GoalStatus(const mjData* d, const TaskState& ts) const override {
-    const double dist = std::sqrt(Sq(d->qpos[0] - ts.goal[0]) + Sq(d->qpos[1] - ts.goal[1]));
-    return {.terminated = false,
-            .success = dist <= 0.5 ? 1.0f : 0.0f,
-            .goal_distance = static_cast<float>(dist)};
-  }
-
-  StepOutcome Evaluate(const mjData* d, const double*, const double*, const TaskState& ts,
-                       float* terms) const override {
-    StepOutcome out = GoalStatus(d, ts);
-    terms[0] = out.success;
-    out.terminated = terminate_at_goal_ && out.success > 0.0f;
-    return out;
-  }
-
  private:
   const MazeLayout& layout_;
   EnvOptions options_;
-  bool terminate_at_goal_ = false;
   std::vector<Cell> reset_cells_;
 };
 

@@ -3,6 +3,8 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
+
 #include "suite/core/error.h"
 
 namespace afb::envs {
@@ -65,6 +67,22 @@ std::string InsertWalls(std::string xml, const std::string& walls) {
   AFB_CHECK(at != std::string::npos, "maze model has no wall marker");
   xml.replace(at, marker.size(), walls);
   return xml;
+}
+
+StepOutcome XyGoalTask::GoalStatus(const mjData* d, const TaskState& ts) const {
+  const double dx = d->qpos[0] - ts.goal[0], dy = d->qpos[1] - ts.goal[1];
+  const double dist = std::sqrt(dx * dx + dy * dy);
+  return {.terminated = false,
+          .success = dist <= 0.5 ? 1.0f : 0.0f,
+          .goal_distance = static_cast<float>(dist)};
+}
+
+StepOutcome XyGoalTask::Evaluate(const mjData* d, const double*, const double*, const TaskState& ts,
+                                 float* terms) const {
+  StepOutcome out = GoalStatus(d, ts);
+  terms[0] = out.success;
+  out.terminated = terminate_at_goal_ && out.success > 0.0f;
+  return out;
 }
 
 }  // namespace afb::envs

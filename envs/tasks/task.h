@@ -61,6 +61,18 @@ class Task {
   EnvSpec spec_;
 };
 
+// Maze tasks: the goal is an xy point (qpos[0:2]); sparse reward 1 within 0.5 of it (one
+// reward term), success and distance reported, termination at the goal if the task says so.
+class XyGoalTask : public Task {
+ public:
+  StepOutcome GoalStatus(const mjData* d, const TaskState& ts) const override;
+  StepOutcome Evaluate(const mjData* d, const double* qpos_before, const double* action,
+                       const TaskState& ts, float* terms) const override;
+
+ protected:
+  bool terminate_at_goal_ = false;
+};
+
 // The task behind a registry name; throws afb::Error listing the known names.
 std::unique_ptr<Task> MakeTask(const std::string& name, const EnvOptions& options);
 

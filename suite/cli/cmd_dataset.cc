@@ -122,9 +122,10 @@ struct MakeArgs {
 void RunMake(const MakeArgs& args) {
   const TaskSpec& task = FindTask(args.task);
   if (task.family != "maze2d")
-    Fail("`dataset make --task {}` needs the behaviour policies of issue 5, not built yet; "
-         "import a real D4RL file with `afbench dataset import FILE --task {}`",
-         task.name, task.name);
+    Fail(
+        "`dataset make --task {}` needs the behaviour policies of issue 5, not built yet; "
+        "import a real D4RL file with `afbench dataset import FILE --task {}`",
+        task.name, task.name);
   const std::string out =
       args.out.empty() ? data::DatasetCacheDir() + "/" + task.d4rl_file : args.out;
   if (!args.force && std::filesystem::exists(out))
@@ -140,8 +141,8 @@ void RunMake(const MakeArgs& args) {
   const data::OfflineDataset d = data::MakeMaze2dDataset(recipe);
   const double gen_s = watch.Seconds();
   data::WriteDataset(out, d);
-  fmt::print("wrote {}: {} transitions (generated in {:.1f} s, written in {:.1f} s)\n", out,
-             d.size, gen_s, watch.Seconds() - gen_s);
+  fmt::print("wrote {}: {} transitions (generated in {:.1f} s, written in {:.1f} s)\n", out, d.size,
+             gen_s, watch.Seconds() - gen_s);
 }
 
 }  // namespace
@@ -171,20 +172,23 @@ void AddDatasetCommand(CLI::App& app) {
   import->add_option("FILE", args->file, "D4RL HDF5 file")->required();
   import->add_option("--task", args->task, "Task the file is for")->required();
   import->add_flag("--link", args->link, "Symlink instead of copying");
-  import->callback([args] { RunImport(*args); });
+  import->callback([args] { RunImport(*args);
+});
 
-  auto make = std::make_shared<MakeArgs>();
-  CLI::App* mk = cmd->add_subcommand("make", "Generate a task's dataset by the D4RL recipe");
-  mk->add_option("--task", make->task, "Task (maze2d-umaze, maze2d-medium, maze2d-large)")
-      ->required();
-  mk->add_option("--size", make->size, "Transitions (default: D4RL's size)");
-  mk->add_option("--seed", make->seed, "Generation seed")->capture_default_str();
-  mk->add_option("--num-envs", make->num_envs, "Parallel trajectories")->capture_default_str();
-  mk->add_option("--threads", make->threads, "Env threads (0: all cores; 1 is fastest for maze2d, see reports/bench)")->capture_default_str();
-  mk->add_flag("--noisy", make->noisy, "D4RL's --noisy: Gaussian action noise (sd 0.5)");
-  mk->add_option("--out", make->out, "Output file (default: the dataset cache, D4RL's name)");
-  mk->add_flag("--force", make->force, "Replace an existing file");
-  mk->callback([make] { RunMake(*make); });
-}
+auto make = std::make_shared<MakeArgs>();
+CLI::App* mk = cmd->add_subcommand("make", "Generate a task's dataset by the D4RL recipe");
+mk->add_option("--task", make->task, "Task (maze2d-umaze, maze2d-medium, maze2d-large)")
+    ->required();
+mk->add_option("--size", make->size, "Transitions (default: D4RL's size)");
+mk->add_option("--seed", make->seed, "Generation seed")->capture_default_str();
+mk->add_option("--num-envs", make->num_envs, "Parallel trajectories")->capture_default_str();
+mk->add_option("--threads", make->threads,
+               "Env threads (0: all cores; 1 is fastest for maze2d, see reports/bench)")
+    ->capture_default_str();
+mk->add_flag("--noisy", make->noisy, "D4RL's --noisy: Gaussian action noise (sd 0.5)");
+mk->add_option("--out", make->out, "Output file (default: the dataset cache, D4RL's name)");
+mk->add_flag("--force", make->force, "Replace an existing file");
+mk->callback([make] { RunMake(*make); });
+}  // namespace afb::cli
 
 }  // namespace afb::cli

@@ -78,9 +78,10 @@ void RunReport(const ReportArgs& a) {
   md += fmt::format("- generated {} by `{}`\n", date,
                     a.command.empty() ? "afbench report --runs " + a.runs : a.command);
   md += fmt::format("- machine: {}\n- protocol: {}\n", MachineLine(), ProtocolLine(a.runs));
-  md += fmt::format("- final score per seed: mean of its last {} evaluations; IQM over seeds "
-                    "with a 95% percentile-bootstrap interval\n\n",
-                    a.last_k);
+  md += fmt::format(
+      "- final score per seed: mean of its last {} evaluations; IQM over seeds "
+      "with a 95% percentile-bootstrap interval\n\n",
+      a.last_k);
   md += "## Final scores\n\n" +
         reports::FinalScoresMarkdown(reports::FinalScores(rows, metric, a.last_k), unit) + "\n";
 

@@ -36,9 +36,11 @@ void AddTrainCommand(CLI::App& app) {
   auto* task = cmd->add_option("--task", a->task, "Task (its env and D4RL score references)");
   auto* env = cmd->add_option("--env", a->env, "Env, for runs without a dataset (see `list`)");
   task->excludes(env);
-  cmd->add_option("--method", a->method, "sac | af-guide | af-guide-sac | af-guide-imi | af-guide-tt")
+  cmd->add_option("--method", a->method,
+                  "sac | af-guide | af-guide-sac | af-guide-imi | af-guide-tt")
       ->capture_default_str();
-  cmd->add_option("--seed", c.seed, "Run seed (everything is seeded from it)")->capture_default_str();
+  cmd->add_option("--seed", c.seed, "Run seed (everything is seeded from it)")
+      ->capture_default_str();
   cmd->add_option("--steps", c.total_steps, "Env steps")->capture_default_str();
   cmd->add_option("--train-every", c.train_every,
                   "One gradient step every N env steps (SB3: 1; AF-Guide's code: 5)")
@@ -49,9 +51,11 @@ void AddTrainCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--eval-episodes", c.eval_episodes, "Deterministic episodes per evaluation")
       ->capture_default_str();
-  cmd->add_option("--checkpoint-every", c.checkpoint_every, "Env steps between checkpoints (0: end)")
+  cmd->add_option("--checkpoint-every", c.checkpoint_every,
+                  "Env steps between checkpoints (0: end)")
       ->capture_default_str();
-  cmd->add_option("--num-envs", c.num_envs, "Training envs stepped together")->capture_default_str();
+  cmd->add_option("--num-envs", c.num_envs, "Training envs stepped together")
+      ->capture_default_str();
   cmd->add_option("--batch-size", c.batch_size, "SAC batch size")->capture_default_str();
   cmd->add_option("--buffer-size", c.buffer_size, "Replay capacity (0: --steps)")
       ->capture_default_str();

@@ -48,9 +48,10 @@ std::string LoadBinaryFile(const std::string& path, std::string_view magic, uint
   std::memcpy(&file_version, data.data() + 8, sizeof(file_version));
   std::memcpy(&size, data.data() + 12, sizeof(size));
   if (file_version != version)
-    Fail("{}: {} format version {} is not supported (this afbench reads version {}); "
-         "regenerate the file with this version",
-         path, kind, file_version, version);
+    Fail(
+        "{}: {} format version {} is not supported (this afbench reads version {}); "
+        "regenerate the file with this version",
+        path, kind, file_version, version);
   if (data.size() != kHeader + size + sizeof(uint64_t))
     Fail("{}: truncated {} file ({} bytes, header promises {})", path, kind, data.size(),
          kHeader + size + sizeof(uint64_t));

@@ -83,8 +83,8 @@ class BinaryReader {
     return std::string(v.begin(), v.end());
   }
   void GetBytes(void* p, size_t n) {
-    if (n > Remaining()) Fail("{}: truncated or corrupt: needed {} more bytes, {} left", what_, n,
-                              Remaining());
+    if (n > Remaining())
+      Fail("{}: truncated or corrupt: needed {} more bytes, {} left", what_, n, Remaining());
     if (n) std::memcpy(p, data_.data() + pos_, n);
     pos_ += n;
   }

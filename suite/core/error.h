@@ -25,8 +25,8 @@ namespace detail {
 [[noreturn]] void ThrowCheck(const char* expr, const char* file, int line, const std::string& msg);
 
 template <typename A, typename B>
-[[noreturn]] void ThrowCompare(const char* expr, const char* file, int line, const A& a,
-                               const B& b, const std::string& msg) {
+[[noreturn]] void ThrowCompare(const char* expr, const char* file, int line, const A& a, const B& b,
+                               const std::string& msg) {
   ThrowCheck(expr, file, line, fmt::format("({} vs {}){}{}", a, b, msg.empty() ? "" : ": ", msg));
 }
 
@@ -40,21 +40,21 @@ std::string OptionalMessage(fmt::format_string<Args...> format, Args&&... args) 
 }  // namespace afb
 
 // AFB_CHECK(cond, "fmt", args...): throws afb::Error naming the condition and location.
-#define AFB_CHECK(cond, ...)                                                                 \
-  do {                                                                                       \
-    if (!(cond)) [[unlikely]]                                                                \
-      ::afb::detail::ThrowCheck(#cond, __FILE__, __LINE__,                                   \
-                                ::afb::detail::OptionalMessage(__VA_ARGS__));                \
+#define AFB_CHECK(cond, ...)                                                  \
+  do {                                                                        \
+    if (!(cond)) [[unlikely]]                                                 \
+      ::afb::detail::ThrowCheck(#cond, __FILE__, __LINE__,                    \
+                                ::afb::detail::OptionalMessage(__VA_ARGS__)); \
   } while (0)
 
 // AFB_CHECK_EQ(a, b, ...) and friends: the message also carries both values.
-#define AFB_CHECK_OP_(op, a, b, ...)                                                         \
-  do {                                                                                       \
-    const auto& afb_a_ = (a);                                                                \
-    const auto& afb_b_ = (b);                                                                \
-    if (!(afb_a_ op afb_b_)) [[unlikely]]                                                    \
-      ::afb::detail::ThrowCompare(#a " " #op " " #b, __FILE__, __LINE__, afb_a_, afb_b_,     \
-                                  ::afb::detail::OptionalMessage(__VA_ARGS__));              \
+#define AFB_CHECK_OP_(op, a, b, ...)                                                     \
+  do {                                                                                   \
+    const auto& afb_a_ = (a);                                                            \
+    const auto& afb_b_ = (b);                                                            \
+    if (!(afb_a_ op afb_b_)) [[unlikely]]                                                \
+      ::afb::detail::ThrowCompare(#a " " #op " " #b, __FILE__, __LINE__, afb_a_, afb_b_, \
+                                  ::afb::detail::OptionalMessage(__VA_ARGS__));          \
   } while (0)
 #define AFB_CHECK_EQ(a, b, ...) AFB_CHECK_OP_(==, a, b __VA_OPT__(, ) __VA_ARGS__)
 #define AFB_CHECK_NE(a, b, ...) AFB_CHECK_OP_(!=, a, b __VA_OPT__(, ) __VA_ARGS__)

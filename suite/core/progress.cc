@@ -1,11 +1,10 @@
 #include "suite/core/progress.h"
 
+#include <fmt/format.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
-
-#include <fmt/format.h>
 
 namespace afb {
 
@@ -42,8 +41,8 @@ std::string ProgressBar::Line() const {
   std::string bar(filled, '#');
   bar.resize(kWidth, '.');
   const double eta = rate > 0 ? static_cast<double>(total_ - done_) / rate : NAN;
-  return fmt::format("{} [{}] {:3.0f}% {}/{} {}/s elapsed {} eta {}{}{}", label_, bar,
-                     100.0 * frac, FormatCount(done_), FormatCount(total_), FormatCount(rate),
+  return fmt::format("{} [{}] {:3.0f}% {}/{} {}/s elapsed {} eta {}{}{}", label_, bar, 100.0 * frac,
+                     FormatCount(done_), FormatCount(total_), FormatCount(rate),
                      FormatDuration(elapsed), finished_ ? "0s" : FormatDuration(eta),
                      status_.empty() ? "" : "  ", status_);
 }

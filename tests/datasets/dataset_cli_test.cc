@@ -13,6 +13,7 @@
 #include "datasets/offline_dataset.h"
 #include "suite/core/atomic_file.h"
 #include "tests/datasets/test_util.h"
+#include "tests/run_command.h"
 
 namespace afb::data {
 namespace {
@@ -20,24 +21,12 @@ namespace {
 using ::testing::HasSubstr;
 using testing_util::MakeToyDataset;
 
-struct Result {
-  int code;
-  std::string out;  // stdout and stderr together
-};
+using Result = ::afb::testing_util::CommandResult;
 
 // Runs afbench with the cache and D4RL's folder pointed into `dir`.
 Result RunAfbench(const std::string& dir, const std::string& args) {
-  const std::string cmd = "AFBENCH_DATA=" + dir + "/cache D4RL_DATASET_DIR=" + dir + "/d4rl " +
-                          std::string(AFB_BINARY) + " " + args + " 2>&1";
-  Result r{-1, ""};
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
+  return ::afb::testing_util::RunCommand("AFBENCH_DATA=" + dir + "/cache D4RL_DATASET_DIR=" + dir +
+                                         "/d4rl " + std::string(AFB_BINARY) + " " + args);
 }
 
 // A hopper-shaped toy file (obs 11, act 3).

@@ -24,7 +24,8 @@ TEST(MetricSinkTest, RoundTripAndResumeDropsRowsAfterTheCheckpoint) {
   const std::string path = dir + "/run/progress.csv";
   {
     MetricSink sink(path, "hopper-medium", "SAC", 3, -1);
-    for (int step = 1000; step <= 5000; step += 1000) sink.Log(step, "eval/return", step * 0.5, 1.0);
+    for (int step = 1000; step <= 5000; step += 1000)
+      sink.Log(step, "eval/return", step * 0.5, 1.0);
     sink.Flush();
   }
   auto rows = ReadMetrics(path);

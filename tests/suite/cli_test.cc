@@ -1,8 +1,7 @@
 // Runs the afbench binary as a user would and checks output and exit codes.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-
 #include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -15,25 +14,14 @@
 
 #include "reports/metric_sink.h"
 #include "suite/core/atomic_file.h"
+#include "tests/run_command.h"
 
 namespace {
 
-struct Result {
-  int code;
-  std::string out;  // stdout and stderr together
-};
+using Result = afb::testing_util::CommandResult;
 
 Result RunCli(const std::string& args) {
-  const std::string cmd = std::string(AFB_BINARY) + " " + args + " 2>&1";
-  Result r{-1, ""};
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
+  return afb::testing_util::RunCommand(std::string(AFB_BINARY) + " " + args);
 }
 
 TEST(CliTest, HelpListsSubcommands) {
@@ -50,8 +38,7 @@ TEST(CliTest, ListShowsTasksEnvsDimsAndLimits) {
                         "walker2d", "antmaze-large"})
     EXPECT_NE(r.out.find(s), std::string::npos) << s << "\n" << r.out;
   // hopper: obs 11, act 3, limit 1000
-  EXPECT_NE(r.out.find("hopper          locomotion    11    3   1000"), std::string::npos)
-      << r.out;
+  EXPECT_NE(r.out.find("hopper          locomotion    11    3   1000"), std::string::npos) << r.out;
 }
 
 TEST(CliTest, UnknownTaskIsOneLineAndNonZero) {

@@ -16,7 +16,8 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string TempDir(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("afb_online_" + name + "_" + std::to_string(::getpid()));
+  fs::path p =
+      fs::temp_directory_path() / ("afb_online_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(p);
   return p.string();
 }

@@ -77,7 +77,8 @@ TEST(Maze2dRecipeTest, SmallDatasetFollowsTheRecipeAndValidates) {
   for (int64_t k = 0; k < d.size; ++k) {
     EXPECT_EQ(d.terminals[k], 0);
     timeouts += d.timeouts[k];
-    const double dist = std::hypot(d.observations[4 * k] - goal[0], d.observations[4 * k + 1] - goal[1]);
+    const double dist =
+        std::hypot(d.observations[4 * k] - goal[0], d.observations[4 * k + 1] - goal[1]);
     EXPECT_EQ(d.rewards[k], dist <= 0.5 ? 1.0f : 0.0f) << k;
     rewarded += d.rewards[k] > 0;
     for (int j = 0; j < 2; ++j) EXPECT_EQ(d.qpos[2 * k + j], d.observations[4 * k + j]);
