@@ -15,9 +15,9 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_option("--task", *task, "Task name (see `afbench list`)")->required();
   cmd->callback([task] {
     const TaskSpec& t = FindTask(*task);
-    Fail("`afbench run --task {}` is not built yet: the online loop (issue 7) has not landed; "
-         "`afbench list` shows what exists",
-         t.name);
+    Fail("`afbench run --task {}` is not built yet: it needs the planners and guided methods "
+         "(issues 6-7); for now `afbench train --task {} --method sac` runs one SAC seed",
+         t.name, t.name);
   });
 }
 

@@ -106,6 +106,31 @@ TEST(CliTest, SigkilledTrainRunResumesToIdenticalMetrics) {
   fs::remove_all(root);
 }
 
+TEST(CliTest, DatasetMakeThenValidateAndInfo) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("afb_cli_make_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string file = (dir / "maze.hdf5").string();
+  Result r = RunCli("dataset make --task maze2d-large --size 3000 --num-envs 4 --out " + file);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("3000 transitions"), std::string::npos) << r.out;
+  r = RunCli("dataset validate " + file);  // the task is recorded in the file
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("task: maze2d-large"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("max abs error 0"), std::string::npos) << r.out;
+  r = RunCli("dataset info " + file);
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("afbench/recipe = D4RL maze2d recipe"), std::string::npos) << r.out;
+  // An existing file is not overwritten without --force; other families are not made yet.
+  r = RunCli("dataset make --task maze2d-large --size 3000 --out " + file);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("--force"), std::string::npos) << r.out;
+  r = RunCli("dataset make --task hopper-medium --out " + (dir / "h.hdf5").string());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("issue 5"), std::string::npos) << r.out;
+  fs::remove_all(dir);
+}
+
 TEST(CliTest, TrainRejectsBadArguments) {
   Result r = RunCli("train --env hopper --steps 0 --run-dir /tmp/afb_never");
   EXPECT_EQ(r.code, 1) << r.out;
