@@ -3,7 +3,7 @@
 #include "suite/core/malloc_config.h"
 
 int main(int argc, char** argv) {
-  afb::ConfigureMalloc();
+  afb::ConfigureProcess();
   testing::InitGoogleTest(&argc, argv);
   return RUN_ALL_TESTS();
 }

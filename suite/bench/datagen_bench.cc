@@ -29,7 +29,7 @@ BENCHMARK(BM_Maze2d_Collect)
 }  // namespace
 
 int main(int argc, char** argv) {
-  afb::ConfigureMalloc();
+  afb::ConfigureProcess();
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

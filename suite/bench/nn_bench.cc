@@ -114,7 +114,7 @@ BENCHMARK(BM_Linear_Backward)->Unit(benchmark::kMicrosecond);
 }  // namespace
 
 int main(int argc, char** argv) {
-  afb::ConfigureMalloc();
+  afb::ConfigureProcess();
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

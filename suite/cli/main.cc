@@ -9,7 +9,7 @@
 #include "suite/core/malloc_config.h"
 
 int main(int argc, char** argv) {
-  afb::ConfigureMalloc();
+  afb::ConfigureProcess();
   CLI::App app{"afbench " AFB_VERSION
                ": the Action-Free D4RL benchmark suite (AF-Guide, C++, CPU only)"};
   app.set_version_flag("--version", AFB_VERSION);
@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   afb::cli::AddDatasetCommand(app);
   afb::cli::AddTrainCommand(app);
   afb::cli::AddReportCommand(app);
+  afb::cli::AddPretrainCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
