@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <unsupported/Eigen/SpecialFunctions>
 
 #include "algos/nn/layers.h"
 
@@ -221,7 +222,8 @@ class GptBlock {
     ln1_.Forward(ps, c->r1, &c->ln1, c->h1);
     // y = LN2(x1 + Dropout(Linear(GELU(Linear(x1)))))
     fc_.Forward(ps, c->h1, c->fz);
-    GeluForward<T>(c->fz, c->fh);
+    // GELU, vectorised (Eigen's erf; the scalar std::erf loop was ~15% of an AFDT update)
+    c->fh.array() = T(0.5) * c->fz.array() * (T(1) + (c->fz.array() * T(M_SQRT1_2)).erf());
     proj_.Forward(ps, c->fh, c->m);
     drop_.Forward(training, rng, c->m, &c->mask, c->r2);
     c->r2 += c->h1;
@@ -239,12 +241,11 @@ class GptBlock {
     c->dfh.setZero();
     proj_.Backward(ps, c->fh, c->dm, c->dfh, grads);
     // GELU backward in place on dfh (needs the pre-activation fz)
+    // (vectorised: dfh *= Phi(z) + z phi(z))
     const T inv_sqrt_2pi = T(0.3989422804014327);
-    for (Eigen::Index i = 0; i < c->fz.size(); ++i) {
-      const T v = c->fz.data()[i];
-      const T cdf = T(0.5) * (T(1) + std::erf(v * T(M_SQRT1_2)));
-      c->dfh.data()[i] *= cdf + v * inv_sqrt_2pi * std::exp(T(-0.5) * v * v);
-    }
+    const auto z = c->fz.array();
+    c->dfh.array() *= T(0.5) * (T(1) + (z * T(M_SQRT1_2)).erf()) +
+                      z * inv_sqrt_2pi * (T(-0.5) * z.square()).exp();
     fc_.Backward(ps, c->h1, c->dfh, c->dh1, grads);
     // LN1, then the residual splits into dx (skip) and the attention branch
     c->dr1.setZero();

@@ -85,7 +85,9 @@ class TaskTeam {
 
   // Each worker takes part in every generation exactly once (Run waits for all of them).
   void WorkerLoop() {
-    uint64_t seen = generation_.load();
+    // generation_ is 0 until the first Run(), which may start before this thread does: reading
+    // it here could skip that generation and deadlock Run().
+    uint64_t seen = 0;
     for (;;) {
       for (int spin = 0; generation_.load(std::memory_order_acquire) == seen; ++spin) {
         if (spin < kSpins)

@@ -11,3 +11,8 @@ target_link_libraries(env_bench PRIVATE afb_envs benchmark::benchmark)
 # datagen_bench: dataset collectors (datasets/gen/), transitions per second.
 add_executable(datagen_bench datagen_bench.cc)
 target_link_libraries(datagen_bench PRIVATE afb_datagen benchmark::benchmark)
+
+# planner_bench: AFDT training step and per-env planning latency (algos/planners); PyTorch peer
+# in afdt_torch.py.
+add_executable(planner_bench planner_bench.cc)
+target_link_libraries(planner_bench PRIVATE afb_planners benchmark::benchmark)

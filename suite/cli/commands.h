@@ -10,5 +10,6 @@ void AddRunCommand(CLI::App& app);
 void AddDatasetCommand(CLI::App& app);
 void AddTrainCommand(CLI::App& app);
 void AddReportCommand(CLI::App& app);
+void AddPretrainCommand(CLI::App& app);
 
 }  // namespace afb::cli

@@ -1,0 +1,334 @@
+#include "algos/planners/afdt_planner.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <unsupported/Eigen/SpecialFunctions>
+
+#include "suite/core/error.h"
+
+namespace afb::planners {
+
+using nn::Mat;
+
+// Workspace of one env group [e0, e1): ne envs, M = ne * TK packed token columns at most.
+struct AfdtPlanner::Group {
+  int e0 = 0, e1 = 0;
+  // new tokens
+  Mat<float> s, r;          // (D x ne), (1 x ne) normalised state, scaled RTG
+  std::vector<int32_t> ts;  // (ne)
+  Mat<float> es, er, et;    // (C x ne)
+  Mat<float> tok, tok_ln;   // (C x tps*ne)
+  nn::LayerNormCache<float> tok_ln_cache;
+  Mat<float> nq, nk, nv;  // (C x tps*ne) block-0 q, k, v of the new tokens
+  // per env ranges of this step
+  std::vector<int> len;       // (ne) window tokens
+  std::vector<int> from;      // (ne) first token whose blocks >= 1 keys/values are recomputed
+  std::vector<uint8_t> slid;  // (ne)
+  // packed block workspace (C x M) / (4C x M)
+  Mat<float> in, out, q, kk, vv, xq, yh, a, r1, h1, m, r2;
+  Mat<float> fz, fh;
+  nn::LayerNormCache<float> ln1, ln2;
+  Mat<float> att;   // (TK x TK) one head's probabilities
+  Mat<float> pred;  // (D x ne)
+  // full recompute (options.incremental = false): one cache per window length
+  std::vector<AfdtCache<float>> full;
+  Mat<float> ws, wr;        // (D x K), (1 x K)
+  std::vector<int32_t> wt;  // (K)
+  Rng rng{0};
+};
+
+AfdtPlanner::AfdtPlanner(std::shared_ptr<const AfdtNet<float>> net, PlannerStats stats,
+                         const AfdtPlannerOptions& options)
+    : net_(std::move(net)), stats_(std::move(stats)), options_(options) {
+  AFB_CHECK(net_ != nullptr, "AfdtPlanner: no network");
+  const size_t D = net_->config().state_dim;
+  AFB_CHECK(stats_.state_mean.size() == D && stats_.state_std.size() == D &&
+                stats_.delta_mean.size() == D && stats_.delta_std.size() == D,
+            "AfdtPlanner: statistics sizes ({}, {}, {}, {}) differ from state_dim {}",
+            stats_.state_mean.size(), stats_.state_std.size(), stats_.delta_mean.size(),
+            stats_.delta_std.size(), D);
+  AFB_CHECK(stats_.rtg_scale != 0, "AfdtPlanner: rtg_scale is 0");
+  AFB_CHECK_GE(options_.threads, 1, "AfdtPlanner threads");
+  TK_ = net_->config().tokens_per_step() * net_->config().context_len;
+}
+
+AfdtPlanner::~AfdtPlanner() = default;
+
+void AfdtPlanner::Allocate(int num_envs) {
+  AFB_CHECK_GE(num_envs, 1, "AfdtPlanner::Allocate num_envs");
+  const AfdtConfig& c = net_->config();
+  const int N = num_envs, C = c.hidden, D = c.state_dim, K = c.context_len, TK = TK_;
+  const int tps = c.tokens_per_step();
+  num_envs_ = N;
+  step_.assign(N, 0);
+  start_.assign(N, 0);
+  rtg_.assign(N, 0.0);
+  planned_.assign(N, 0);
+  hist_s_.setZero(D, K * N);
+  hist_r_.setZero(1, K * N);
+  hist_t_.assign(size_t(K) * N, 0);
+  x0_.setZero(C, TK * N);
+  q0_.setZero(C, TK * N);
+  k_.assign(c.blocks, Mat<float>::Zero(C, TK * N));
+  v_.assign(c.blocks, Mat<float>::Zero(C, TK * N));
+  pred_.setZero(D, N);
+  // contiguous env groups, one per thread
+  const int G = std::min(options_.threads, N);
+  groups_.clear();
+  for (int g = 0; g < G; ++g) {
+    auto w = std::make_unique<Group>();
+    w->e0 = int(int64_t{N} * g / G);
+    w->e1 = int(int64_t{N} * (g + 1) / G);
+    const int ne = w->e1 - w->e0, M = ne * TK;
+    w->s.setZero(D, ne);
+    w->r.setZero(1, ne);
+    w->ts.assign(ne, 0);
+    for (Mat<float>* x : {&w->es, &w->er, &w->et}) x->setZero(C, ne);
+    for (Mat<float>* x : {&w->tok, &w->tok_ln, &w->nq, &w->nk, &w->nv}) x->setZero(C, tps * ne);
+    w->tok_ln_cache.Allocate(C, tps * ne);
+    w->len.assign(ne, 0);
+    w->from.assign(ne, 0);
+    w->slid.assign(ne, 0);
+    for (Mat<float>* x : {&w->in, &w->out, &w->q, &w->kk, &w->vv, &w->xq, &w->yh, &w->a, &w->r1,
+                          &w->h1, &w->m, &w->r2})
+      x->setZero(C, M);
+    w->fz.setZero(4 * C, M);
+    w->fh.setZero(4 * C, M);
+    w->ln1.Allocate(C, M);
+    w->ln2.Allocate(C, M);
+    w->att.setZero(TK, TK);
+    w->pred.setZero(D, ne);
+    if (!options_.incremental) {
+      w->full.resize(K);
+      for (int S = 1; S <= K; ++S) net_->AllocateCache(&w->full[S - 1], 1, S);
+      w->ws.setZero(D, K);
+      w->wr.setZero(1, K);
+      w->wt.assign(K, 0);
+    }
+    groups_.push_back(std::move(w));
+  }
+  team_ = G > 1 ? std::make_unique<nn::TaskTeam>(G) : nullptr;
+  std::vector<uint8_t> all(N, 1);
+  Reset(all);
+}
+
+void AfdtPlanner::Reset(std::span<const uint8_t> env_mask) {
+  AFB_CHECK_EQ(int64_t(env_mask.size()), int64_t{num_envs_}, "AfdtPlanner::Reset mask size");
+  for (int e = 0; e < num_envs_; ++e) {
+    if (!env_mask[e]) continue;
+    step_[e] = 0;
+    start_[e] = 0;
+    rtg_[e] = stats_.rtg_target / stats_.rtg_scale;
+    planned_[e] = 0;
+  }
+}
+
+void AfdtPlanner::Observe(const float* /*obs_next*/, const float* reward) {
+  for (int e = 0; e < num_envs_; ++e) {
+    AFB_CHECK(planned_[e], "AfdtPlanner::Observe for env {} without a Plan at step {}", e,
+              step_[e]);
+    // R(t+1) = R(t) - r(t) / scale  (the step's tokens are already in the context)
+    rtg_[e] -= double(reward[e]) / stats_.rtg_scale;
+    ++step_[e];
+    planned_[e] = 0;
+  }
+}
+
+void AfdtPlanner::Plan(const float* obs, float* goal) {
+  AFB_CHECK(num_envs_ > 0, "AfdtPlanner::Plan before Allocate");
+  auto run = [&](int g) {
+    if (options_.incremental)
+      PlanGroup(groups_[g].get(), obs);
+    else
+      PlanGroupFull(groups_[g].get(), obs);
+  };
+  if (team_)
+    team_->Run(int(groups_.size()), run);
+  else
+    run(0);
+  // goal = obs + pred * delta_std + delta_mean
+  const int D = obs_dim();
+  for (int e = 0; e < num_envs_; ++e)
+    for (int d = 0; d < D; ++d)
+      goal[e * D + d] = obs[e * D + d] + pred_(d, e) * stats_.delta_std[d] + stats_.delta_mean[d];
+}
+
+namespace {
+
+// Moves columns [from, from + n) of m to [to, to + n), to < from (ascending copy is safe).
+void ShiftLeft(Mat<float>* m, int to, int from, int n) {
+  for (int j = 0; j < n; ++j) m->col(to + j) = m->col(from + j);
+}
+
+// out = GELU(in), PyTorch's exact form, with Eigen's vectorised erf.
+void Gelu(const Eigen::Ref<const Mat<float>>& in, Eigen::Ref<Mat<float>> out) {
+  out.array() = 0.5f * in.array() * (1.0f + (in.array() * float(M_SQRT1_2)).erf());
+}
+
+}  // namespace
+
+void AfdtPlanner::PlanGroup(Group* g, const float* obs) {
+  const AfdtNet<float>& net = *net_;
+  const AfdtConfig& c = net.config();
+  const nn::ParamStore<float>& ps = net.params();
+  const int C = c.hidden, D = c.state_dim, K = c.context_len, TK = TK_, L = c.blocks;
+  const int tps = c.tokens_per_step(), NH = c.heads, hs = C / NH;
+  const int ne = g->e1 - g->e0;
+  const float scale = 1.0f / std::sqrt(float(hs));
+
+  // --- window bookkeeping: slide the context-free caches when the window moves ---
+  for (int i = 0; i < ne; ++i) {
+    const int e = g->e0 + i;
+    const int64_t t = step_[e];
+    const int S = int(std::min<int64_t>(t + 1, K));
+    const int64_t begin = t + 1 - S;
+    g->slid[i] = begin != start_[e];
+    if (g->slid[i]) {
+      AFB_CHECK_EQ(begin, start_[e] + 1, "AfdtPlanner: env {} window moved by more than a step", e);
+      const int base = e * TK;
+      for (Mat<float>* m : {&x0_, &q0_, &k_[0], &v_[0]}) ShiftLeft(m, base, base + tps, TK - tps);
+      if (options_.sliding_cache)
+        for (int l = 1; l < L; ++l)
+          for (Mat<float>* m : {&k_[l], &v_[l]}) ShiftLeft(m, base, base + tps, TK - tps);
+      start_[e] = begin;
+    }
+    g->len[i] = tps * S;
+    g->from[i] = (g->slid[i] && L > 1 && !options_.sliding_cache) ? 0 : g->len[i] - tps;
+    // new step's inputs: normalised state, running RTG, timestep
+    for (int d = 0; d < D; ++d)
+      g->s(d, i) = (obs[e * D + d] - stats_.state_mean[d]) / stats_.state_std[d];
+    g->r(0, i) = float(rtg_[e]);
+    g->ts[i] = int32_t(std::min<int64_t>(t, c.max_timestep - 1));
+    planned_[e] = 1;
+  }
+
+  // --- embed the new tokens, block-0 q/k/v for them (context-free), into the caches ---
+  net.embed_state().Forward(ps, g->s, g->es);
+  net.embed_timestep().Forward(ps, g->ts.data(), g->et);
+  if (c.use_rtg) net.embed_rtg().Forward(ps, g->r, g->er);
+  for (int i = 0; i < ne; ++i) {
+    g->tok.col(i * tps) = g->es.col(i) + g->et.col(i);
+    if (c.use_rtg) g->tok.col(i * tps + 1) = g->er.col(i) + g->et.col(i);
+  }
+  net.embed_ln().Forward(ps, g->tok, &g->tok_ln_cache, g->tok_ln);
+  const auto& attn0 = net.blocks()[0].attention();
+  attn0.q_net().Forward(ps, g->tok_ln, g->nq);
+  attn0.k_net().Forward(ps, g->tok_ln, g->nk);
+  attn0.v_net().Forward(ps, g->tok_ln, g->nv);
+  for (int i = 0; i < ne; ++i) {
+    const int at = (g->e0 + i) * TK + g->len[i] - tps;
+    x0_.middleCols(at, tps) = g->tok_ln.middleCols(i * tps, tps);
+    q0_.middleCols(at, tps) = g->nq.middleCols(i * tps, tps);
+    k_[0].middleCols(at, tps) = g->nk.middleCols(i * tps, tps);
+    v_[0].middleCols(at, tps) = g->nv.middleCols(i * tps, tps);
+  }
+
+  // --- blocks: tokens [from, len) of every env, the last block only at the last token ---
+  // g->in holds block l's input for tokens [from, len) of each env, packed env after env.
+  for (int l = 0; l < L; ++l) {
+    const nn::GptBlock<float>& blk = net.blocks()[l];
+    const auto& at = blk.attention();
+    const bool last = l == L - 1;
+    // queries: tokens [qfrom, len) of each env; xq = their inputs, q = their queries
+    int Mq = 0, Min = 0;
+    for (int i = 0; i < ne; ++i) {
+      const int e = g->e0 + i, len = g->len[i], from = g->from[i];
+      const int qfrom = last ? len - 1 : from;
+      const int nq = len - qfrom;
+      if (l == 0) {
+        g->xq.middleCols(Mq, nq) = x0_.middleCols(e * TK + qfrom, nq);
+        g->q.middleCols(Mq, nq) = q0_.middleCols(e * TK + qfrom, nq);
+      } else {
+        g->xq.middleCols(Mq, nq) = g->in.middleCols(Min + (qfrom - from), nq);
+      }
+      Mq += nq;
+      Min += len - from;
+    }
+    if (l > 0) {
+      // keys/values of this block for tokens [from, len), written into the cache
+      at.k_net().Forward(ps, g->in.leftCols(Min), g->kk.leftCols(Min));
+      at.v_net().Forward(ps, g->in.leftCols(Min), g->vv.leftCols(Min));
+      at.q_net().Forward(ps, g->xq.leftCols(Mq), g->q.leftCols(Mq));
+      for (int i = 0, off = 0; i < ne; ++i) {
+        const int n = g->len[i] - g->from[i], base = (g->e0 + i) * TK + g->from[i];
+        k_[l].middleCols(base, n) = g->kk.middleCols(off, n);
+        v_[l].middleCols(base, n) = g->vv.middleCols(off, n);
+        off += n;
+      }
+    }
+    // causal attention of each query over the env's window keys 0..its own position
+    for (int i = 0, off = 0; i < ne; ++i) {
+      const int e = g->e0 + i, len = g->len[i];
+      const int qfrom = last ? len - 1 : g->from[i];
+      const int nq = len - qfrom;
+      for (int h = 0; h < NH; ++h) {
+        const auto Kw = k_[l].block(h * hs, e * TK, hs, len);  // (hs x len)
+        const auto Vw = v_[l].block(h * hs, e * TK, hs, len);
+        auto P = g->att.topLeftCorner(len, nq);  // (len x nq)
+        P.noalias() = Kw.transpose() * g->q.block(h * hs, off, hs, nq);
+        for (int j = 0; j < nq; ++j) {
+          const int pos = qfrom + j;  // keys 0..pos
+          float mx = -std::numeric_limits<float>::infinity();
+          for (int k = 0; k <= pos; ++k) mx = std::max(mx, P(k, j) * scale);
+          float sum = 0;
+          for (int k = 0; k <= pos; ++k) {
+            P(k, j) = std::exp(P(k, j) * scale - mx);
+            sum += P(k, j);
+          }
+          const float inv = 1.0f / sum;
+          for (int k = 0; k <= pos; ++k) P(k, j) *= inv;
+          for (int k = pos + 1; k < len; ++k) P(k, j) = 0;
+        }
+        g->yh.block(h * hs, off, hs, nq).noalias() = Vw * P;
+      }
+      off += nq;
+    }
+    // x1 = LN1(x + proj(yh));  y = LN2(x1 + MLP(x1))
+    auto xq = g->xq.leftCols(Mq);
+    at.proj_net().Forward(ps, g->yh.leftCols(Mq), g->a.leftCols(Mq));
+    g->r1.leftCols(Mq) = xq + g->a.leftCols(Mq);
+    blk.ln1().Forward(ps, g->r1.leftCols(Mq), &g->ln1, g->h1.leftCols(Mq));
+    blk.fc().Forward(ps, g->h1.leftCols(Mq), g->fz.leftCols(Mq));
+    Gelu(g->fz.leftCols(Mq), g->fh.leftCols(Mq));
+    blk.mlp_proj().Forward(ps, g->fh.leftCols(Mq), g->m.leftCols(Mq));
+    g->r2.leftCols(Mq) = g->h1.leftCols(Mq) + g->m.leftCols(Mq);
+    blk.ln2().Forward(ps, g->r2.leftCols(Mq), &g->ln2, g->out.leftCols(Mq));
+    std::swap(g->in, g->out);  // next block's input: tokens [from, len), as packed
+  }
+
+  // --- head at the last token of every env (the last block's packed output) ---
+  net.predict_state().Forward(ps, g->in.leftCols(ne), g->pred);
+  pred_.middleCols(g->e0, ne) = g->pred;
+}
+
+void AfdtPlanner::PlanGroupFull(Group* g, const float* obs) {
+  const AfdtNet<float>& net = *net_;
+  const AfdtConfig& c = net.config();
+  const int D = c.state_dim, K = c.context_len;
+  for (int e = g->e0; e < g->e1; ++e) {
+    const int64_t t = step_[e];
+    const int S = int(std::min<int64_t>(t + 1, K));
+    const int64_t begin = t + 1 - S;
+    // window history: slide by one step, then write step t at position S-1
+    if (begin != start_[e]) {
+      ShiftLeft(&hist_s_, e * K, e * K + 1, K - 1);
+      ShiftLeft(&hist_r_, e * K, e * K + 1, K - 1);
+      std::copy(hist_t_.begin() + e * K + 1, hist_t_.begin() + (e + 1) * K,
+                hist_t_.begin() + e * K);
+      start_[e] = begin;
+    }
+    for (int d = 0; d < D; ++d)
+      hist_s_(d, e * K + S - 1) = (obs[e * D + d] - stats_.state_mean[d]) / stats_.state_std[d];
+    hist_r_(0, e * K + S - 1) = float(rtg_[e]);
+    hist_t_[e * K + S - 1] = int32_t(std::min<int64_t>(t, c.max_timestep - 1));
+    planned_[e] = 1;
+    // recompute the whole window (B = 1, S steps, eval mode) and read the last step
+    AfdtCache<float>& fc = g->full[S - 1];
+    net.Forward(net.params(), hist_s_.middleCols(e * K, S), hist_r_.middleCols(e * K, S),
+                hist_t_.data() + e * K, /*training=*/false, g->rng, &fc);
+    pred_.col(e) = fc.pred.col(S - 1);
+  }
+}
+
+}  // namespace afb::planners

@@ -1,0 +1,95 @@
+// AfdtTrainer: AFDT / AF-Imitation pretraining on an action-free dataset (facts.md §1.3, §1.5).
+//
+// Per update: a batch of B windows (uniform over training trajectories, right padding), L1 on
+// the normalised Δ-state from the head tokens, AdamW (1e-4, weight decay 1e-4 on every
+// parameter), linear warmup over 10k updates, global-norm clip 0.25. Trajectories are split
+// 90/10 (SplitTrainValid); the validation loss is the same loss in eval mode on a fixed set of
+// held-out windows, recorded at every checkpoint (3k, 5k, 10k, 15k, 30k, 50k and the last).
+//
+// Data parallelism: the batch is cut into `shards` equal parts, each with its own activation
+// cache, dropout stream and gradient buffer; threads only decide who runs which shard, so a run
+// gives the same numbers at any thread count.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "algos/nn/optim.h"
+#include "algos/nn/task_team.h"
+#include "algos/planners/afdt_model.h"
+#include "datasets/action_free_view.h"
+#include "datasets/window_sampler.h"
+
+namespace afb::planners {
+
+struct PretrainConfig {
+  AfdtConfig model;  // state_dim is taken from the dataset when 0
+  int batch_size = 64;
+  int64_t updates = 50000;
+  double lr = 1e-4;
+  double weight_decay = 1e-4;
+  int64_t warmup_steps = 10000;
+  double grad_clip = 0.25;
+  double rtg_scale = 1.0;  // the task's (facts.md §1.3)
+  std::vector<int64_t> checkpoints = {3000, 5000, 10000, 15000, 30000, 50000};
+  int valid_batches = 8;  // held-out windows = valid_batches * batch_size
+  uint64_t seed = 0;
+  int shards = 2;   // batch parts (fixed: results do not depend on threads)
+  int threads = 1;  // threads running the shards (not part of the hash)
+
+  // Everything that changes the trained weights, for cache keys.
+  std::string Describe() const;
+};
+
+struct Checkpoint {
+  int64_t update = 0;         // updates done
+  double train_loss = 0;      // mean training loss over the updates since the previous checkpoint
+  double valid_loss = 0;      // held-out loss, eval mode
+  std::vector<float> params;  // the network's flat parameter buffer
+};
+
+class AfdtTrainer {
+ public:
+  // `view` must outlive the trainer.
+  AfdtTrainer(const data::ActionFreeView& view, const PretrainConfig& config);
+  ~AfdtTrainer();
+
+  // One update on a fresh batch; returns its training loss.
+  double Step();
+  // The loss on the fixed held-out windows, eval mode.
+  double ValidationLoss();
+  // Runs config.updates updates (from the current step), recording a Checkpoint at every
+  // listed update <= updates and at the last one. progress(update, loss) after every update.
+  std::vector<Checkpoint> Train(const std::function<void(int64_t, double)>& progress = {});
+
+  int64_t step() const { return adam_.step(); }
+  const PretrainConfig& config() const { return config_; }
+  AfdtNet<float>& net() { return *net_; }
+  const data::TrainValidSplit& split() const { return split_; }
+  // Multiply-adds of one update (forward + backward ~ 3x the forward).
+  int64_t MacsPerStep() const { return 3 * net_->ForwardMacs(config_.batch_size, K_); }
+
+ private:
+  double ShardLoss(int s, bool training, const data::WindowBatch& batch, int total_valid);
+  void Targets(const data::WindowBatch& batch);
+
+  const data::ActionFreeView& view_;
+  PretrainConfig config_;
+  int K_ = 0, D_ = 0, shard_b_ = 0;
+  std::unique_ptr<AfdtNet<float>> net_;
+  std::vector<std::unique_ptr<AfdtNet<float>>> shard_grads_;  // shards 1..: gradient buffers
+  std::vector<AfdtCache<float>> caches_;                      // one per shard
+  std::vector<Rng> dropout_rng_;                              // one per shard
+  std::vector<double> shard_loss_;
+  nn::Adam<float> adam_;
+  data::TrainValidSplit split_;
+  std::unique_ptr<data::WindowSampler> sampler_;
+  data::WindowBatch batch_, valid_batch_;
+  nn::Mat<float> states_, rtg_, target_, valid_, dpred_;  // (D|1 x B*K)
+  std::unique_ptr<nn::TaskTeam> team_;
+};
+
+}  // namespace afb::planners

@@ -1,0 +1,209 @@
+#include "algos/planners/planner_cache.h"
+
+#include <fmt/format.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <limits>
+
+#include "algos/nn/serialize.h"
+#include "datasets/cache.h"
+#include "suite/core/binary_io.h"
+#include "suite/core/error.h"
+#include "suite/core/rng.h"
+
+namespace afb::planners {
+
+bool PlannerUsesRtg(const std::string& kind) {
+  if (kind == "afdt") return true;
+  if (kind == "imi") return false;
+  Fail("unknown planner '{}' (choose afdt or imi)", kind);
+}
+
+PretrainConfig DefaultPretrainConfig(const TaskSpec& task, const std::string& kind) {
+  PretrainConfig c;
+  c.model.blocks = task.planner_blocks;
+  c.model.use_rtg = PlannerUsesRtg(kind);
+  c.rtg_scale = task.rtg_scale;
+  return c;
+}
+
+std::string PlannerCacheDir() {
+  const char* cache = std::getenv("AFBENCH_CACHE");
+  if (cache != nullptr && *cache != '\0') return std::string(cache) + "/planners";
+  const char* home = std::getenv("HOME");
+  if (home == nullptr || *home == '\0') Fail("HOME is not set; set AFBENCH_CACHE to a folder");
+  return std::string(home) + "/.cache/afbench/planners";
+}
+
+uint64_t PlannerKey(uint64_t dataset_hash, const PretrainConfig& config) {
+  return SeedFor(dataset_hash, config.Describe());
+}
+
+std::string PlannerCachePath(const std::string& task, const std::string& kind, uint64_t key) {
+  return fmt::format("{}/{}-{}-{:016x}.afb", PlannerCacheDir(), task, kind, key);
+}
+
+namespace {
+
+void PutConfig(const AfdtConfig& c, BinaryWriter* w) {
+  for (int v : {c.state_dim, c.hidden, c.blocks, c.heads, c.context_len, c.max_timestep})
+    w->Put<int32_t>(v);
+  w->Put<double>(c.dropout);
+  w->Put<uint8_t>(c.use_rtg);
+}
+
+AfdtConfig GetConfig(BinaryReader* r) {
+  AfdtConfig c;
+  for (int* v : {&c.state_dim, &c.hidden, &c.blocks, &c.heads, &c.context_len, &c.max_timestep})
+    *v = r->Get<int32_t>();
+  c.dropout = r->Get<double>();
+  c.use_rtg = r->Get<uint8_t>() != 0;
+  try {
+    c.Validate();
+  } catch (const Error& e) {
+    Fail("{}: corrupt planner file: {}", r->what(), e.what());
+  }
+  return c;
+}
+
+}  // namespace
+
+void SavePlannerFile(const std::string& path, const PlannerFile& f) {
+  BinaryWriter w;
+  w.PutString(f.task);
+  w.PutString(f.kind);
+  PutConfig(f.model, &w);
+  w.PutString(f.train_config);
+  w.Put<uint64_t>(f.dataset_hash);
+  for (const auto* v :
+       {&f.stats.state_mean, &f.stats.state_std, &f.stats.delta_mean, &f.stats.delta_std})
+    w.PutVector(*v);
+  w.Put<double>(f.stats.rtg_target);
+  w.Put<double>(f.stats.rtg_scale);
+  w.Put<uint64_t>(f.checkpoints.size());
+  AfdtNet<float> net(f.model);  // layout for the weights
+  for (const Checkpoint& c : f.checkpoints) {
+    AFB_CHECK_EQ(int64_t(c.params.size()), net.params().size(),
+                 "SavePlannerFile: checkpoint {} has the wrong parameter count", c.update);
+    w.Put<int64_t>(c.update);
+    w.Put<double>(c.train_loss);
+    w.Put<double>(c.valid_loss);
+    std::copy(c.params.begin(), c.params.end(), net.params().params());
+    nn::WriteParams(net.params(), &w);
+  }
+  SaveBinaryFile(path, kPlannerFileMagic, kPlannerFileVersion, w.bytes());
+}
+
+PlannerFile LoadPlannerFile(const std::string& path) {
+  const std::string payload =
+      LoadBinaryFile(path, kPlannerFileMagic, kPlannerFileVersion, "planner");
+  BinaryReader r(payload, path);
+  PlannerFile f;
+  f.task = r.GetString();
+  f.kind = r.GetString();
+  f.model = GetConfig(&r);
+  f.train_config = r.GetString();
+  f.dataset_hash = r.Get<uint64_t>();
+  const uint64_t D = f.model.state_dim;
+  for (auto* v :
+       {&f.stats.state_mean, &f.stats.state_std, &f.stats.delta_mean, &f.stats.delta_std}) {
+    r.GetVector(v, D);
+    if (v->size() != D)
+      Fail("{}: corrupt planner file: statistics of size {}, not {}", path, v->size(), D);
+  }
+  f.stats.rtg_target = r.Get<double>();
+  f.stats.rtg_scale = r.Get<double>();
+  const uint64_t n = r.Get<uint64_t>();
+  if (n == 0 || n > 1000) Fail("{}: corrupt planner file: {} checkpoints", path, n);
+  AfdtNet<float> net(f.model);
+  for (uint64_t i = 0; i < n; ++i) {
+    Checkpoint c;
+    c.update = r.Get<int64_t>();
+    c.train_loss = r.Get<double>();
+    c.valid_loss = r.Get<double>();
+    nn::ReadParams(&r, &net.params());
+    c.params.assign(net.params().params(), net.params().params() + net.params().size());
+    f.checkpoints.push_back(std::move(c));
+  }
+  return f;
+}
+
+int SelectCheckpoint(const PlannerFile& f, int64_t update) {
+  AFB_CHECK(!f.checkpoints.empty(), "planner file for {} has no checkpoints", f.task);
+  if (update > 0) {
+    std::string have;
+    for (size_t i = 0; i < f.checkpoints.size(); ++i) {
+      if (f.checkpoints[i].update == update) return int(i);
+      have += fmt::format("{}{}", have.empty() ? "" : ", ", f.checkpoints[i].update);
+    }
+    Fail("planner {}-{} has no checkpoint at {} updates (have: {})", f.task, f.kind, update, have);
+  }
+  int best = 0;
+  for (size_t i = 1; i < f.checkpoints.size(); ++i)
+    if (f.checkpoints[i].valid_loss < f.checkpoints[best].valid_loss) best = int(i);
+  return best;
+}
+
+std::unique_ptr<AfdtPlanner> MakePlanner(const PlannerFile& f, int index,
+                                         const AfdtPlannerOptions& options) {
+  AFB_CHECK(index >= 0 && index < int(f.checkpoints.size()), "checkpoint index {} of {}", index,
+            f.checkpoints.size());
+  auto net = std::make_shared<AfdtNet<float>>(f.model);
+  const std::vector<float>& p = f.checkpoints[index].params;
+  AFB_CHECK_EQ(int64_t(p.size()), net->params().size(), "checkpoint parameter count");
+  std::copy(p.begin(), p.end(), net->params().params());
+  return std::make_unique<AfdtPlanner>(std::move(net), f.stats, options);
+}
+
+PlannerFile PretrainToCache(const TaskSpec& task, const std::string& kind,
+                            const data::ActionFreeView& view, PretrainConfig config,
+                            const std::function<void(int64_t, double)>& progress,
+                            std::string* path) {
+  AFB_CHECK_EQ(config.model.use_rtg, PlannerUsesRtg(kind), "PretrainToCache: config vs planner");
+  config.model.state_dim = view.obs_dim();
+  AfdtTrainer trainer(view, config);
+  PlannerFile f;
+  f.checkpoints = trainer.Train(progress);
+  f.task = task.name;
+  f.kind = kind;
+  f.model = trainer.config().model;
+  f.train_config = config.Describe();
+  f.dataset_hash = view.content_hash();
+  f.stats.state_mean.assign(view.state_mean().begin(), view.state_mean().end());
+  f.stats.state_std.assign(view.state_std().begin(), view.state_std().end());
+  f.stats.delta_mean.assign(view.delta_mean().begin(), view.delta_mean().end());
+  f.stats.delta_std.assign(view.delta_std().begin(), view.delta_std().end());
+  f.stats.rtg_target = task.rtg_target;
+  f.stats.rtg_scale = task.rtg_scale;
+  const std::string out =
+      PlannerCachePath(task.name, kind, PlannerKey(view.content_hash(), config));
+  SavePlannerFile(out, f);
+  if (path) *path = out;
+  return f;
+}
+
+std::unique_ptr<Planner> LoadCachedPlanner(const std::string& task_name, const std::string& kind,
+                                           const PlannerLoadOptions& options) {
+  const TaskSpec& task = FindTask(task_name);
+  PretrainConfig config = DefaultPretrainConfig(task, kind);
+  if (options.updates > 0) config.updates = options.updates;
+  config.seed = options.seed;
+  const std::string data_path = data::FindDatasetFile(task.name, task.d4rl_file);
+  const data::ActionFreeView view = data::ReadActionFreeView(data_path);
+  config.model.state_dim = view.obs_dim();
+  const std::string path =
+      PlannerCachePath(task.name, kind, PlannerKey(view.content_hash(), config));
+  std::string extra;
+  if (options.updates > 0) extra += fmt::format(" --updates {}", options.updates);
+  if (options.seed != 0) extra += fmt::format(" --seed {}", options.seed);
+  if (!std::ifstream(path).good())
+    Fail(
+        "no pretrained {} planner for {} in the cache ({}); `afbench pretrain --task {} "
+        "--planner {}{}` makes it",
+        kind, task.name, path, task.name, kind, extra);
+  const PlannerFile f = LoadPlannerFile(path);
+  return MakePlanner(f, SelectCheckpoint(f, options.checkpoint), options.planner);
+}
+
+}  // namespace afb::planners

@@ -1,0 +1,83 @@
+// The planner cache: pretrained AFDT / AF-Imitation planners on disk, and the factory the online
+// loop uses.
+//
+// A planner file ($AFBENCH_CACHE/planners/<task>-<planner>-<key>.afb, default cache
+// ~/.cache/afbench) holds the architecture, the training config, the dataset hash, the
+// normalisation statistics, the task's RTG target/scale and every checkpoint (update count,
+// train and validation loss, weights). key = hash(dataset content hash, training config), so a
+// new dataset or a changed config never reuses a stale planner. Written atomically with magic,
+// version and checksum (afb::SaveBinaryFile).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "algos/planners/afdt_planner.h"
+#include "algos/planners/afdt_trainer.h"
+#include "suite/tasks.h"
+
+namespace afb::planners {
+
+inline constexpr char kPlannerFileMagic[] = "AFBPLANR";
+inline constexpr uint32_t kPlannerFileVersion = 1;
+
+struct PlannerFile {
+  std::string task;  // "maze2d-medium"
+  std::string kind;  // "afdt" | "imi"
+  AfdtConfig model;
+  std::string train_config;   // PretrainConfig::Describe()
+  uint64_t dataset_hash = 0;  // ActionFreeView::content_hash()
+  PlannerStats stats;
+  std::vector<Checkpoint> checkpoints;
+};
+
+// "afdt" | "imi" -> use_rtg; anything else is an afb::Error naming the choices.
+bool PlannerUsesRtg(const std::string& kind);
+
+// The paper's pretraining setup for a task: 128 wide, task.planner_blocks blocks, K 20,
+// the task's rtg_scale; AF-Imitation without RTG tokens.
+PretrainConfig DefaultPretrainConfig(const TaskSpec& task, const std::string& kind);
+
+// $AFBENCH_CACHE/planners (default ~/.cache/afbench/planners).
+std::string PlannerCacheDir();
+// hash(dataset hash, config.Describe()).
+uint64_t PlannerKey(uint64_t dataset_hash, const PretrainConfig& config);
+// <cache>/planners/<task>-<kind>-<key as 16 hex digits>.afb
+std::string PlannerCachePath(const std::string& task, const std::string& kind, uint64_t key);
+
+void SavePlannerFile(const std::string& path, const PlannerFile& file);
+PlannerFile LoadPlannerFile(const std::string& path);
+
+// Index of the checkpoint to use: `update` > 0 selects that update count (an error lists the
+// ones present); 0 selects the lowest validation loss.
+int SelectCheckpoint(const PlannerFile& file, int64_t update = 0);
+
+// A planner with the weights of checkpoint `index`.
+std::unique_ptr<AfdtPlanner> MakePlanner(const PlannerFile& file, int index,
+                                         const AfdtPlannerOptions& options = {});
+
+// Trains a planner for (task, kind) on `view` with `config` (state_dim taken from the view) and
+// writes it to PlannerCachePath(task, kind, PlannerKey(view hash, config)); returns the file.
+// progress(update, loss) after every update.
+PlannerFile PretrainToCache(const TaskSpec& task, const std::string& kind,
+                            const data::ActionFreeView& view, PretrainConfig config,
+                            const std::function<void(int64_t, double)>& progress = {},
+                            std::string* path = nullptr);
+
+struct PlannerLoadOptions {
+  int64_t updates = 0;     // training length the planner was made with (0: the default 50k)
+  uint64_t seed = 0;       // pretraining seed
+  int64_t checkpoint = 0;  // SelectCheckpoint's `update` (0: lowest validation loss)
+  AfdtPlannerOptions planner;
+};
+
+// The factory the online loop calls: finds the task's dataset, computes the cache key and loads
+// the cached planner. Throws afb::Error saying `afbench pretrain --task T --planner P` makes
+// it when it is not there.
+std::unique_ptr<Planner> LoadCachedPlanner(const std::string& task, const std::string& kind,
+                                           const PlannerLoadOptions& options = {});
+
+}  // namespace afb::planners
