@@ -28,6 +28,11 @@ find_package(Threads REQUIRED)
 # --- common compile settings, as an interface target every afbench target links ---
 add_library(afb_options INTERFACE)
 target_compile_options(afb_options INTERFACE -Wall -Wextra -Wno-unused-parameter)
+# GCC 12 reports -Wmaybe-uninitialized inside avx512fintrin.h for Eigen's packet code (a known
+# false positive: the masked intrinsics' pass-through operand); it drowns real warnings.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(afb_options INTERFACE -Wno-maybe-uninitialized)
+endif()
 target_include_directories(afb_options INTERFACE ${PROJECT_SOURCE_DIR})
 if(AFB_NATIVE)
   target_compile_options(afb_options INTERFACE -march=native)

@@ -82,7 +82,9 @@ TEST(DatasetCliTest, BadFilesGiveOneLineNamingTheFile) {
       EXPECT_EQ(r.code, 1) << cmd << " " << file << "\n" << r.out;
       EXPECT_THAT(r.out, HasSubstr("afbench: error: " + file + ": ")) << cmd;
       EXPECT_THAT(r.out, HasSubstr(what)) << cmd;
-      if (std::string(cmd) == "info") EXPECT_EQ(Lines(r.out), 1) << r.out;
+      if (std::string(cmd) == "info") {
+        EXPECT_EQ(Lines(r.out), 1) << r.out;
+      }
     }
   }
 }

@@ -42,7 +42,9 @@ TEST_P(EnvDeterminismTest, SameSeedSameNumbersDifferentSeedDifferent) {
     ASSERT_TRUE(BatchesEqual(a[t], b[t])) << "step " << t;
     episodes += (a[t].terminated(0) || a[t].truncated(0));
   }
-  if (GetParam() == "hopper" || GetParam().starts_with("maze2d")) EXPECT_GE(episodes, 2);
+  if (GetParam() == "hopper" || GetParam().starts_with("maze2d")) {
+    EXPECT_GE(episodes, 2);
+  }
   EXPECT_FALSE(BatchesEqual(a[0], c[0]));
   EXPECT_FALSE(BatchesEqual(a.back(), c.back()));
 }

@@ -179,8 +179,11 @@ TEST_F(EnvPhysicsTest, AntMazeWallStopsTheAnt) {
       min_y = std::min<double>(min_y, b.final_obs(1, 0));
       max_x = std::max<double>(max_x, b.final_obs(0, 0));
     }
-    if (dir == 0) EXPECT_GT(min_y, -2.0 + 0.25) << "torso entered the wall";
-    if (dir == 1) EXPECT_GT(max_x, 2.0) << "the free direction should not stop the ant";
+    if (dir == 0) {
+      EXPECT_GT(min_y, -2.0 + 0.25) << "torso entered the wall";
+    } else {
+      EXPECT_GT(max_x, 2.0) << "the free direction should not stop the ant";
+    }
   }
   ExpectNoDataWarnings(env, b);
 }

@@ -247,10 +247,11 @@ TEST(AttentionTest, Causal) {
       const double d0 = (y1.col(s) - y0.col(s)).norm();  // sequence 0 untouched
       const double d1 = (y1.col(T + s) - y0.col(T + s)).norm();
       EXPECT_EQ(d0, 0.0) << "sequence 0 position " << s << " changed by token " << t;
-      if (s < t)
+      if (s < t) {
         EXPECT_EQ(d1, 0.0) << "position " << s << " saw future token " << t;
-      else if (s == t)
+      } else if (s == t) {
         EXPECT_GT(d1, 0.0) << "position " << s << " ignores its own token";
+      }
     }
   }
 }

@@ -101,7 +101,9 @@ TEST(AfdtPlannerTest, SlidingCacheIsExactUntilTheWindowSlides) {
     exact.Plan(obs.data(), g1.data());
     fast.Plan(obs.data(), g2.data());
     for (int i = 0; i < 6; ++i) {
-      if (step < c.context_len) EXPECT_NEAR(g1[i], g2[i], 2e-4) << "step " << step;
+      if (step < c.context_len) {
+        EXPECT_NEAR(g1[i], g2[i], 2e-4) << "step " << step;
+      }
       EXPECT_TRUE(std::isfinite(g2[i]));
     }
     exact.Observe(obs.data(), r.data());

@@ -24,7 +24,9 @@ TEST(Maze2dControllerTest, GridPathIsAShortestPath) {
         const auto path = GridPath(layout.grid(), {from.row, from.col}, {to.row, to.col});
         const auto bfs = layout.ShortestPath(from, to);
         ASSERT_EQ(path.size() + 1, bfs.size()) << size << " from " << from.row << "," << from.col;
-        if (!path.empty()) EXPECT_EQ(path.back(), (std::array<int, 2>{to.row, to.col}));
+        if (!path.empty()) {
+          EXPECT_EQ(path.back(), (std::array<int, 2>{to.row, to.col}));
+        }
       }
   }
 }
