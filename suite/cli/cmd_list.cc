@@ -11,11 +11,11 @@ void AddListCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("list", "List tasks and envs (dims, episode limits)");
   cmd->callback([] {
     fmt::print("Tasks (--task; D4RL ids accepted as aliases)\n");
-    fmt::print("  {:<26} {:<24} {:<15} {:>4} {:>4} {:>6}  {}\n", "task", "d4rl id", "env", "obs",
+    fmt::print("  {:<26} {:<29} {:<15} {:>4} {:>4} {:>6}  {}\n", "task", "d4rl id", "env", "obs",
                "act", "limit", "paper");
     for (const TaskSpec& t : AllTasks()) {
       const envs::EnvSpec e = envs::MakeEnvSpec(t.env);
-      fmt::print("  {:<26} {:<24} {:<15} {:>4} {:>4} {:>6}  {}\n", t.name, t.d4rl_id, t.env,
+      fmt::print("  {:<26} {:<29} {:<15} {:>4} {:>4} {:>6}  {}\n", t.name, t.d4rl_id, t.env,
                  e.obs_dim, e.act_dim, e.max_episode_steps, t.in_paper ? "yes" : "");
     }
     fmt::print("\nEnvs\n");
