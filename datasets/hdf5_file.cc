@@ -456,43 +456,32 @@ void Hdf5File::WriteBools(const std::string& key, const uint8_t* data, int64_t c
     Fail(fmt::format("cannot write '{}'", key));
 }
 
-void Hdf5File::WriteString(const std::string& key, std::string_view value) {
+void Hdf5File::WriteScalar(const std::string& key, hid_t file_type, hid_t mem_type,
+                           const void* value) {
   ClearError();
+  H5Id space(H5Screate(H5S_SCALAR), H5Sclose);
+  H5Id lcpl = MakeLcpl();
+  const hid_t id = H5Dcreate2(file_.get(), key.c_str(), file_type, space.get(), lcpl.get(),
+                              H5P_DEFAULT, H5P_DEFAULT);
+  if (id < 0) Fail(fmt::format("cannot create '{}'", key));
+  H5Id ds(id, H5Dclose);
+  if (H5Dwrite(ds.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, value) < 0)
+    Fail(fmt::format("cannot write '{}'", key));
+}
+
+void Hdf5File::WriteString(const std::string& key, std::string_view value) {
   const std::string copy(value);
   const char* ptr = copy.c_str();
   H5Id type = MakeStringType();
-  H5Id space(H5Screate(H5S_SCALAR), H5Sclose);
-  H5Id lcpl = MakeLcpl();
-  const hid_t id = H5Dcreate2(file_.get(), key.c_str(), type.get(), space.get(), lcpl.get(),
-                              H5P_DEFAULT, H5P_DEFAULT);
-  if (id < 0) Fail(fmt::format("cannot create '{}'", key));
-  H5Id ds(id, H5Dclose);
-  if (H5Dwrite(ds.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, &ptr) < 0)
-    Fail(fmt::format("cannot write '{}'", key));
+  WriteScalar(key, type.get(), type.get(), &ptr);
 }
 
 void Hdf5File::WriteInt(const std::string& key, int64_t value) {
-  ClearError();
-  H5Id space(H5Screate(H5S_SCALAR), H5Sclose);
-  H5Id lcpl = MakeLcpl();
-  const hid_t id = H5Dcreate2(file_.get(), key.c_str(), H5T_STD_I64LE, space.get(), lcpl.get(),
-                              H5P_DEFAULT, H5P_DEFAULT);
-  if (id < 0) Fail(fmt::format("cannot create '{}'", key));
-  H5Id ds(id, H5Dclose);
-  if (H5Dwrite(ds.get(), H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, &value) < 0)
-    Fail(fmt::format("cannot write '{}'", key));
+  WriteScalar(key, H5T_STD_I64LE, H5T_NATIVE_INT64, &value);
 }
 
 void Hdf5File::WriteDouble(const std::string& key, double value) {
-  ClearError();
-  H5Id space(H5Screate(H5S_SCALAR), H5Sclose);
-  H5Id lcpl = MakeLcpl();
-  const hid_t id = H5Dcreate2(file_.get(), key.c_str(), H5T_IEEE_F64LE, space.get(), lcpl.get(),
-                              H5P_DEFAULT, H5P_DEFAULT);
-  if (id < 0) Fail(fmt::format("cannot create '{}'", key));
-  H5Id ds(id, H5Dclose);
-  if (H5Dwrite(ds.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, &value) < 0)
-    Fail(fmt::format("cannot write '{}'", key));
+  WriteScalar(key, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &value);
 }
 
 // --- attributes ---

@@ -112,6 +112,8 @@ class Hdf5File {
   H5Id OpenDataset(const std::string& key) const;
   H5Id OpenObject(const std::string& key) const;
   [[noreturn]] void Fail(std::string_view what) const;
+  // A scalar dataset (contiguous: HDF5 cannot chunk a scalar) of file_type from mem_type data.
+  void WriteScalar(const std::string& key, hid_t file_type, hid_t mem_type, const void* value);
 
   std::string path_;
   H5Id file_;
