@@ -84,6 +84,11 @@ void RunReport(const ReportArgs& a) {
       a.last_k);
   md += "## Final scores\n\n" +
         reports::FinalScoresMarkdown(reports::FinalScores(rows, metric, a.last_k), unit) + "\n";
+  if (has_score)  // the raw returns too, as papers quote both
+    md += "## Final returns\n\n" +
+          reports::FinalScoresMarkdown(reports::FinalScores(rows, "eval/return", a.last_k),
+                                       "return") +
+          "\n";
 
   // One SVG per task.
   std::set<std::string> tasks;
