@@ -1,6 +1,7 @@
 // afbench list: the tasks and envs, with observation/action dims and episode limits.
 #include <fmt/format.h>
 
+#include "algos/online/methods.h"
 #include "envs/env_spec.h"
 #include "suite/cli/commands.h"
 #include "suite/tasks.h"
@@ -24,9 +25,13 @@ void AddListCommand(CLI::App& app) {
     for (const std::string& name : envs::EnvNames()) {
       const envs::EnvSpec e = envs::MakeEnvSpec(name);
       fmt::print("  {:<15} {:<11} {:>4} {:>4} {:>6} {:>4} {:>4} {:>7.3f}\n", e.name, e.family,
-                 e.obs_dim, e.act_dim, e.max_episode_steps, e.nq, e.nv,
-                 e.timestep * e.frame_skip);
+                 e.obs_dim, e.act_dim, e.max_episode_steps, e.nq, e.nv, e.timestep * e.frame_skip);
     }
+    fmt::print("\nMethods (--method)\n");
+    fmt::print("  {:<14} {:<15} {:<8} {}\n", "method", "in reports", "planner", "guidance");
+    for (const online::MethodSpec& m : online::AllMethods())
+      fmt::print("  {:<14} {:<15} {:<8} {}\n", m.cli_name, m.report_name,
+                 online::PlannerName(m.planner), sac::GuideModeName(m.guide));
   });
 }
 

@@ -37,6 +37,8 @@ TEST(CliTest, ListShowsTasksEnvsDimsAndLimits) {
   for (const char* s : {"antmaze-umaze-diverse", "halfcheetah-medium-expert", "maze2d-large",
                         "walker2d", "antmaze-large"})
     EXPECT_NE(r.out.find(s), std::string::npos) << s << "\n" << r.out;
+  for (const char* s : {"af-guide-sac", "AF-Guide[Imi]", "af-guide-tt"})
+    EXPECT_NE(r.out.find(s), std::string::npos) << s << "\n" << r.out;
   // hopper: obs 11, act 3, limit 1000
   EXPECT_NE(r.out.find("hopper          locomotion    11    3   1000"), std::string::npos) << r.out;
 }
