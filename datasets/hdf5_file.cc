@@ -516,16 +516,23 @@ void Hdf5File::SetAttribute(const std::string& key, const std::string& name,
     Fail(fmt::format("cannot write attribute '{}'", name));
 }
 
-std::optional<int64_t> Hdf5File::GetIntAttribute(const std::string& key,
-                                                 const std::string& name) const {
+H5Id Hdf5File::OpenAttribute(const std::string& key, const std::string& name, H5T_class_t cls,
+                             const char* kind) const {
   H5Id obj = OpenObject(key);
   ClearError();
-  if (H5Aexists(obj.get(), name.c_str()) <= 0) return std::nullopt;
+  if (H5Aexists(obj.get(), name.c_str()) <= 0) return H5Id();
   H5Id attr(H5Aopen(obj.get(), name.c_str(), H5P_DEFAULT), H5Aclose);
   if (attr.get() < 0) Fail(fmt::format("cannot open attribute '{}'", name));
   H5Id type(H5Aget_type(attr.get()), H5Tclose);
-  if (H5Tget_class(type.get()) != H5T_INTEGER)
-    afb::Fail("{}: attribute '{}' of '{}' is not an integer", path_, name, ObjectPath(key));
+  if (H5Tget_class(type.get()) != cls)
+    afb::Fail("{}: attribute '{}' of '{}' is not {}", path_, name, ObjectPath(key), kind);
+  return attr;
+}
+
+std::optional<int64_t> Hdf5File::GetIntAttribute(const std::string& key,
+                                                 const std::string& name) const {
+  H5Id attr = OpenAttribute(key, name, H5T_INTEGER, "an integer");
+  if (attr.get() < 0) return std::nullopt;
   int64_t v = 0;
   if (H5Aread(attr.get(), H5T_NATIVE_INT64, &v) < 0)
     Fail(fmt::format("cannot read attribute '{}'", name));
@@ -534,14 +541,9 @@ std::optional<int64_t> Hdf5File::GetIntAttribute(const std::string& key,
 
 std::optional<std::string> Hdf5File::GetStringAttribute(const std::string& key,
                                                         const std::string& name) const {
-  H5Id obj = OpenObject(key);
-  ClearError();
-  if (H5Aexists(obj.get(), name.c_str()) <= 0) return std::nullopt;
-  H5Id attr(H5Aopen(obj.get(), name.c_str(), H5P_DEFAULT), H5Aclose);
-  if (attr.get() < 0) Fail(fmt::format("cannot open attribute '{}'", name));
+  H5Id attr = OpenAttribute(key, name, H5T_STRING, "a string");
+  if (attr.get() < 0) return std::nullopt;
   H5Id type(H5Aget_type(attr.get()), H5Tclose);
-  if (H5Tget_class(type.get()) != H5T_STRING)
-    afb::Fail("{}: attribute '{}' of '{}' is not a string", path_, name, ObjectPath(key));
   std::string out;
   const auto read = [&](hid_t mem, void* buf) { return H5Aread(attr.get(), mem, buf); };
   if (!ReadStringValue(type.get(), read, &out))

@@ -112,6 +112,10 @@ class Hdf5File {
   H5Id OpenDataset(const std::string& key) const;
   H5Id OpenObject(const std::string& key) const;
   [[noreturn]] void Fail(std::string_view what) const;
+  // The attribute `name` of object `key` if it exists (else an invalid id), checked to be of
+  // class cls ("an integer", "a string" name it in the error).
+  H5Id OpenAttribute(const std::string& key, const std::string& name, H5T_class_t cls,
+                     const char* kind) const;
   // A scalar dataset (contiguous: HDF5 cannot chunk a scalar) of file_type from mem_type data.
   void WriteScalar(const std::string& key, hid_t file_type, hid_t mem_type, const void* value);
 

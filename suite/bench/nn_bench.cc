@@ -6,30 +6,13 @@
 #include <benchmark/benchmark.h>
 
 #include "algos/nn/layers.h"
+#include "algos/sac/random_transitions.h"
 #include "algos/sac/sac.h"
 #include "suite/core/malloc_config.h"
 
 namespace {
 
 using afb::nn::Mat;
-
-// Random transitions: which values they hold does not change the work.
-void FillBuffer(afb::sac::ReplayBuffer* buf, int n) {
-  afb::Rng rng(1);
-  const int O = buf->obs_dim(), A = buf->act_dim();
-  Mat<float> obs(O, n), act(A, n), next(O, n);
-  std::vector<float> rew(n), rg(n);
-  std::vector<uint8_t> term(n);
-  for (Eigen::Index i = 0; i < obs.size(); ++i) obs.data()[i] = float(rng.Normal());
-  for (Eigen::Index i = 0; i < next.size(); ++i) next.data()[i] = float(rng.Normal());
-  for (Eigen::Index i = 0; i < act.size(); ++i) act.data()[i] = float(rng.Uniform(-1, 1));
-  for (int i = 0; i < n; ++i) {
-    rew[i] = float(rng.Normal());
-    rg[i] = -float(rng.Uniform());
-    term[i] = rng.Uniform() < 0.01;
-  }
-  buf->Add(obs, act, rew.data(), next, term.data(), rg.data());
-}
 
 // One gradient step on a fixed batch (sampling excluded; BM_Sac_TrainStep includes it).
 void RunSacUpdate(benchmark::State& state, afb::sac::GuideMode guide, bool sample) {
@@ -40,7 +23,7 @@ void RunSacUpdate(benchmark::State& state, afb::sac::GuideMode guide, bool sampl
   cfg.guide = guide;
   cfg.num_threads = int(state.range(0));
   afb::sac::SacAgent agent(cfg);
-  FillBuffer(&agent.buffer(), 100000);
+  afb::sac::AddRandomTransitions(&agent.buffer(), 100000, /*seed=*/1, 0.01);
   afb::sac::SacBatch batch;
   batch.Allocate(17, 6, cfg.batch_size);
   afb::Rng rng(2);

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <set>
 
+#include "algos/sac/random_transitions.h"
 #include "suite/core/atomic_file.h"
 #include "tests/algos/nn/golden.h"
 
@@ -106,22 +107,7 @@ SacConfig SmallConfig(GuideMode guide = GuideMode::kNone) {
 }
 
 // Random transitions, deterministic in seed.
-void Fill(ReplayBuffer* buf, int n, uint64_t seed) {
-  Rng rng(seed);
-  const int O = buf->obs_dim(), A = buf->act_dim();
-  MatF obs(O, n), act(A, n), next(O, n);
-  std::vector<float> rew(n), rg(n);
-  std::vector<uint8_t> term(n);
-  for (Eigen::Index i = 0; i < obs.size(); ++i) obs.data()[i] = float(rng.Normal());
-  for (Eigen::Index i = 0; i < next.size(); ++i) next.data()[i] = float(rng.Normal());
-  for (Eigen::Index i = 0; i < act.size(); ++i) act.data()[i] = float(rng.Uniform(-1, 1));
-  for (int i = 0; i < n; ++i) {
-    rew[i] = float(rng.Normal());
-    rg[i] = -float(rng.Uniform());
-    term[i] = rng.Uniform() < 0.05;
-  }
-  buf->Add(obs, act, rew.data(), next, term.data(), rg.data());
-}
+void Fill(ReplayBuffer* buf, int n, uint64_t seed) { AddRandomTransitions(buf, n, seed, 0.05); }
 
 // Reward-sum mode is plain SAC on r_e + beta r_g.
 TEST(SacTest, RewardSumModeAddsGuideRewardToEnvReward) {
