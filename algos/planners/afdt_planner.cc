@@ -124,6 +124,70 @@ void AfdtPlanner::Reset(std::span<const uint8_t> env_mask) {
   }
 }
 
+namespace {
+constexpr uint32_t kAfdtStateTag = 0x41464454;  // "AFDT"
+
+void PutMat(BinaryWriter& w, const Mat<float>& m) {
+  w.Put<int64_t>(m.rows());
+  w.Put<int64_t>(m.cols());
+  w.PutArray(m.data(), size_t(m.size()));
+}
+void GetMat(BinaryReader& r, Mat<float>* m, const char* name) {
+  const int64_t rows = r.Get<int64_t>(), cols = r.Get<int64_t>();
+  if (rows != m->rows() || cols != m->cols())
+    Fail("{}: planner state {} is {}x{}, this planner has {}x{}", r.what(), name, rows, cols,
+         m->rows(), m->cols());
+  r.GetArrayExact(m->data(), uint64_t(m->size()));
+}
+}  // namespace
+
+void AfdtPlanner::SaveState(BinaryWriter& w) const {
+  w.Put<uint32_t>(kAfdtStateTag);
+  w.PutString(kind());
+  w.Put<int32_t>(num_envs_);
+  w.PutVector(step_);
+  w.PutVector(start_);
+  w.PutVector(rtg_);
+  w.PutVector(planned_);
+  w.PutVector(hist_t_);
+  PutMat(w, hist_s_);
+  PutMat(w, hist_r_);
+  PutMat(w, x0_);
+  PutMat(w, q0_);
+  for (const Mat<float>& m : k_) PutMat(w, m);
+  for (const Mat<float>& m : v_) PutMat(w, m);
+  PutMat(w, pred_);
+}
+
+void AfdtPlanner::LoadState(BinaryReader& r) {
+  if (r.Get<uint32_t>() != kAfdtStateTag)
+    Fail("{}: not an AFDT planner state (checkpoint from another planner?)", r.what());
+  const std::string k = r.GetString();
+  if (k != kind()) Fail("{}: planner state is for '{}', this planner is '{}'", r.what(), k, kind());
+  const int n = r.Get<int32_t>();
+  if (n != num_envs_)
+    Fail("{}: planner state holds {} envs, this planner was allocated for {}", r.what(), n,
+         num_envs_);
+  auto get = [&](auto* v, const char* name) {
+    const size_t want = v->size();
+    r.GetVector(v, want);
+    if (v->size() != want)
+      Fail("{}: planner state {} has {} entries, expected {}", r.what(), name, v->size(), want);
+  };
+  get(&step_, "steps");
+  get(&start_, "window starts");
+  get(&rtg_, "returns-to-go");
+  get(&planned_, "plan flags");
+  get(&hist_t_, "timesteps");
+  GetMat(r, &hist_s_, "states");
+  GetMat(r, &hist_r_, "rtgs");
+  GetMat(r, &x0_, "x0");
+  GetMat(r, &q0_, "q0");
+  for (Mat<float>& m : k_) GetMat(r, &m, "keys");
+  for (Mat<float>& m : v_) GetMat(r, &m, "values");
+  GetMat(r, &pred_, "prediction");
+}
+
 void AfdtPlanner::Observe(const float* /*obs_next*/, const float* reward) {
   for (int e = 0; e < num_envs_; ++e) {
     AFB_CHECK(planned_[e], "AfdtPlanner::Observe for env {} without a Plan at step {}", e,

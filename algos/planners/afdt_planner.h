@@ -61,6 +61,8 @@ class AfdtPlanner : public Planner {
   void Reset(std::span<const uint8_t> env_mask) override;
   void Plan(const float* obs, float* goal) override;
   void Observe(const float* obs_next, const float* reward) override;
+  void SaveState(BinaryWriter& w) const override;
+  void LoadState(BinaryReader& r) override;
 
   // Normalised predicted state change of the last Plan (obs_dim x N), for tests.
   const nn::Mat<float>& last_prediction() const { return pred_; }

@@ -13,6 +13,8 @@
 #include <span>
 #include <string>
 
+#include "suite/core/binary_io.h"
+
 namespace afb::planners {
 
 class Planner {
@@ -35,6 +37,13 @@ class Planner {
   // After the env step: obs_next (obs_dim x N) (unused by AFDT, whose context holds the
   // observation Plan saw), reward (N) raw env rewards.
   virtual void Observe(const float* obs_next, const float* reward) = 0;
+
+  // Checkpointing: everything later Plan/Observe calls depend on (per-env context, caches,
+  // sampling RNG), so a loop resumed from a checkpoint plans bitwise as one never interrupted.
+  // LoadState needs a planner of the same kind, Allocate()d for the same number of envs; a
+  // mismatch is an afb::Error naming it.
+  virtual void SaveState(BinaryWriter& w) const = 0;
+  virtual void LoadState(BinaryReader& r) = 0;
 };
 
 }  // namespace afb::planners
