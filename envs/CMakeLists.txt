@@ -23,6 +23,7 @@ add_library(afb_envs STATIC
   env_spec.cc
   maze_layout.cc
   model_loader.cc
+  tasks/ant_goal.cc
   tasks/antmaze.cc
   tasks/half_cheetah.cc
   tasks/hopper.cc

@@ -22,11 +22,14 @@ void Task::Bind(const mjModel* m) {
 const std::vector<std::string>& EnvNames() {
   static const std::vector<std::string> kNames = {
       "halfcheetah",  "hopper",        "walker2d",       "maze2d-umaze", "maze2d-medium",
-      "maze2d-large", "antmaze-umaze", "antmaze-medium", "antmaze-large"};
+      "maze2d-large", "antmaze-umaze", "antmaze-medium", "antmaze-large", "ant-goal"};
   return kNames;
 }
 
+std::unique_ptr<Task> MakeAntGoalTask();  // envs/tasks/ant_goal.cc (datasets' goal reacher)
+
 std::unique_ptr<Task> MakeTask(const std::string& name, const EnvOptions& options) {
+  if (name == "ant-goal") return MakeAntGoalTask();
   if (name == "halfcheetah") return MakeHalfCheetahTask();
   if (name == "hopper") return MakeHopperTask();
   if (name == "walker2d") return MakeWalker2dTask();

@@ -210,12 +210,13 @@ TEST(ModelReferenceTest, MazeWallsFromLayouts) {
 TEST(ModelReferenceTest, SpecsAndRegistry) {
   const std::vector<std::string> names = {"halfcheetah",   "hopper",         "walker2d",
                                           "maze2d-umaze",  "maze2d-medium",  "maze2d-large",
-                                          "antmaze-umaze", "antmaze-medium", "antmaze-large"};
+                                          "antmaze-umaze", "antmaze-medium", "antmaze-large",
+                                          "ant-goal"};
   EXPECT_EQ(EnvNames(), names);
-  const int limits[] = {1000, 1000, 1000, 300, 600, 800, 700, 1000, 1000};
-  const int obs[] = {17, 11, 17, 4, 4, 4, 29, 29, 29};
-  const int act[] = {6, 3, 6, 2, 2, 2, 8, 8, 8};
-  const double dt[] = {0.05, 0.008, 0.008, 0.01, 0.01, 0.01, 0.1, 0.1, 0.1};
+  const int limits[] = {1000, 1000, 1000, 300, 600, 800, 700, 1000, 1000, 1000};
+  const int obs[] = {17, 11, 17, 4, 4, 4, 29, 29, 29, 29};
+  const int act[] = {6, 3, 6, 2, 2, 2, 8, 8, 8, 8};
+  const double dt[] = {0.05, 0.008, 0.008, 0.01, 0.01, 0.01, 0.1, 0.1, 0.1, 0.1};
   for (size_t k = 0; k < names.size(); ++k) {
     const EnvSpec s = MakeEnvSpec(names[k]);
     EXPECT_EQ(s.max_episode_steps, limits[k]) << names[k];
