@@ -9,7 +9,8 @@ add_executable(afbench
   cli/cmd_dataset.cc
   cli/cmd_train.cc
   cli/cmd_report.cc
-  cli/cmd_pretrain.cc)
+  cli/cmd_pretrain.cc
+  cli/cmd_behavior.cc)
 target_link_libraries(afbench PRIVATE afb_suite afb_envs afb_datasets afb_datagen afb_online afb_planners CLI11::CLI11)
 
 if(AFB_BUILD_BENCH)

@@ -278,6 +278,7 @@ OnlineResult RunOnline(const OnlineConfig& config) {
       stats = TrainStats();
       finished_returns.clear();
       result.last_eval = ev;
+      if (config.on_eval) config.on_eval(step, ev, agent);
       status = scored ? fmt::format("eval return {:.1f} score {:.1f}", ev.mean_return, score)
                       : fmt::format("eval return {:.2f}", ev.mean_return);
       if (ckpt_every > 0 && step % ckpt_every == 0 && step < config.total_steps) save_checkpoint();

@@ -15,6 +15,10 @@
 #include "algos/online/evaluate.h"
 #include "suite/core/progress.h"
 
+namespace afb::sac {
+class SacAgent;
+}
+
 namespace afb::online {
 
 // Metric names written to progress.csv (fixed; reports and tests rely on them).
@@ -51,6 +55,9 @@ struct OnlineConfig {
   ProgressBar::Mode progress = ProgressBar::Mode::kAuto;
   // Test hook: called after every batch of env steps with the env step count.
   std::function<void(int64_t)> on_step;
+  // Called after every evaluation (before that step's checkpoint) with the env step count, the
+  // evaluation and the agent (behaviour-policy snapshots use it).
+  std::function<void(int64_t, const EvalResult&, const sac::SacAgent&)> on_eval;
 
   void Validate() const;
   std::string ToJson() const;  // config.json contents (no hooks)

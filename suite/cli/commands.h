@@ -11,5 +11,6 @@ void AddDatasetCommand(CLI::App& app);
 void AddTrainCommand(CLI::App& app);
 void AddReportCommand(CLI::App& app);
 void AddPretrainCommand(CLI::App& app);
+void AddBehaviorCommand(CLI::App& app);
 
 }  // namespace afb::cli

@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   afb::cli::AddTrainCommand(app);
   afb::cli::AddReportCommand(app);
   afb::cli::AddPretrainCommand(app);
+  afb::cli::AddBehaviorCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,268 @@
+#include "datasets/gen/behavior_train.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "algos/online/online_loop.h"
+#include "algos/sac/sac.h"
+#include "datasets/gen/locomotion_recipe.h"
+#include "datasets/gen/policy_rollout.h"
+#include "envs/env.h"
+#include "suite/core/atomic_file.h"
+#include "suite/core/error.h"
+#include "suite/core/rng.h"
+#include "suite/core/timer.h"
+#include "suite/tasks.h"
+
+namespace afb::data {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
+
+// Output of a shell command (first line), or "" if it failed.
+std::string RunLine(const std::string& cmd) {
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return "";
+  char buf[256];
+  std::string out;
+  if (fgets(buf, sizeof buf, p)) out = buf;
+  const int rc = pclose(p);
+  while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
+  return rc == 0 ? out : "";
+}
+
+// The source tree this file was compiled from (__FILE__ is datasets/gen/behavior_train.cc).
+std::string SourceDir() {
+  return fs::path(__FILE__).parent_path().parent_path().parent_path().string();
+}
+
+// D4RL score references of the env's first task (the locomotion tasks share them).
+bool ScoreRefs(const std::string& env, double* lo, double* hi) {
+  for (const TaskSpec& t : AllTasks())
+    if (t.env == env && t.ref_max > t.ref_min) {
+      *lo = t.ref_min;
+      *hi = t.ref_max;
+      return true;
+    }
+  return false;
+}
+
+Json EvalJson(const online::EvalResult& ev, bool scored, double lo, double hi, bool has_goal) {
+  Json j;
+  j["mean_return"] = ev.mean_return;
+  j["std_return"] = ev.std_return;
+  j["mean_length"] = ev.mean_length;
+  if (scored) j["normalized_score"] = 100.0 * (ev.mean_return - lo) / (hi - lo);
+  if (has_goal) j["success_rate"] = ev.success_rate;
+  j["episodes"] = ev.returns.size();
+  j["returns"] = ev.returns;
+  return j;
+}
+
+void CopyFileAtomic(const std::string& from, const std::string& to) {
+  WriteFileAtomic(to, ReadFile(from));
+}
+
+}  // namespace
+
+double DefaultMediumScore(const std::string& env) {
+  if (env == "halfcheetah") return 42.5;
+  if (env == "hopper") return 50.0;
+  if (env == "walker2d") return 65.0;
+  return -1.0;
+}
+
+std::string MediumReplayPath(const std::string& out, const std::string& env) {
+  return fmt::format("{}/{}-medium-replay.hdf5", out, env);
+}
+
+std::string SourceGitCommit() {
+  const std::string dir = SourceDir();
+  const std::string head = RunLine(fmt::format("git -C '{}' rev-parse HEAD 2>/dev/null", dir));
+  if (head.empty()) return "unknown";
+  const std::string dirty =
+      RunLine(fmt::format("git -C '{}' status --porcelain --untracked-files=no 2>/dev/null | "
+                          "head -c 1 | wc -c",
+                          dir));
+  return dirty == "0" || dirty.empty() ? head : head + "+dirty";
+}
+
+BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config) {
+  AFB_CHECK(!config.out.empty(), "behavior train needs an output folder");
+  AFB_CHECK_GT(config.eval_every, int64_t{0}, "--eval-every");
+  AFB_CHECK(config.total_steps % config.eval_every == 0,
+            "--steps ({}) must be a multiple of --eval-every ({}) so the final policy is evaluated",
+            config.total_steps, config.eval_every);
+  if (config.replay_at > 0)
+    AFB_CHECK(config.replay_at == config.total_steps, "replay_at {} != total_steps {}",
+              config.replay_at, config.total_steps);
+  const envs::EnvSpec spec = envs::MakeEnvSpec(config.env);  // validates the name
+  double lo = 0, hi = 0;
+  const bool scored = ScoreRefs(config.env, &lo, &hi);
+  const double medium_score =
+      config.medium_score >= 0 ? config.medium_score : DefaultMediumScore(config.env);
+  AFB_CHECK(medium_score < 0 || scored, "env {} has no D4RL score reference for --medium-score",
+            config.env);
+  const std::string out = config.out;
+  MakeDirs(out + "/snapshots");
+  const std::string git = SourceGitCommit();
+  Stopwatch wall;
+
+  // --- the online run: SB3 defaults, one gradient step per env step ---
+  online::OnlineConfig oc;
+  oc.task = config.env;
+  oc.env = config.env;
+  oc.method = "sac";
+  oc.seed = config.seed;
+  oc.total_steps = config.total_steps;
+  oc.num_envs = 1;
+  oc.learning_starts = 100;
+  oc.train_every = 1;
+  oc.eval_every = config.eval_every;
+  oc.eval_episodes = config.eval_episodes;
+  oc.checkpoint_every = config.checkpoint_every;
+  oc.buffer_size = config.buffer_size > 0 ? config.buffer_size : config.total_steps;
+  oc.threads = config.threads;
+  oc.run_dir = out + "/run";
+  oc.progress = config.progress;
+  if (scored) {
+    oc.ref_min = lo;
+    oc.ref_max = hi;
+  }
+
+  Json training;
+  training["env"] = config.env;
+  training["seed"] = config.seed;
+  training["total_steps"] = config.total_steps;
+  training["eval_every"] = config.eval_every;
+  training["eval_episodes"] = config.eval_episodes;
+  training["checkpoint_every"] = config.checkpoint_every;
+  training["buffer_size"] = oc.buffer_size;
+  training["num_envs"] = oc.num_envs;
+  training["learning_starts"] = oc.learning_starts;
+  training["train_every"] = oc.train_every;
+  training["batch_size"] = oc.batch_size;
+  training["algorithm"] = "SAC, Stable-Baselines3 v1.3.0 defaults (facts.md §5)";
+
+  // Sampled-action evaluation of a snapshot (the data's policy mode).
+  envs::EnvOptions eval_options;
+  eval_options.num_threads = config.threads;
+  envs::BatchedEnv stoch_env(config.env, config.eval_episodes, eval_options);
+  const uint64_t stoch_seed = SeedFor(uint64_t(config.seed), "behavior/eval");
+  const uint64_t noise_seed = SeedFor(uint64_t(config.seed), "behavior/noise");
+
+  BehaviorTrainResult result;
+  const std::string medium_path = out + "/medium.policy", expert_path = out + "/expert.policy";
+  if (fs::exists(medium_path)) result.medium_step = ReadPolicySidecar(medium_path)["env_steps"];
+  Json expert_info;  // sidecar of the best snapshot so far
+  if (fs::exists(expert_path)) {
+    expert_info = Json::parse(ReadFile(PolicySidecarPath(expert_path)));
+    result.expert_step = expert_info["env_steps"];
+    result.expert_return = expert_info["sampled_eval"]["mean_return"];
+  }
+  auto write_status = [&](int64_t step) {
+    Json s;
+    s["env"] = config.env;
+    s["env_steps"] = step;
+    s["total_steps"] = config.total_steps;
+    s["medium_step"] = result.medium_step;
+    s["expert_step"] = result.expert_step;
+    s["expert_sampled_return"] = result.expert_return;
+    s["command"] = config.command;
+    WriteFileAtomic(out + "/status.json", s.dump(2) + "\n");
+  };
+
+  oc.on_eval = [&](int64_t step, const online::EvalResult& ev, const sac::SacAgent& agent) {
+    // Snapshot the actor, then evaluate it with sampled actions.
+    const std::string snap = fmt::format("{}/snapshots/step-{}.policy", out, step);
+    agent.SavePolicy(snap);
+    BehaviorPolicy policy(config.env, snap);
+    Rng noise(SeedFor(noise_seed, uint64_t(step)));
+    const online::EvalResult sampled = online::Evaluate(
+        stoch_env, SeedFor(stoch_seed, uint64_t(step)),
+        [&](nn::CMatRef<float> o, nn::MatRef<float> a) { policy.Act(o, false, noise, a); });
+    Json info;
+    info["format"] = "afbench behavior policy: SAC actor (SacAgent::SavePolicy), 2x256 ReLU, "
+                     "tanh-Gaussian";
+    info["env"] = config.env;
+    info["label"] = "snapshot";
+    info["env_steps"] = step;
+    info["deterministic_eval"] = EvalJson(ev, scored, lo, hi, spec.has_goal);
+    info["sampled_eval"] = EvalJson(sampled, scored, lo, hi, spec.has_goal);
+    info["training"] = training;
+    info["command"] = config.command;
+    info["git_commit"] = git;
+    info["afbench_version"] = AFB_VERSION;
+    WriteFileAtomic(PolicySidecarPath(snap), info.dump(2) + "\n");
+    const double score = scored ? 100.0 * (sampled.mean_return - lo) / (hi - lo) : 0.0;
+
+    // Medium: the first evaluation reaching the threshold; its replay buffer is medium-replay
+    // (written first: medium.policy marks both as done).
+    const bool replay_now = config.replay_at > 0 && step == config.replay_at;
+    const bool medium_now = config.replay_at == 0 && result.medium_step < 0 &&
+                            medium_score >= 0 && score >= medium_score;
+    if (replay_now || medium_now) {
+      ReplaySource src{config.env, oc.num_envs, config.seed, config.threads};
+      OfflineDataset replay = ReplayBufferToDataset(agent.buffer(), src);
+      replay.metadata[kMetaRecipe] = std::string(fmt::format(
+          "D4RL medium-replay: the SAC replay buffer of `{}` up to env step {} (the medium "
+          "policy's step); timeouts and infos/qpos,qvel by replaying the stored actions",
+          config.command, step));
+      replay.metadata[kMetaSeed] = int64_t(config.seed);
+      replay.metadata[kMetaTask] = config.env + "-medium-replay";
+      replay.metadata["algorithm"] = std::string("SAC");
+      replay.metadata["iteration"] = int64_t(step);
+      WriteDataset(MediumReplayPath(out, config.env), replay);
+    }
+    if (medium_now) {
+      Json m = info;
+      m["label"] = "medium";
+      m["medium_threshold_normalized_score"] = medium_score;
+      m["selection"] = fmt::format(
+          "first evaluation whose sampled-action return reaches normalized score {}", medium_score);
+      CopyFileAtomic(snap, medium_path);
+      WriteFileAtomic(PolicySidecarPath(medium_path), m.dump(2) + "\n");
+      result.medium_step = step;
+    }
+
+    // Expert: the best sampled-action return so far (the sidecar says how far training got).
+    if (config.replay_at == 0) {
+      const bool better = result.expert_step < 0 || sampled.mean_return > result.expert_return;
+      if (better) {
+        CopyFileAtomic(snap, expert_path);
+        result.expert_step = step;
+        result.expert_return = sampled.mean_return;
+        expert_info = info;
+        expert_info["label"] = "expert";
+      }
+      Json& e = expert_info;
+      e["selection"] = fmt::format(
+          "best sampled-action evaluation among those up to env step {} of {}", step,
+          config.total_steps);
+      e["evaluated_up_to"] = step;
+      e["training_finished"] = step >= config.total_steps;
+      WriteFileAtomic(PolicySidecarPath(expert_path), e.dump(2) + "\n");
+      if (step >= config.total_steps) {
+        Json f = info;
+        f["label"] = "final";
+        CopyFileAtomic(snap, out + "/final.policy");
+        WriteFileAtomic(out + "/final.json", f.dump(2) + "\n");
+      }
+    }
+    write_status(step);
+  };
+
+  const online::OnlineResult r = online::RunOnline(oc);
+  result.env_steps = r.env_steps;
+  result.finished = r.env_steps >= config.total_steps;
+  result.wall_s = wall.Seconds();
+  if (config.replay_at == 0) write_status(r.env_steps);
+  return result;
+}
+
+}  // namespace afb::data

@@ -1,0 +1,67 @@
+// `afbench behavior train`: SAC with SB3 defaults (train_every 1) through the shared online loop
+// (RunOnline, resumable and bitwise-deterministic), keeping behavior policies as it goes.
+//
+// Folder <out>/:
+//   run/                     RunOnline's run folder (config.json, progress.csv, checkpoint/)
+//   snapshots/step-<k>.policy + .json   the actor at every evaluation, with its scores
+//   medium.policy + .json    the first evaluation whose SAMPLED-action return (the data's policy
+//                            mode) reaches the env's medium score (DefaultMediumScore)
+//   <env>-medium-replay.hdf5 the replay buffer at that step in D4RL's layout (medium-replay)
+//   expert.policy + .json    the best sampled-action evaluation so far (labelled with how far
+//                            training had got; "training_finished" says if it is final)
+//   final.policy + .json     the last evaluation, once training has finished
+//   status.json              env steps done, total, and the steps medium and expert came from
+//
+// At every evaluation the snapshot is also run for eval_episodes episodes with sampled actions
+// (eval envs seeded from SeedFor(seed, "behavior/eval") and the step); medium and expert are
+// chosen on that return because datasets are sampled from the stochastic policy.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "suite/core/progress.h"
+
+namespace afb::data {
+
+// facts.md Part A (ours): the medium threshold as a D4RL normalized score (x100) of the
+// sampled-action evaluation: halfcheetah 42.5, hopper 50, walker2d 65 (the middles of the
+// accepted medium ranges 35-50, 35-65, 50-80). Returns a negative value for envs without one.
+double DefaultMediumScore(const std::string& env);
+
+struct BehaviorTrainConfig {
+  std::string env;
+  int64_t total_steps = 1000000;
+  int seed = 0;
+  int64_t eval_every = 10000;  // total_steps must be a multiple
+  int eval_episodes = 10;
+  int64_t checkpoint_every = 50000;
+  int64_t buffer_size = 0;     // 0 = total_steps (SB3's 1M for a 1M run)
+  int threads = 1;
+  double medium_score = -1;    // < 0: DefaultMediumScore(env) (none if that is < 0 too)
+  std::string out;
+  std::string command;         // recorded in every sidecar
+  // Medium-replay regeneration: stop after this step's evaluation and write the buffer there as
+  // the medium-replay file, whatever the score (0: off).
+  int64_t replay_at = 0;
+  ProgressBar::Mode progress = ProgressBar::Mode::kAuto;
+};
+
+struct BehaviorTrainResult {
+  int64_t env_steps = 0;
+  bool finished = false;     // total_steps reached
+  int64_t medium_step = -1;  // -1: no medium policy yet
+  int64_t expert_step = -1;
+  double expert_return = 0;  // sampled-action evaluation return of expert.policy
+  double wall_s = 0;
+};
+
+// Runs (or resumes) the training; rerunning the same config continues from the checkpoint.
+BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config);
+
+// Paths inside a behavior folder.
+std::string MediumReplayPath(const std::string& out, const std::string& env);
+// Exact git commit of the source tree (HEAD, "+dirty" if it has changes), or "unknown".
+std::string SourceGitCommit();
+
+}  // namespace afb::data

@@ -1,0 +1,77 @@
+// afbench behavior train: SAC (SB3 defaults, one gradient step per env step) on any env of the
+// registry, keeping behavior policies: medium (locomotion), expert (best so far), final.
+// Rerunning the same command continues from the checkpoint (datasets/gen/behavior_train.h).
+#include <fmt/format.h>
+
+#include <memory>
+
+#include "datasets/gen/behavior_train.h"
+#include "envs/env_spec.h"
+#include "suite/cli/commands.h"
+#include "suite/core/error.h"
+
+namespace afb::cli {
+namespace {
+
+struct BehaviorArgs {
+  data::BehaviorTrainConfig c;
+  std::string progress = "auto";
+  bool medium_score_set = false;
+};
+
+ProgressBar::Mode ParseMode(const std::string& s) {
+  if (s == "auto") return ProgressBar::Mode::kAuto;
+  if (s == "always") return ProgressBar::Mode::kAlways;
+  if (s == "never") return ProgressBar::Mode::kNever;
+  Fail("--progress must be auto, always or never (got '{}')", s);
+}
+
+}  // namespace
+
+void AddBehaviorCommand(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand("behavior", "Behavior policies for dataset generation");
+  cmd->require_subcommand(1);
+  CLI::App* train = cmd->add_subcommand(
+      "train", "SAC (SB3 defaults, train_every 1) keeping medium/expert/final policies; resumes");
+  auto a = std::make_shared<BehaviorArgs>();
+  data::BehaviorTrainConfig& c = a->c;
+  train->add_option("--env", c.env, "Env (see `afbench list`)")->required();
+  train->add_option("--steps", c.total_steps, "Env steps")->capture_default_str();
+  train->add_option("--seed", c.seed, "Run seed")->capture_default_str();
+  train->add_option("--eval-every", c.eval_every, "Env steps between evaluations")
+      ->capture_default_str();
+  train->add_option("--eval-episodes", c.eval_episodes, "Episodes per evaluation")
+      ->capture_default_str();
+  train->add_option("--checkpoint-every", c.checkpoint_every, "Env steps between checkpoints")
+      ->capture_default_str();
+  train
+      ->add_option("--medium-score", c.medium_score,
+                   "Medium threshold, D4RL normalized score of the sampled-action evaluation "
+                   "(default: halfcheetah 42.5, hopper 50, walker2d 65; none for other envs)")
+      ->check(CLI::NonNegativeNumber);
+  train->add_option("--out", c.out, "Output folder (default runs/behavior/<env>/seed-<k>)");
+  train->add_option("--threads", c.threads, "Learner and env threads")->capture_default_str();
+  train->add_option("--progress", a->progress, "auto | always | never")->capture_default_str();
+  train->callback([a] {
+    data::BehaviorTrainConfig c = a->c;
+    c.env = envs::MakeEnvSpec(c.env).name;  // validates the name
+    if (c.out.empty()) c.out = fmt::format("runs/behavior/{}/seed-{}", c.env, c.seed);
+    c.progress = ParseMode(a->progress);
+    // The canonical command line (every option that shapes the run) goes into the sidecars.
+    c.command = fmt::format(
+        "afbench behavior train --env {} --steps {} --seed {} --eval-every {} --eval-episodes {} "
+        "--checkpoint-every {}{} --out {} --threads {}",
+        c.env, c.total_steps, c.seed, c.eval_every, c.eval_episodes, c.checkpoint_every,
+        c.medium_score >= 0 ? fmt::format(" --medium-score {}", c.medium_score) : "", c.out,
+        c.threads);
+    const data::BehaviorTrainResult r = data::TrainBehavior(c);
+    fmt::print("{}: {} of {} env steps{} in {:.1f} s; medium policy: {}; expert (best so far): {}\n",
+               c.out, r.env_steps, c.total_steps, r.finished ? " (finished)" : "", r.wall_s,
+               r.medium_step >= 0 ? fmt::format("step {}", r.medium_step) : "none yet",
+               r.expert_step >= 0
+                   ? fmt::format("step {}, sampled return {:.1f}", r.expert_step, r.expert_return)
+                   : "none");
+  });
+}
+
+}  // namespace afb::cli
