@@ -5,7 +5,8 @@
 
 namespace afb::online {
 
-EvalResult Evaluate(envs::BatchedEnv& env, uint64_t seed, const BatchPolicy& policy) {
+EvalResult Evaluate(envs::BatchedEnv& env, uint64_t seed, const BatchPolicy& policy,
+                    const StepHook& after_step) {
   const int n = env.num_envs();
   envs::StepBatch batch = env.MakeBatch();
   nn::Mat<float> actions(env.spec().act_dim, n);
@@ -22,6 +23,7 @@ EvalResult Evaluate(envs::BatchedEnv& env, uint64_t seed, const BatchPolicy& pol
   while (remaining > 0) {
     policy(batch.obs, actions);
     env.Step(actions, &batch);
+    if (after_step) after_step(batch);
     for (int i = 0; i < n; ++i) {
       if (done[i]) continue;
       r.returns[i] += batch.reward[i];

@@ -21,8 +21,13 @@ struct EvalResult {
 // policy(obs (obs_dim x N), actions (act_dim x N)) writes deterministic actions.
 using BatchPolicy = std::function<void(nn::CMatRef<float>, nn::MatRef<float>)>;
 
+// Called after every batch step with what the step wrote (trajectory recording).
+using StepHook = std::function<void(const envs::StepBatch&)>;
+
 // Resets `env` with `seed` and runs every env until its first episode ends; the batch size of
-// `env` is the number of episodes.
-EvalResult Evaluate(envs::BatchedEnv& env, uint64_t seed, const BatchPolicy& policy);
+// `env` is the number of episodes. The policy sees batch.obs before every step (the reset
+// observations first); after_step, if set, sees the batch after every step.
+EvalResult Evaluate(envs::BatchedEnv& env, uint64_t seed, const BatchPolicy& policy,
+                    const StepHook& after_step = {});
 
 }  // namespace afb::online

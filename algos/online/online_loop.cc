@@ -2,12 +2,15 @@
 
 #include <fmt/format.h>
 
+#include <array>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 
 #include "algos/online/methods.h"
+#include "algos/planners/planner_cache.h"
 #include "algos/sac/sac.h"
 #include "envs/env.h"
 #include "reports/metric_sink.h"
@@ -16,6 +19,7 @@
 #include "suite/core/error.h"
 #include "suite/core/rng.h"
 #include "suite/core/timer.h"
+#include "suite/tasks.h"
 
 namespace afb::online {
 namespace {
@@ -23,7 +27,7 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr const char kLoopMagic[] = "AFBLOOP1";
-constexpr uint32_t kLoopVersion = 1;
+constexpr uint32_t kLoopVersion = 2;  // 2: planner state after the env states
 
 // Appends one line to events.log (best effort; never fails a run).
 void LogEvent(const std::string& run_dir, const std::string& line) {
@@ -33,18 +37,60 @@ void LogEvent(const std::string& run_dir, const std::string& line) {
 
 // Averages of the update statistics since the last log.
 struct TrainStats {
-  double critic = 0, actor = 0, alpha = 0, q = 0;
+  double critic = 0, actor = 0, alpha = 0, q = 0, guide = 0, guide_q = 0;
   int64_t n = 0;
   void Add(const sac::SacStats& s) {
     critic += s.critic_loss;
     actor += s.actor_loss;
     alpha += s.alpha;
     q += s.q_mean;
+    guide += s.guide_loss;
+    guide_q += s.guide_q_mean;
     ++n;
   }
 };
 
+// Sums since the last progress row: guiding rewards, ended training episodes, phase times.
+struct IntervalStats {
+  double guide_reward = 0, episode_return = 0;
+  int64_t env_steps = 0, episodes = 0;
+  double env_s = 0, planner_s = 0, update_s = 0;
+};
+
+// The same run: equal config.json contents except for the commit that wrote them.
+bool SameRunConfig(const std::string& old_json, const std::string& new_json,
+                   const std::string& path) {
+  nlohmann::ordered_json a, b;
+  try {
+    a = nlohmann::ordered_json::parse(old_json);
+    b = nlohmann::ordered_json::parse(new_json);
+  } catch (const std::exception& e) {
+    Fail("{}: not a config file ({}); pass --overwrite to replace the run folder", path,
+         e.what());
+  }
+  a.erase("commit");
+  b.erase("commit");
+  return a == b;
+}
+
+// Position of the agent in a maze observation.
+inline float X(const float* obs) { return obs[0]; }
+inline float Y(const float* obs) { return obs[1]; }
+
 }  // namespace
+
+void GuideRewards(const float* next_obs, const float* goal, std::span<const float> sigma,
+                  int num_envs, float* r_g) {
+  const size_t D = sigma.size();
+  for (int e = 0; e < num_envs; ++e) {
+    double sum = 0;
+    for (size_t d = 0; d < D; ++d) {
+      const double z = (double(next_obs[e * D + d]) - double(goal[e * D + d])) / double(sigma[d]);
+      sum += z * z;
+    }
+    r_g[e] = float(-std::sqrt(sum));
+  }
+}
 
 void OnlineConfig::Validate() const {
   AFB_CHECK(!run_dir.empty(), "a run folder is required");
@@ -58,11 +104,25 @@ void OnlineConfig::Validate() const {
   AFB_CHECK_GE(buffer_size, 0, "--buffer-size");
   AFB_CHECK_GT(batch_size, 0, "--batch-size");
   AFB_CHECK_GT(threads, 0, "--threads");
+  AFB_CHECK_GE(planner_updates, 0, "--planner-updates");
+  AFB_CHECK_GE(planner_checkpoint, 0, "--planner-checkpoint");
+  AFB_CHECK_GT(planner_threads, 0, "--planner-threads");
   AFB_CHECK(eval_every % num_envs == 0, "--eval-every ({}) must be a multiple of --num-envs ({})",
             eval_every, num_envs);
+  const MethodSpec& m = FindMethod(method);
+  if (!std::isnan(beta)) {
+    AFB_CHECK(m.guide != sac::GuideMode::kNone, "--beta: method {} has no guidance to weight",
+              m.report_name);
+    AFB_CHECK(std::isfinite(beta), "--beta must be a finite number (got {})", beta);
+  }
+}
+
+double OnlineConfig::EffectiveBeta() const {
+  return std::isnan(beta) ? FindMethod(method).beta : beta;
 }
 
 std::string OnlineConfig::ToJson() const {
+  const MethodSpec& m = FindMethod(method);
   nlohmann::ordered_json j;
   j["task"] = task;
   j["env"] = env;
@@ -79,6 +139,14 @@ std::string OnlineConfig::ToJson() const {
   j["batch_size"] = batch_size;
   j["ref_min"] = ref_min;
   j["ref_max"] = ref_max;
+  j["planner"] = PlannerName(m.planner);
+  j["guide"] = sac::GuideModeName(m.guide);
+  j["beta"] = EffectiveBeta();
+  j["planner_updates"] = planner_updates;
+  j["planner_checkpoint"] = planner_checkpoint;
+  j["planner_seed"] = planner_seed;
+  j["preset"] = preset;
+  j["commit"] = commit;
   j["afbench_version"] = AFB_VERSION;
   return j.dump(2) + "\n";
 }
@@ -86,11 +154,30 @@ std::string OnlineConfig::ToJson() const {
 OnlineResult RunOnline(const OnlineConfig& config) {
   config.Validate();
   const MethodSpec& method = FindMethod(config.method);
-  if (method.planner != PlannerKind::kNone)
-    Fail("method {} needs the {} planner, which is not built yet (issue 6/8); use --method sac",
-         method.report_name, PlannerName(method.planner));
   Stopwatch wall;
   OnlineResult result;
+
+  // --- the planner (methods that have one): the cached, pretrained one for the task ---
+  std::unique_ptr<planners::Planner> planner;
+  if (method.planner != PlannerKind::kNone) {
+    const TaskSpec* task = nullptr;
+    for (const TaskSpec& t : AllTasks())
+      if (t.name == config.task) task = &t;
+    if (task == nullptr)
+      Fail("method {} needs a task with a dataset for its planner (--task, e.g. {}-medium); '{}' "
+           "is not one",
+           method.report_name, config.env, config.task);
+    planners::PlannerLoadOptions po;
+    po.updates = config.planner_updates;
+    po.seed = config.planner_seed;
+    po.checkpoint = config.planner_checkpoint;
+    po.planner.threads = config.planner_threads;
+    try {
+      planner = planners::LoadCachedPlanner(task->name, PlannerName(method.planner), po);
+    } catch (const Error& e) {
+      Fail("{}: {}", method.report_name, e.what());
+    }
+  }
 
   // --- run folder: a different config in it is an error, a finished run is not redone ---
   const std::string& dir = config.run_dir;
@@ -99,8 +186,7 @@ OnlineResult RunOnline(const OnlineConfig& config) {
   if (config.overwrite) fs::remove_all(dir);
   MakeDirs(ckpt_dir);
   if (fs::exists(dir + "/config.json")) {
-    const std::string old = ReadFile(dir + "/config.json");
-    if (old != config_json)
+    if (!SameRunConfig(ReadFile(dir + "/config.json"), config_json, dir + "/config.json"))
       Fail(
           "run folder {} holds a run with a different config; pass --overwrite to replace it "
           "or choose another --run-dir",
@@ -116,24 +202,31 @@ OnlineResult RunOnline(const OnlineConfig& config) {
   envs::EnvOptions eval_options = train_options;
   envs::BatchedEnv eval_env(config.env, config.eval_episodes, eval_options);
   const envs::EnvSpec& spec = env.spec();
-  const int N = config.num_envs, A = spec.act_dim;
+  const int N = config.num_envs, A = spec.act_dim, D = spec.obs_dim;
+  if (planner) {
+    AFB_CHECK_EQ(planner->obs_dim(), D, "planner state size vs the env's observation size");
+    planner->Allocate(N);
+  }
 
   sac::SacConfig sc;
-  sc.obs_dim = spec.obs_dim;
+  sc.obs_dim = D;
   sc.act_dim = A;
   sc.batch_size = config.batch_size;
   sc.buffer_size = config.buffer_size > 0 ? config.buffer_size : config.total_steps;
   sc.guide = method.guide;
-  sc.beta = method.beta;
+  sc.beta = config.EffectiveBeta();
   sc.num_threads = config.threads;
   sc.seed = SeedFor(config.seed, "sac");
   sac::SacAgent agent(sc);
   Rng act_rng(SeedFor(config.seed, "actions"));  // exploration: random and policy samples
   const uint64_t eval_seed = SeedFor(config.seed, "eval");
 
+  // Per-step buffers, allocated once.
   envs::StepBatch batch = env.MakeBatch();
-  nn::Mat<float> obs(spec.obs_dim, N), actions(A, N);
-  std::vector<float> zero_rg(N, 0.0f);
+  nn::Mat<float> obs(D, N), actions(A, N), goal(D, N);
+  goal.setZero();
+  std::vector<float> r_g(N, 0.0f);
+  std::vector<uint8_t> ended(N, 0);
   std::vector<double> episode_return(N, 0.0);
   int64_t step = 0;        // env steps taken
   int64_t eval_index = 0;  // evaluations done
@@ -169,13 +262,20 @@ OnlineResult RunOnline(const OnlineConfig& config) {
       env.SetState(i, s);
       env.Observe(i, batch.obs.col(i).data());
     }
+    const bool had_planner = r.Get<uint8_t>() != 0;
+    if (had_planner != (planner != nullptr))
+      Fail("{}: checkpoint {} planner state, method {} {} one", loop_path,
+           had_planner ? "has" : "has no", method.report_name, planner ? "needs" : "has no");
+    if (planner) planner->LoadState(r);
+    if (r.Remaining()) Fail("{}: {} unexpected trailing bytes", loop_path, r.Remaining());
     AFB_CHECK_EQ(step, at, "checkpoint step");
     result.resumed = true;
-    LogEvent(dir, fmt::format("resume step={}", step));
+    LogEvent(dir, fmt::format("resume step={} commit={}", step, config.commit));
   } else {
     env.Reset(SeedFor(config.seed, "train"), &batch);
-    LogEvent(dir, fmt::format("start method={} seed={} steps={}", method.report_name, config.seed,
-                              config.total_steps));
+    LogEvent(dir, fmt::format("start method={} seed={} steps={} beta={} commit={}",
+                              method.report_name, config.seed, config.total_steps,
+                              config.EffectiveBeta(), config.commit));
   }
   reports::MetricSink sink(dir + "/progress.csv", config.task, method.report_name, config.seed,
                            result.resumed ? step : -1);
@@ -193,6 +293,8 @@ OnlineResult RunOnline(const OnlineConfig& config) {
     w.Put(act_rng.state());
     w.PutArray(episode_return.data(), N);
     for (int i = 0; i < N; ++i) env.GetState(i).Serialize(w);
+    w.Put<uint8_t>(planner != nullptr);
+    if (planner) planner->SaveState(w);
     SaveBinaryFile(fmt::format("{}/loop-{}.bin", ckpt_dir, step), kLoopMagic, kLoopVersion,
                    w.bytes());
     sink.Flush();
@@ -211,19 +313,77 @@ OnlineResult RunOnline(const OnlineConfig& config) {
     agent.Act(o, /*deterministic=*/true, unused, a);
   };
 
+  // The final evaluation of a maze task also records every episode's path, and for episode 0
+  // the planner's targets: the training planner's state is set aside, the planner follows
+  // eval env 0 alone, then its state is restored exactly (the Planner checkpoint contract).
+  auto evaluate_with_trajectories = [&](uint64_t seed) {
+    const int E = config.eval_episodes;
+    std::vector<std::vector<std::array<float, 2>>> path(E);
+    std::vector<std::array<float, 2>> targets;
+    std::vector<uint8_t> done(E, 0);
+    BinaryWriter saved;
+    std::vector<float> goal0(D);
+    if (planner) {
+      planner->SaveState(saved);
+      planner->Allocate(1);
+    }
+    auto eval_policy = [&](nn::CMatRef<float> o, nn::MatRef<float> a) {
+      for (int i = 0; i < E; ++i)
+        if (path[i].empty()) path[i].push_back({X(o.col(i).data()), Y(o.col(i).data())});
+      if (planner && !done[0]) {
+        planner->Plan(o.col(0).data(), goal0.data());
+        targets.push_back({X(goal0.data()), Y(goal0.data())});
+      }
+      policy(o, a);
+    };
+    auto after_step = [&](const envs::StepBatch& b) {
+      for (int i = 0; i < E; ++i) {
+        if (done[i]) continue;
+        path[i].push_back({X(b.final_obs.col(i).data()), Y(b.final_obs.col(i).data())});
+        if (i == 0 && planner) planner->Observe(b.final_obs.col(0).data(), &b.reward[0]);
+        done[i] = b.terminated[i] || b.truncated[i];
+      }
+    };
+    const EvalResult ev = Evaluate(eval_env, seed, eval_policy, after_step);
+    if (planner) {
+      planner->Allocate(N);
+      BinaryReader r(saved.bytes(), "planner state");
+      planner->LoadState(r);
+    }
+    std::string csv = std::string(kTrajectoriesHeader) + "\n";
+    for (int i = 0; i < E; ++i)
+      for (size_t k = 0; k < path[i].size(); ++k) {
+        csv += fmt::format("{},{},{},{},{},", method.report_name, i, k, path[i][k][0],
+                           path[i][k][1]);
+        if (i == 0 && k < targets.size() && k + 1 < path[i].size())
+          csv += fmt::format("{},{}", targets[k][0], targets[k][1]);
+        else
+          csv += ",";
+        csv += "\n";
+      }
+    WriteFileAtomic(dir + "/trajectories.csv", csv);
+    return ev;
+  };
+
   ProgressBar bar(fmt::format("{} {} seed {}", config.task, method.report_name, config.seed),
                   config.total_steps, config.progress);
   bar.Update(step);
   TrainStats stats;
-  std::vector<double> finished_returns;
-  Stopwatch interval;
-  int64_t interval_start = step;
+  IntervalStats iv;
+  Stopwatch interval, phase;
   std::string status;
 
-  // --- the loop: act, step, store, update, evaluate, checkpoint ---
+  // --- the loop: plan, act, step, guide reward, store, update, evaluate, checkpoint ---
   while (step < config.total_steps) {
-    // Act: uniform random actions until learning_starts, then the stochastic policy.
+    // Plan: the planner's target s~(t+1) for every env, before acting.
     obs = batch.obs;
+    if (planner) {
+      phase.Restart();
+      planner->Plan(obs.data(), goal.data());
+      iv.planner_s += phase.Seconds();
+    }
+
+    // Act: uniform random actions until learning_starts, then the stochastic policy.
     if (step < config.learning_starts) {
       for (int i = 0; i < N; ++i)
         for (int k = 0; k < A; ++k) actions(k, i) = static_cast<float>(act_rng.Uniform(-1, 1));
@@ -231,27 +391,54 @@ OnlineResult RunOnline(const OnlineConfig& config) {
       agent.Act(obs, /*deterministic=*/false, act_rng, actions);
     }
 
-    // Step; the replay buffer gets the real final observation of ended episodes.
+    // Step; the replay buffer gets the real final observation of ended episodes, and r_g is
+    // measured against it.
+    phase.Restart();
     env.Step(actions, &batch);
+    iv.env_s += phase.Seconds();
+    if (planner) {
+      phase.Restart();
+      GuideRewards(batch.final_obs.data(), goal.data(), planner->state_std(), N, r_g.data());
+      planner->Observe(batch.final_obs.data(), batch.reward.data());
+      iv.planner_s += phase.Seconds();
+    }
     agent.buffer().Add(obs, actions, batch.reward.data(), batch.final_obs, batch.terminated.data(),
-                       zero_rg.data());
+                       r_g.data());
+    bool any_ended = false;
     for (int i = 0; i < N; ++i) {
+      iv.guide_reward += r_g[i];
       episode_return[i] += batch.reward[i];
-      if (batch.terminated[i] || batch.truncated[i]) {
-        finished_returns.push_back(episode_return[i]);
+      ended[i] = batch.terminated[i] || batch.truncated[i];
+      if (ended[i]) {
+        iv.episode_return += episode_return[i];
+        ++iv.episodes;
         episode_return[i] = 0;
+        any_ended = true;
       }
+    }
+    if (planner && any_ended) {
+      phase.Restart();
+      planner->Reset(ended);
+      iv.planner_s += phase.Seconds();
     }
 
     // Update: one gradient step at every env step t >= learning_starts with t % every == 0.
+    phase.Restart();
     for (int64_t t = step; t < step + N; ++t)
       if (t >= config.learning_starts && t % config.train_every == 0) stats.Add(agent.TrainStep());
+    iv.update_s += phase.Seconds();
     step += N;
+    iv.env_steps += N;
     if (config.on_step) config.on_step(step);
 
     // Evaluate and log.
     if (step % config.eval_every == 0) {
-      const EvalResult ev = Evaluate(eval_env, SeedFor(eval_seed, eval_index++), policy);
+      const bool final_eval = step + config.eval_every > config.total_steps;
+      phase.Restart();
+      const uint64_t seed = SeedFor(eval_seed, eval_index++);
+      const EvalResult ev = final_eval && spec.has_goal ? evaluate_with_trajectories(seed)
+                                                        : Evaluate(eval_env, seed, policy);
+      const double eval_s = phase.Seconds();
       const double t = wall.Seconds();
       sink.Log(step, kEvalReturn, ev.mean_return, t);
       sink.Log(step, kEvalReturnStd, ev.std_return, t);
@@ -261,22 +448,28 @@ OnlineResult RunOnline(const OnlineConfig& config) {
           scored ? 100.0 * (ev.mean_return - config.ref_min) / (config.ref_max - config.ref_min)
                  : 0.0;
       if (scored) sink.Log(step, kEvalScore, score, t);
-      if (!finished_returns.empty()) {
-        double s = 0;
-        for (double x : finished_returns) s += x;
-        sink.Log(step, kTrainEpisodeReturn, s / finished_returns.size(), t);
-      }
+      if (iv.episodes > 0) sink.Log(step, kTrainEpisodeReturn, iv.episode_return / iv.episodes, t);
       if (stats.n > 0) {
         sink.Log(step, kTrainCriticLoss, stats.critic / stats.n, t);
         sink.Log(step, kTrainActorLoss, stats.actor / stats.n, t);
         sink.Log(step, kTrainAlpha, stats.alpha / stats.n, t);
         sink.Log(step, kTrainQMean, stats.q / stats.n, t);
+        if (method.guide == sac::GuideMode::kCritic) {
+          sink.Log(step, kTrainGuideLoss, stats.guide / stats.n, t);
+          sink.Log(step, kTrainGuideQMean, stats.guide_q / stats.n, t);
+        }
+        sink.Log(step, kTimeUpdateMs, 1e3 * iv.update_s / stats.n, t);
       }
-      sink.Log(step, kTimeSps, (step - interval_start) / std::max(1e-9, interval.Seconds()), t);
+      if (planner) {
+        sink.Log(step, kTrainGuideReward, iv.guide_reward / iv.env_steps, t);
+        sink.Log(step, kTimePlannerUs, 1e6 * iv.planner_s / iv.env_steps, t);
+      }
+      sink.Log(step, kTimeEnvUs, 1e6 * iv.env_s / iv.env_steps, t);
+      sink.Log(step, kTimeEvalS, eval_s, t);
+      sink.Log(step, kTimeSps, iv.env_steps / std::max(1e-9, interval.Seconds()), t);
       interval.Restart();
-      interval_start = step;
       stats = TrainStats();
-      finished_returns.clear();
+      iv = IntervalStats();
       result.last_eval = ev;
       if (config.on_eval) config.on_eval(step, ev, agent);
       status = scored ? fmt::format("eval return {:.1f} score {:.1f}", ev.mean_return, score)

@@ -50,6 +50,7 @@ AfdtPlanner::AfdtPlanner(std::shared_ptr<const AfdtNet<float>> net, PlannerStats
             stats_.delta_std.size(), D);
   AFB_CHECK(stats_.rtg_scale != 0, "AfdtPlanner: rtg_scale is 0");
   AFB_CHECK_GE(options_.threads, 1, "AfdtPlanner threads");
+  AFB_CHECK_GE(options_.env_groups, 1, "AfdtPlanner env groups");
   TK_ = net_->config().tokens_per_step() * net_->config().context_len;
 }
 
@@ -73,8 +74,8 @@ void AfdtPlanner::Allocate(int num_envs) {
   k_.assign(c.blocks, Mat<float>::Zero(C, TK * N));
   v_.assign(c.blocks, Mat<float>::Zero(C, TK * N));
   pred_.setZero(D, N);
-  // contiguous env groups, one per thread
-  const int G = std::min(options_.threads, N);
+  // contiguous env groups, fixed by env_groups (not by threads)
+  const int G = std::min(options_.env_groups, N);
   groups_.clear();
   for (int g = 0; g < G; ++g) {
     auto w = std::make_unique<Group>();
@@ -108,7 +109,8 @@ void AfdtPlanner::Allocate(int num_envs) {
     }
     groups_.push_back(std::move(w));
   }
-  team_ = G > 1 ? std::make_unique<nn::TaskTeam>(G) : nullptr;
+  const int threads = std::min(options_.threads, G);
+  team_ = threads > 1 ? std::make_unique<nn::TaskTeam>(threads) : nullptr;
   std::vector<uint8_t> all(N, 1);
   Reset(all);
 }
@@ -210,7 +212,7 @@ void AfdtPlanner::Plan(const float* obs, float* goal) {
   if (team_)
     team_->Run(int(groups_.size()), run);
   else
-    run(0);
+    for (int g = 0; g < int(groups_.size()); ++g) run(g);
   // goal = obs + pred * delta_std + delta_mean
   const int D = obs_dim();
   for (int e = 0; e < num_envs_; ++e)

@@ -14,7 +14,8 @@
 //     keys/values are recomputed over the window (with one block, as for maze2d, nothing is;
 //     options.sliding_cache trades this exactness for speed);
 //   * the last block computes its output for the last token only.
-// Envs are split into contiguous groups, one per thread, each with its own workspace.
+// Envs are split into a fixed number of contiguous groups (options.env_groups), each with its own
+// workspace, run by options.threads threads: results are bitwise the same for any thread count.
 #pragma once
 
 #include <memory>
@@ -42,7 +43,12 @@ struct AfdtPlannerOptions {
   // blocks >= 1 over the window. Costs two tokens per step at any depth, but differs from the
   // reference (which re-reads the window from scratch) for more than one block.
   bool sliding_cache = false;
-  int threads = 1;  // env groups planned in parallel
+  // Envs are split into min(env_groups, N) contiguous groups, each planned as one batch (its
+  // own GEMMs); `threads` threads run the groups. The split does not depend on `threads`, so
+  // neither do the results (a GEMM's summation order can depend on its column count: Eigen
+  // even switches to a matrix-vector kernel for one column). Threads beyond env_groups idle.
+  int env_groups = 2;
+  int threads = 1;
 };
 
 class AfdtPlanner : public Planner {

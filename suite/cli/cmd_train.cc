@@ -60,6 +60,17 @@ void AddTrainCommand(CLI::App& app) {
   cmd->add_option("--buffer-size", c.buffer_size, "Replay capacity (0: --steps)")
       ->capture_default_str();
   cmd->add_option("--threads", c.threads, "Learner and env threads")->capture_default_str();
+  cmd->add_option("--beta", c.beta, "Guidance weight beta (default: the method's, 3)");
+  cmd->add_option("--planner-updates", c.planner_updates,
+                  "Which cached planner: its pretraining length (0: the default)")
+      ->capture_default_str();
+  cmd->add_option("--planner-seed", c.planner_seed, "Which cached planner: its pretraining seed")
+      ->capture_default_str();
+  cmd->add_option("--planner-checkpoint", c.planner_checkpoint,
+                  "Planner checkpoint by update count (0: lowest validation loss)")
+      ->capture_default_str();
+  cmd->add_option("--planner-threads", c.planner_threads, "Planner threads (env groups)")
+      ->capture_default_str();
   cmd->add_option("--run-dir", a->run_dir, "Run folder (default runs/<task>/<method>/seed-<k>)");
   cmd->add_flag("--overwrite", c.overwrite, "Replace an existing run folder");
   cmd->add_option("--progress", a->progress, "auto | always | never")->capture_default_str();

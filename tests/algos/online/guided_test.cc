@@ -1,0 +1,541 @@
+// The guided methods in the online loop: the guiding reward, the guide critic's target, beta = 0
+// reducing AF-Guide and AF-Guide[SAC] to SAC bitwise, planner state through checkpoints, every
+// method end to end on maze2d-umaze and hopper-medium with tiny planners pretrained here, and
+// trajectories.csv.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "algos/online/methods.h"
+#include "algos/online/online_loop.h"
+#include "algos/planners/planner_cache.h"
+#include "algos/sac/sac.h"
+#include "datasets/gen/maze2d_recipe.h"
+#include "datasets/offline_dataset.h"
+#include "reports/metric_sink.h"
+#include "suite/core/atomic_file.h"
+#include "suite/core/error.h"
+#include "suite/core/rng.h"
+#include "suite/tasks.h"
+
+namespace afb::online {
+namespace {
+
+namespace fs = std::filesystem;
+using Rows = std::vector<std::tuple<int64_t, std::string, double>>;
+
+// A private dataset and planner cache for this test process, with tiny planners made on demand.
+class Cache {
+ public:
+  static Cache& Get() {
+    static Cache c;
+    return c;
+  }
+  // Makes the task's tiny dataset and pretrains the (task, kind) planner once per process.
+  void Ensure(const std::string& task_name, const std::string& kind) {
+    const std::string key = task_name + "/" + kind;
+    if (made_.count(key)) return;
+    const TaskSpec& task = FindTask(task_name);
+    const std::string file = (root_ / "data" / task.d4rl_file).string();
+    if (!fs::exists(file)) data::WriteDataset(file, MakeData(task));
+    planners::PretrainConfig pc = planners::DefaultPretrainConfig(task, kind);
+    pc.updates = kPlannerUpdates;
+    planners::PretrainToCache(task, kind, data::ReadActionFreeView(file), pc);
+    made_.insert(key);
+  }
+  static constexpr int64_t kPlannerUpdates = 6;
+  std::string Dir(const std::string& name) const {
+    const fs::path p = root_ / "runs" / name;
+    fs::remove_all(p);
+    return p.string();
+  }
+
+ private:
+  Cache() {
+    root_ = fs::temp_directory_path() / ("afb_guided_test_" + std::to_string(::getpid()));
+    fs::remove_all(root_);
+    fs::create_directories(root_ / "data");
+    setenv("AFBENCH_DATA", (root_ / "data").c_str(), 1);
+    setenv("D4RL_DATASET_DIR", (root_ / "data").c_str(), 1);
+    setenv("AFBENCH_CACHE", (root_ / "cache").c_str(), 1);
+  }
+  ~Cache() { fs::remove_all(root_); }
+
+  // maze2d: the real recipe, 3000 transitions. Locomotion: a smooth random walk in the env's
+  // observation size with 50-step trajectories (the planner only has to exist and be finite).
+  static data::OfflineDataset MakeData(const TaskSpec& task) {
+    if (task.family == "maze2d") {
+      data::Maze2dRecipe r;
+      r.task = task.name;
+      r.size = 3000;
+      r.num_envs = 4;
+      r.progress = ProgressBar::Mode::kNever;
+      return data::MakeMaze2dDataset(r);
+    }
+    const int D = envs::MakeEnvSpec(task.env).obs_dim;
+    data::OfflineDataset d;
+    d.obs_dim = D;
+    d.act_dim = 1;
+    Rng rng(11);
+    for (int j = 0; j < 20; ++j) {
+      std::vector<float> s(D, 0.f);
+      for (int t = 0; t < 50; ++t) {
+        for (int k = 0; k < D; ++k) s[k] += 0.1f * float(rng.Normal());
+        d.observations.insert(d.observations.end(), s.begin(), s.end());
+        d.actions.push_back(0.f);
+        d.rewards.push_back(float(rng.Uniform(0, 3)));
+        d.terminals.push_back(0);
+        d.timeouts.push_back(t == 49);
+      }
+    }
+    d.size = int64_t(d.rewards.size());
+    d.metadata[data::kMetaRecipe] = std::string("guided_test random walk");
+    d.metadata[data::kMetaSeed] = int64_t{11};
+    return d;
+  }
+
+  fs::path root_;
+  std::set<std::string> made_;
+};
+
+// A short but complete run on a task: random steps, updates, evaluations, checkpoints.
+OnlineConfig SmallRun(const std::string& task_name, const std::string& method,
+                 const std::string& dir) {
+  const TaskSpec& t = FindTask(task_name);
+  OnlineConfig c;
+  c.task = t.name;
+  c.env = t.env;
+  c.method = method;
+  c.seed = 3;
+  c.total_steps = 600;
+  c.learning_starts = 100;
+  c.train_every = 5;
+  c.eval_every = 200;
+  c.eval_episodes = 2;
+  c.checkpoint_every = 200;
+  c.batch_size = 32;
+  c.ref_min = t.ref_min;
+  c.ref_max = t.ref_max;
+  c.planner_updates = Cache::kPlannerUpdates;
+  c.run_dir = dir;
+  c.progress = ProgressBar::Mode::kNever;
+  const MethodSpec& m = FindMethod(method);
+  if (m.planner != PlannerKind::kNone) Cache::Get().Ensure(t.name, PlannerName(m.planner));
+  return c;
+}
+
+// Metric values without wall-clock rows; `drop` names metric prefixes to leave out.
+Rows Values(const std::string& dir, const std::vector<std::string>& drop = {}) {
+  Rows v;
+  for (const auto& r : reports::ReadMetrics(dir + "/progress.csv")) {
+    bool skip = r.metric.rfind("time/", 0) == 0;
+    for (const std::string& p : drop) skip = skip || r.metric.rfind(p, 0) == 0;
+    if (!skip) v.emplace_back(r.env_step, r.metric, r.value);
+  }
+  return v;
+}
+
+std::set<std::string> MetricNames(const std::string& dir) {
+  std::set<std::string> s;
+  for (const auto& r : reports::ReadMetrics(dir + "/progress.csv")) s.insert(r.metric);
+  return s;
+}
+
+// --- the guiding reward and the guide critic -------------------------------------------------
+
+TEST(GuideRewardTest, MatchesTheFormulaOnKnownStates) {
+  // two envs, three dims: r_g = -sqrt(sum_d ((s' - g) / sigma)^2)
+  const float next_obs[6] = {1.0f, 2.0f, 3.0f, -1.0f, 0.0f, 0.5f};
+  const float goal[6] = {1.0f, 0.0f, 0.0f, -1.0f, 0.0f, 0.5f};
+  const std::vector<float> sigma = {0.5f, 2.0f, 1.5f};
+  float r_g[2];
+  GuideRewards(next_obs, goal, sigma, 2, r_g);
+  EXPECT_FLOAT_EQ(r_g[0], -std::sqrt(0.0f + 1.0f + 4.0f));  // (2/2)^2 + (3/1.5)^2
+  EXPECT_EQ(r_g[1], 0.0f);                                  // on target
+  const float far[3] = {2.0f, 0.0f, 0.0f}, origin[3] = {0, 0, 0};
+  GuideRewards(far, origin, sigma, 1, r_g);
+  EXPECT_FLOAT_EQ(r_g[0], -4.0f);  // 2 / 0.5
+}
+
+sac::SacConfig GuidedConfig() {
+  sac::SacConfig c;
+  c.obs_dim = 3;
+  c.act_dim = 2;
+  c.hidden = {8, 8};
+  c.batch_size = 4;
+  c.buffer_size = 16;
+  c.guide = sac::GuideMode::kCritic;
+  c.seed = 21;
+  return c;
+}
+
+sac::SacBatch HandBatch(float reward_offset, float next_offset, float terminal) {
+  sac::SacBatch b;
+  b.Allocate(3, 2, 4);
+  for (int n = 0; n < 4; ++n) {
+    for (int d = 0; d < 3; ++d) {
+      b.obs(d, n) = 0.1f * float(n + d);
+      b.next_obs(d, n) = next_offset - 0.2f * float(n * d);
+    }
+    b.act(0, n) = 0.5f - 0.25f * float(n);
+    b.act(1, n) = -0.3f + 0.1f * float(n);
+    b.reward(0, n) = reward_offset + float(n);
+    b.terminated(0, n) = n == 2 ? terminal : 0.0f;
+    b.r_g(0, n) = -0.5f * float(n + 1);  // -0.5, -1, -1.5, -2
+  }
+  return b;
+}
+
+// Q_g regresses on r_g itself (gamma 0): with its output layer set to the constant c, the loss is
+// mean((c - r_g)^2); and neither env rewards, next states nor terminal flags change its step.
+TEST(GuideCriticTest, RegressionTargetIsTheGuidingRewardExactly) {
+  const sac::SacBatch batch = HandBatch(0.0f, 0.0f, 0.0f);
+  const nn::Mat<float> noise = nn::Mat<float>::Constant(2, 4, 0.3f);
+  sac::SacAgent agent(GuidedConfig());
+  auto& g = agent.guide();
+  const auto& w = g.Find("qf.2.weight").slice;
+  const auto& b = g.Find("qf.2.bias").slice;
+  g.Param(w).setZero();
+  g.Param(b).setConstant(0.25f);
+  const sac::SacStats st = agent.UpdateWithNoise(batch, noise, noise);
+  double want = 0;
+  for (int n = 0; n < 4; ++n) want += std::pow(0.25 - double(batch.r_g(0, n)), 2) / 4;
+  EXPECT_NEAR(st.guide_loss, want, 1e-6 * want);
+  EXPECT_FLOAT_EQ(float(st.guide_q_mean), 0.25f);
+
+  // Q_g after one step is a function of (s, a, r_g) only.
+  sac::SacAgent a1(GuidedConfig()), a2(GuidedConfig());
+  a1.UpdateWithNoise(HandBatch(0.0f, 0.0f, 0.0f), noise, noise);
+  a2.UpdateWithNoise(HandBatch(7.0f, 3.0f, 1.0f), noise, noise);
+  const auto& p1 = a1.guide();
+  const auto& p2 = a2.guide();
+  ASSERT_EQ(p1.size(), p2.size());
+  for (int64_t i = 0; i < p1.size(); ++i) ASSERT_EQ(p1.params()[i], p2.params()[i]) << i;
+  // ... while the env critics do see the reward.
+  bool critic_differs = false;
+  for (int64_t i = 0; i < a1.critic(0).size(); ++i)
+    critic_differs |= a1.critic(0).params()[i] != a2.critic(0).params()[i];
+  EXPECT_TRUE(critic_differs);
+}
+
+// --- the planner's state through a checkpoint ----------------------------------------------
+
+// Save mid-episode (after the 20-step window has slid), load into a fresh planner of the same
+// file, and both plan bitwise the same from there: 3 blocks, 2 envs with different episode
+// starts, 2 threads.
+TEST(PlannerStateTest, SaveLoadContinuesBitwise) {
+  Cache::Get().Ensure("hopper-medium", "afdt");
+  planners::PlannerLoadOptions o;
+  o.updates = Cache::kPlannerUpdates;
+  o.planner.threads = 2;
+  auto a = planners::LoadCachedPlanner("hopper-medium", "afdt", o);
+  auto b = planners::LoadCachedPlanner("hopper-medium", "afdt", o);
+  const int N = 3, D = a->obs_dim();
+  a->Allocate(N);
+  Rng rng(5);
+  std::vector<float> obs(D * N), ga(D * N), gb(D * N), reward(N);
+  auto step = [&](planners::Planner& p, std::vector<float>& goal, int t) {
+    p.Plan(obs.data(), goal.data());
+    p.Observe(obs.data(), reward.data());
+    if (t == 7) p.Reset(std::vector<uint8_t>{0, 1, 0});
+  };
+  for (int t = 0; t < 30; ++t) {
+    for (float& x : obs) x = float(rng.Normal());
+    for (float& r : reward) r = float(rng.Uniform(0, 3));
+    step(*a, ga, t);
+  }
+  BinaryWriter w;
+  a->SaveState(w);
+  b->Allocate(N);
+  BinaryReader r(w.bytes(), "state");
+  b->LoadState(r);
+  EXPECT_EQ(r.Remaining(), 0u);
+  for (int t = 30; t < 60; ++t) {
+    for (float& x : obs) x = float(rng.Normal());
+    for (float& rr : reward) rr = float(rng.Uniform(0, 3));
+    step(*a, ga, t);
+    step(*b, gb, t);
+    for (int i = 0; i < D * N; ++i) ASSERT_EQ(ga[i], gb[i]) << "step " << t << " entry " << i;
+  }
+  // a state for another env count is one clear error
+  auto c = planners::LoadCachedPlanner("hopper-medium", "afdt", o);
+  c->Allocate(N + 1);
+  BinaryReader r2(w.bytes(), "state");
+  EXPECT_THROW(c->LoadState(r2), Error);
+}
+
+// Planning threads only run the fixed env groups: goals are bitwise the same for 1, 2 and 3.
+TEST(PlannerStateTest, ThreadCountDoesNotChangeGoals) {
+  Cache::Get().Ensure("hopper-medium", "imi");
+  const int N = 5;
+  std::vector<std::unique_ptr<planners::Planner>> p;
+  for (int threads : {1, 2, 3}) {
+    planners::PlannerLoadOptions o;
+    o.updates = Cache::kPlannerUpdates;
+    o.planner.threads = threads;
+    p.push_back(planners::LoadCachedPlanner("hopper-medium", "imi", o));
+    p.back()->Allocate(N);
+  }
+  const int D = p[0]->obs_dim();
+  Rng rng(9);
+  std::vector<float> obs(D * N), reward(N, 1.0f);
+  std::vector<std::vector<float>> goal(3, std::vector<float>(D * N));
+  for (int t = 0; t < 25; ++t) {
+    for (float& x : obs) x = float(rng.Normal());
+    for (int k = 0; k < 3; ++k) {
+      p[k]->Plan(obs.data(), goal[k].data());
+      p[k]->Observe(obs.data(), reward.data());
+    }
+    ASSERT_EQ(goal[0], goal[1]) << "step " << t;
+    ASSERT_EQ(goal[0], goal[2]) << "step " << t;
+  }
+}
+
+// --- beta = 0 reduces the guided methods to SAC ----------------------------------------------
+
+TEST(GuidedLoopTest, AfGuideWithBetaZeroIsSacBitwise) {
+  const std::string sac_dir = Cache::Get().Dir("b0_sac"), g_dir = Cache::Get().Dir("b0_guide"),
+                    g3_dir = Cache::Get().Dir("b3_guide");
+  RunOnline(SmallRun("maze2d-umaze", "sac", sac_dir));
+  OnlineConfig g = SmallRun("maze2d-umaze", "af-guide", g_dir);
+  g.beta = 0;
+  RunOnline(g);
+  const Rows sac = Values(sac_dir);
+  EXPECT_GT(sac.size(), 20u);
+  EXPECT_EQ(sac, Values(g_dir, {"train/guide_"}));
+  // with the default beta the guide critic does change the actor
+  RunOnline(SmallRun("maze2d-umaze", "af-guide", g3_dir));
+  EXPECT_NE(sac, Values(g3_dir, {"train/guide_"}));
+}
+
+TEST(GuidedLoopTest, AfGuideSacWithBetaZeroIsSacBitwise) {
+  const std::string sac_dir = Cache::Get().Dir("b0s_sac"), g_dir = Cache::Get().Dir("b0s_guide");
+  RunOnline(SmallRun("maze2d-umaze", "sac", sac_dir));
+  OnlineConfig g = SmallRun("maze2d-umaze", "af-guide-sac", g_dir);
+  g.beta = 0;
+  RunOnline(g);
+  EXPECT_EQ(Values(sac_dir), Values(g_dir, {"train/guide_"}));
+}
+
+// --- resume with a planner ------------------------------------------------------------------
+
+void ExpectResumeIsBitwise(const std::string& task, const std::string& method, int threads) {
+  const std::string a = Cache::Get().Dir("resume_a"), b = Cache::Get().Dir("resume_b");
+  OnlineConfig clean = SmallRun(task, method, a);
+  clean.planner_threads = threads;
+  clean.num_envs = threads;  // one env group per planner thread
+  RunOnline(clean);
+  OnlineConfig crash = SmallRun(task, method, b);
+  crash.planner_threads = threads;
+  crash.num_envs = threads;
+  crash.on_step = [](int64_t step) {
+    if (step == 500) throw std::runtime_error("simulated crash");
+  };
+  EXPECT_THROW(RunOnline(crash), std::runtime_error);
+  EXPECT_EQ(ReadFile(b + "/checkpoint/LATEST"), "400");
+  crash.on_step = nullptr;
+  EXPECT_TRUE(RunOnline(crash).resumed);
+  const Rows va = Values(a);
+  EXPECT_GT(va.size(), 20u);
+  EXPECT_EQ(va, Values(b));
+}
+
+TEST(GuidedLoopTest, ResumeAfterACrashIsBitwiseOnMaze) {
+  ExpectResumeIsBitwise("maze2d-umaze", "af-guide", 1);
+}
+
+TEST(GuidedLoopTest, ResumeAfterACrashIsBitwiseWithThreeBlocksAndTwoPlannerThreads) {
+  ExpectResumeIsBitwise("hopper-medium", "af-guide-imi", 2);
+}
+
+TEST(GuidedLoopTest, PlannerThreadsDoNotChangeTheResult) {
+  const std::string a = Cache::Get().Dir("pt1"), b = Cache::Get().Dir("pt2");
+  OnlineConfig c1 = SmallRun("hopper-medium", "af-guide", a);
+  c1.total_steps = 400;
+  c1.num_envs = 2;
+  OnlineConfig c2 = c1;
+  c2.run_dir = b;
+  c2.planner_threads = 2;  // two env groups
+  RunOnline(c1);
+  RunOnline(c2);
+  EXPECT_EQ(Values(a), Values(b));
+}
+
+// --- every method end to end ------------------------------------------------------------------
+
+class MethodSmokeTest : public ::testing::TestWithParam<std::tuple<std::string, std::string>> {};
+
+TEST_P(MethodSmokeTest, RunsEndToEndWithTheFixedMetricNames) {
+  const auto& [task, method] = GetParam();
+  const MethodSpec& m = FindMethod(method);
+  const std::string dir = Cache::Get().Dir("smoke");
+  OnlineConfig c;
+  try {
+    c = SmallRun(task, method, dir);
+    c.num_envs = 2;
+    c.total_steps = 400;
+    c.eval_every = 200;
+    RunOnline(c);
+  } catch (const Error& e) {
+    if (m.planner == PlannerKind::kTrajectory)
+      GTEST_SKIP() << "AF-Guide[TT] needs planner kind 'tt' in the planner cache: " << e.what();
+    throw;
+  }
+  const std::set<std::string> names = MetricNames(dir);
+  for (const char* n : {kEvalReturn, kEvalReturnStd, kEvalLength, kEvalScore, kTrainCriticLoss,
+                        kTrainActorLoss, kTrainAlpha, kTrainQMean, kTimeSps, kTimeUpdateMs,
+                        kTimeEnvUs, kTimeEvalS})
+    EXPECT_TRUE(names.count(n)) << n;
+  const bool maze = FindTask(task).family != "locomotion";
+  EXPECT_EQ(names.count(kEvalSuccess), maze ? 1u : 0u);
+  const bool planned = m.planner != PlannerKind::kNone;
+  EXPECT_EQ(names.count(kTrainGuideReward), planned ? 1u : 0u);
+  EXPECT_EQ(names.count(kTimePlannerUs), planned ? 1u : 0u);
+  EXPECT_EQ(names.count(kTrainGuideLoss), m.guide == sac::GuideMode::kCritic ? 1u : 0u);
+  for (const auto& r : reports::ReadMetrics(dir + "/progress.csv")) {
+    EXPECT_TRUE(std::isfinite(r.value)) << r.metric;
+    EXPECT_EQ(r.method, m.report_name);
+    if (r.metric == kTrainGuideReward) EXPECT_LT(r.value, 0.0);
+  }
+  EXPECT_EQ(fs::exists(dir + "/trajectories.csv"), maze);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    All, MethodSmokeTest,
+    ::testing::Combine(::testing::Values("maze2d-umaze", "hopper-medium"),
+                       ::testing::Values("sac", "af-guide", "af-guide-sac", "af-guide-imi",
+                                         "af-guide-tt")),
+    [](const auto& info) {
+      std::string s = std::get<0>(info.param) + "_" + std::get<1>(info.param);
+      for (char& ch : s)
+        if (ch == '-') ch = '_';
+      return s;
+    });
+
+// --- trajectories.csv ---------------------------------------------------------------------------
+
+struct CsvRow {
+  std::string method;
+  int episode = 0, step = 0;
+  double x = 0, y = 0;
+  bool has_goal = false;
+};
+
+std::vector<CsvRow> ReadTrajectories(const std::string& path) {
+  std::ifstream f(path);
+  std::string line;
+  std::getline(f, line);
+  EXPECT_EQ(line, kTrajectoriesHeader);
+  std::vector<CsvRow> rows;
+  while (std::getline(f, line)) {
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) cells.push_back(cell);
+    if (!line.empty() && line.back() == ',') cells.push_back("");
+    EXPECT_EQ(cells.size(), 7u) << line;
+    if (cells.size() != 7) continue;
+    CsvRow r;
+    r.method = cells[0];
+    r.episode = std::stoi(cells[1]);
+    r.step = std::stoi(cells[2]);
+    r.x = std::stod(cells[3]);
+    r.y = std::stod(cells[4]);
+    r.has_goal = !cells[5].empty();
+    EXPECT_EQ(cells[5].empty(), cells[6].empty()) << line;
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+TEST(TrajectoriesTest, EveryEvalEpisodeAndThePlannerTargetsOfEpisodeZero) {
+  for (const std::string method : {"af-guide", "sac"}) {
+    const std::string dir = Cache::Get().Dir("traj_" + method);
+    OnlineConfig c = SmallRun("maze2d-umaze", method, dir);
+    c.total_steps = 500;  // the final evaluation is at 400
+    c.eval_episodes = 3;
+    const OnlineResult res = RunOnline(c);
+    const std::vector<CsvRow> rows = ReadTrajectories(dir + "/trajectories.csv");
+    std::map<int, int> count, goals;
+    for (const CsvRow& r : rows) {
+      EXPECT_EQ(r.method, FindMethod(method).report_name);
+      EXPECT_EQ(r.step, count[r.episode]++) << "steps are consecutive from 0";
+      goals[r.episode] += r.has_goal;
+      EXPECT_TRUE(std::isfinite(r.x) && std::isfinite(r.y));
+    }
+    ASSERT_EQ(count.size(), 3u);
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_EQ(count[i], res.last_eval.lengths[i] + 1) << "reset state + one per action";
+      EXPECT_EQ(goals[i], i == 0 && method == "af-guide" ? res.last_eval.lengths[0] : 0);
+    }
+  }
+}
+
+// --- config and errors ---------------------------------------------------------------------------
+
+TEST(GuidedConfigTest, BetaPresetAndCommitInConfigJson) {
+  const std::string dir = Cache::Get().Dir("config");
+  OnlineConfig c = SmallRun("maze2d-umaze", "af-guide", dir);
+  c.total_steps = 200;
+  c.preset = "smoke";
+  c.commit = "abc123";
+  EXPECT_EQ(c.EffectiveBeta(), 3.0);
+  RunOnline(c);
+  const std::string json = ReadFile(dir + "/config.json");
+  for (const char* s : {"\"beta\": 3.0", "\"preset\": \"smoke\"", "\"commit\": \"abc123\"",
+                        "\"planner\": \"afdt\"", "\"guide\": \"critic\""})
+    EXPECT_NE(json.find(s), std::string::npos) << s << "\n" << json;
+  // another commit is the same run (already finished); another preset or beta is not
+  c.commit = "def456";
+  EXPECT_TRUE(RunOnline(c).already_finished);
+  c.preset = "quick";
+  EXPECT_THROW(RunOnline(c), Error);
+  c.preset = "smoke";
+  c.beta = 1.0;
+  EXPECT_THROW(RunOnline(c), Error);
+  c.beta = 3.0;  // the default spelled out is the same run
+  EXPECT_TRUE(RunOnline(c).already_finished);
+}
+
+TEST(GuidedConfigTest, BadGuidanceSettingsAreClearErrors) {
+  OnlineConfig c = SmallRun("maze2d-umaze", "sac", "/tmp/afb_never_written");
+  c.beta = 1.0;
+  try {
+    RunOnline(c);
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--beta"), std::string::npos) << e.what();
+  }
+  // a guided method on a bare env has no dataset for its planner
+  c = SmallRun("maze2d-umaze", "af-guide", "/tmp/afb_never_written");
+  c.task = "hopper";
+  c.env = "hopper";
+  try {
+    RunOnline(c);
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--task"), std::string::npos) << e.what();
+  }
+  // a planner that is not in the cache: the cache's message, naming the command
+  c = SmallRun("maze2d-umaze", "af-guide", "/tmp/afb_never_written");
+  c.planner_seed = 77;
+  try {
+    RunOnline(c);
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("afbench pretrain --task maze2d-umaze --planner afdt"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_FALSE(fs::exists("/tmp/afb_never_written"));
+}
+
+}  // namespace
+}  // namespace afb::online
