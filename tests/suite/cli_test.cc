@@ -57,23 +57,22 @@ TEST(CliTest, WrongFlagIsAnErrorNotACrash) {
   EXPECT_NE(r.out.find("no-such-flag"), std::string::npos) << r.out;
 }
 
-// A training run killed with SIGKILL and then resumed gives the same metric values as one that
-// was never interrupted.
-TEST(CliTest, SigkilledTrainRunResumesToIdenticalMetrics) {
+// Runs `env_prefix afbench train <common> --run-dir clean` to the end, then the same into
+// another folder killed with SIGKILL past its second checkpoint, then resumes that one: the metric
+// values (time/* rows excepted) must equal the uninterrupted run's.
+void ExpectSigkilledRunResumesBitwise(const std::filesystem::path& root,
+                                      const std::string& env_prefix, const std::string& common) {
   namespace fs = std::filesystem;
-  const fs::path root = fs::temp_directory_path() / ("afb_cli_kill_" + std::to_string(::getpid()));
-  fs::remove_all(root);
   const std::string clean = (root / "clean").string(), killed = (root / "killed").string();
-  const std::string common =
-      " train --env hopper --seed 3 --steps 3000 --eval-every 250 --checkpoint-every 250"
-      " --eval-episodes 2 --batch-size 32 --progress never --run-dir ";
-  ASSERT_EQ(RunCli(common + clean).code, 0);
+  const std::string bin = env_prefix + std::string(AFB_BINARY);
+  const Result first = afb::testing_util::RunCommand(bin + common + clean);
+  ASSERT_EQ(first.code, 0) << first.out;
 
   // Start the run, wait for a checkpoint past the first one, kill it mid-run.
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);
   if (pid == 0) {
-    const std::string args = std::string(AFB_BINARY) + common + killed + " >/dev/null 2>&1";
+    const std::string args = bin + common + killed + " >/dev/null 2>&1";
     execl("/bin/sh", "sh", "-c", ("exec " + args).c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
@@ -93,7 +92,7 @@ TEST(CliTest, SigkilledTrainRunResumesToIdenticalMetrics) {
   at = afb::ReadFile(latest);
   EXPECT_LT(std::stoll(at), 3000);
 
-  const Result resumed = RunCli(common + killed);
+  const Result resumed = afb::testing_util::RunCommand(bin + common + killed);
   ASSERT_EQ(resumed.code, 0) << resumed.out;
   EXPECT_NE(resumed.out.find("(resumed)"), std::string::npos) << resumed.out;
   auto values = [](const std::string& dir) {
@@ -105,6 +104,44 @@ TEST(CliTest, SigkilledTrainRunResumesToIdenticalMetrics) {
   const auto a = values(clean), b = values(killed);
   EXPECT_GT(a.size(), 50u);
   EXPECT_EQ(a, b);
+}
+
+// A training run killed with SIGKILL and then resumed gives the same metric values as one that
+// was never interrupted.
+TEST(CliTest, SigkilledTrainRunResumesToIdenticalMetrics) {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::temp_directory_path() / ("afb_cli_kill_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  ExpectSigkilledRunResumesBitwise(
+      root, "",
+      " train --env hopper --seed 3 --steps 3000 --eval-every 250 --checkpoint-every 250"
+      " --eval-episodes 2 --batch-size 32 --progress never --run-dir ");
+  fs::remove_all(root);
+}
+
+// The same with a guided method: the planner's context and caches are in the checkpoint. The
+// dataset and a tiny planner are made with the CLI in a private cache.
+TEST(CliTest, SigkilledGuidedRunResumesToIdenticalMetrics) {
+  namespace fs = std::filesystem;
+  const fs::path root =
+      fs::temp_directory_path() / ("afb_cli_kill_guided_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  const std::string env = "env AFBENCH_DATA=" + (root / "data").string() +
+                          " D4RL_DATASET_DIR=" + (root / "data").string() +
+                          " AFBENCH_CACHE=" + (root / "cache").string() + " ";
+  const std::string bin = env + std::string(AFB_BINARY);
+  Result r = afb::testing_util::RunCommand(
+      bin + " dataset make --task maze2d-umaze --size 3000 --num-envs 4");
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = afb::testing_util::RunCommand(
+      bin + " pretrain --task maze2d-umaze --planner afdt --updates 6 --progress never");
+  ASSERT_EQ(r.code, 0) << r.out;
+  ExpectSigkilledRunResumesBitwise(
+      root, env,
+      " train --task maze2d-umaze --method af-guide --planner-updates 6 --seed 3 --steps 3000"
+      " --eval-every 250 --checkpoint-every 250 --eval-episodes 2 --batch-size 32"
+      " --progress never --run-dir ");
+  EXPECT_TRUE(fs::exists(root / "killed" / "trajectories.csv"));
   fs::remove_all(root);
 }
 
