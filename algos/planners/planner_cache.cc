@@ -17,7 +17,7 @@ namespace afb::planners {
 bool PlannerUsesRtg(const std::string& kind) {
   if (kind == "afdt") return true;
   if (kind == "imi") return false;
-  Fail("unknown planner '{}' (choose afdt or imi)", kind);
+  Fail("unknown planner '{}' (choose afdt, imi or tt)", kind);
 }
 
 PretrainConfig DefaultPretrainConfig(const TaskSpec& task, const std::string& kind) {
@@ -129,20 +129,30 @@ PlannerFile LoadPlannerFile(const std::string& path) {
   return f;
 }
 
-int SelectCheckpoint(const PlannerFile& f, int64_t update) {
-  AFB_CHECK(!f.checkpoints.empty(), "planner file for {} has no checkpoints", f.task);
+namespace {
+int SelectFrom(const std::vector<Checkpoint>& cks, const std::string& task,
+               const std::string& kind, int64_t update) {
+  AFB_CHECK(!cks.empty(), "planner file for {} has no checkpoints", task);
   if (update > 0) {
     std::string have;
-    for (size_t i = 0; i < f.checkpoints.size(); ++i) {
-      if (f.checkpoints[i].update == update) return int(i);
-      have += fmt::format("{}{}", have.empty() ? "" : ", ", f.checkpoints[i].update);
+    for (size_t i = 0; i < cks.size(); ++i) {
+      if (cks[i].update == update) return int(i);
+      have += fmt::format("{}{}", have.empty() ? "" : ", ", cks[i].update);
     }
-    Fail("planner {}-{} has no checkpoint at {} updates (have: {})", f.task, f.kind, update, have);
+    Fail("planner {}-{} has no checkpoint at {} updates (have: {})", task, kind, update, have);
   }
   int best = 0;
-  for (size_t i = 1; i < f.checkpoints.size(); ++i)
-    if (f.checkpoints[i].valid_loss < f.checkpoints[best].valid_loss) best = int(i);
+  for (size_t i = 1; i < cks.size(); ++i)
+    if (cks[i].valid_loss < cks[best].valid_loss) best = int(i);
   return best;
+}
+}  // namespace
+
+int SelectCheckpoint(const PlannerFile& f, int64_t update) {
+  return SelectFrom(f.checkpoints, f.task, f.kind, update);
+}
+int SelectCheckpoint(const TtPlannerFile& f, int64_t update) {
+  return SelectFrom(f.checkpoints, f.task, "tt", update);
 }
 
 std::unique_ptr<AfdtPlanner> MakePlanner(const PlannerFile& f, int index,
@@ -186,14 +196,25 @@ PlannerFile PretrainToCache(const TaskSpec& task, const std::string& kind,
 std::unique_ptr<Planner> LoadCachedPlanner(const std::string& task_name, const std::string& kind,
                                            const PlannerLoadOptions& options) {
   const TaskSpec& task = FindTask(task_name);
-  PretrainConfig config = DefaultPretrainConfig(task, kind);
-  if (options.updates > 0) config.updates = options.updates;
-  config.seed = options.seed;
+  const bool tt = kind == "tt";
+  if (!tt) PlannerUsesRtg(kind);  // names the choices for an unknown kind
   const std::string data_path = data::FindDatasetFile(task.name, task.d4rl_file);
   const data::ActionFreeView view = data::ReadActionFreeView(data_path);
-  config.model.state_dim = view.obs_dim();
-  const std::string path =
-      PlannerCachePath(task.name, kind, PlannerKey(view.content_hash(), config));
+  std::string path;
+  PretrainConfig config;
+  if (tt) {
+    TtPretrainConfig tc = DefaultTtPretrainConfig(task);
+    if (options.updates > 0) tc.updates = options.updates;
+    tc.seed = options.seed;
+    tc.model.state_dim = view.obs_dim();
+    path = PlannerCachePath(task.name, kind, TtPlannerKey(view.content_hash(), tc));
+  } else {
+    config = DefaultPretrainConfig(task, kind);
+    if (options.updates > 0) config.updates = options.updates;
+    config.seed = options.seed;
+    config.model.state_dim = view.obs_dim();
+    path = PlannerCachePath(task.name, kind, PlannerKey(view.content_hash(), config));
+  }
   std::string extra;
   if (options.updates > 0) extra += fmt::format(" --updates {}", options.updates);
   if (options.seed != 0) extra += fmt::format(" --seed {}", options.seed);
@@ -202,8 +223,137 @@ std::unique_ptr<Planner> LoadCachedPlanner(const std::string& task_name, const s
         "no pretrained {} planner for {} in the cache ({}); `afbench pretrain --task {} "
         "--planner {}{}` makes it",
         kind, task.name, path, task.name, kind, extra);
+  if (tt) {
+    const TtPlannerFile f = LoadTtPlannerFile(path);
+    TtPlannerOptions o = options.tt;
+    o.threads = options.planner.threads;
+    return MakeTtPlanner(f, SelectCheckpoint(f, options.checkpoint), o);
+  }
   const PlannerFile f = LoadPlannerFile(path);
   return MakePlanner(f, SelectCheckpoint(f, options.checkpoint), options.planner);
+}
+
+// --- AFTT ----------------------------------------------------------------------------------------
+
+TtPretrainConfig DefaultTtPretrainConfig(const TaskSpec& /*task*/) { return TtPretrainConfig{}; }
+
+uint64_t TtPlannerKey(uint64_t dataset_hash, const TtPretrainConfig& config) {
+  return SeedFor(dataset_hash, config.Describe());
+}
+
+namespace {
+
+void PutTtConfig(const TtConfig& c, BinaryWriter* w) {
+  for (int v : {c.state_dim, c.bins, c.hidden, c.layers, c.heads, c.context_len})
+    w->Put<int32_t>(v);
+  w->Put<double>(c.dropout);
+}
+
+TtConfig GetTtConfig(BinaryReader* r) {
+  TtConfig c;
+  for (int* v : {&c.state_dim, &c.bins, &c.hidden, &c.layers, &c.heads, &c.context_len})
+    *v = r->Get<int32_t>();
+  c.dropout = r->Get<double>();
+  try {
+    c.Validate();
+  } catch (const Error& e) {
+    Fail("{}: corrupt planner file: {}", r->what(), e.what());
+  }
+  return c;
+}
+
+}  // namespace
+
+void SaveTtPlannerFile(const std::string& path, const TtPlannerFile& f) {
+  BinaryWriter w;
+  w.PutString(f.task);
+  PutTtConfig(f.model, &w);
+  w.PutString(f.train_config);
+  w.Put<uint64_t>(f.dataset_hash);
+  w.PutVector(f.disc.lo());
+  w.PutVector(f.disc.hi());
+  w.PutVector(f.state_std);
+  w.Put<uint64_t>(f.checkpoints.size());
+  TtNet<float> net(f.model);  // layout for the weights
+  for (const Checkpoint& c : f.checkpoints) {
+    AFB_CHECK_EQ(int64_t(c.params.size()), net.params().size(),
+                 "SaveTtPlannerFile: checkpoint {} has the wrong parameter count", c.update);
+    w.Put<int64_t>(c.update);
+    w.Put<double>(c.train_loss);
+    w.Put<double>(c.valid_loss);
+    std::copy(c.params.begin(), c.params.end(), net.params().params());
+    nn::WriteParams(net.params(), &w);
+  }
+  SaveBinaryFile(path, kTtPlannerFileMagic, kTtPlannerFileVersion, w.bytes());
+}
+
+TtPlannerFile LoadTtPlannerFile(const std::string& path) {
+  const std::string payload =
+      LoadBinaryFile(path, kTtPlannerFileMagic, kTtPlannerFileVersion, "AFTT planner");
+  BinaryReader r(payload, path);
+  TtPlannerFile f;
+  f.task = r.GetString();
+  f.model = GetTtConfig(&r);
+  f.train_config = r.GetString();
+  f.dataset_hash = r.Get<uint64_t>();
+  const uint64_t M = f.model.transition_dim(), D = f.model.state_dim;
+  std::vector<float> lo, hi;
+  r.GetVector(&lo, M);
+  r.GetVector(&hi, M);
+  r.GetVector(&f.state_std, D);
+  if (lo.size() != M || hi.size() != M || f.state_std.size() != D)
+    Fail("{}: corrupt planner file: bins for {} / {} dims and std for {}, expected {} and {}", path,
+         lo.size(), hi.size(), f.state_std.size(), M, D);
+  try {
+    f.disc = Discretizer(std::move(lo), std::move(hi), f.model.bins);
+  } catch (const Error& e) {
+    Fail("{}: corrupt planner file: {}", path, e.what());
+  }
+  const uint64_t n = r.Get<uint64_t>();
+  if (n == 0 || n > 1000) Fail("{}: corrupt planner file: {} checkpoints", path, n);
+  TtNet<float> net(f.model);
+  for (uint64_t i = 0; i < n; ++i) {
+    Checkpoint c;
+    c.update = r.Get<int64_t>();
+    c.train_loss = r.Get<double>();
+    c.valid_loss = r.Get<double>();
+    nn::ReadParams(&r, &net.params());
+    c.params.assign(net.params().params(), net.params().params() + net.params().size());
+    f.checkpoints.push_back(std::move(c));
+  }
+  return f;
+}
+
+std::unique_ptr<TtPlanner> MakeTtPlanner(const TtPlannerFile& f, int index,
+                                         const TtPlannerOptions& options) {
+  AFB_CHECK(index >= 0 && index < int(f.checkpoints.size()), "checkpoint index {} of {}", index,
+            f.checkpoints.size());
+  auto net = std::make_shared<TtNet<float>>(f.model);
+  const std::vector<float>& p = f.checkpoints[index].params;
+  AFB_CHECK_EQ(int64_t(p.size()), net->params().size(), "checkpoint parameter count");
+  std::copy(p.begin(), p.end(), net->params().params());
+  return std::make_unique<TtPlanner>(std::move(net), f.disc, f.state_std, options);
+}
+
+TtPlannerFile TtPretrainToCache(const TaskSpec& task, const data::ActionFreeView& view,
+                                TtPretrainConfig config,
+                                const std::function<void(int64_t, double)>& progress,
+                                std::string* path) {
+  config.model.state_dim = view.obs_dim();
+  TtTrainer trainer(view, config);
+  TtPlannerFile f;
+  f.checkpoints = trainer.Train(progress);
+  f.task = task.name;
+  f.model = trainer.config().model;
+  f.train_config = config.Describe();
+  f.dataset_hash = view.content_hash();
+  f.disc = trainer.discretizer();
+  f.state_std.assign(view.state_std().begin(), view.state_std().end());
+  const std::string out =
+      PlannerCachePath(task.name, "tt", TtPlannerKey(view.content_hash(), config));
+  SaveTtPlannerFile(out, f);
+  if (path) *path = out;
+  return f;
 }
 
 }  // namespace afb::planners

@@ -1,12 +1,13 @@
-// The planner cache: pretrained AFDT / AF-Imitation planners on disk, and the factory the online
-// loop uses.
+// The planner cache: pretrained AFDT / AF-Imitation / AFTT planners on disk, and the factory the
+// online loop uses.
 //
 // A planner file ($AFBENCH_CACHE/planners/<task>-<planner>-<key>.afb, default cache
 // ~/.cache/afbench) holds the architecture, the training config, the dataset hash, the
 // normalisation statistics, the task's RTG target/scale and every checkpoint (update count,
 // train and validation loss, weights). key = hash(dataset content hash, training config), so a
 // new dataset or a changed config never reuses a stale planner. Written atomically with magic,
-// version and checksum (afb::SaveBinaryFile).
+// version and checksum (afb::SaveBinaryFile). AFTT files ("tt") have their own magic and layout
+// (model, discretiser, state std, checkpoints), so AFDT / AF-Imitation files are unchanged.
 #pragma once
 
 #include <cstdint>
@@ -17,6 +18,8 @@
 
 #include "algos/planners/afdt_planner.h"
 #include "algos/planners/afdt_trainer.h"
+#include "algos/planners/aftt_planner.h"
+#include "algos/planners/aftt_trainer.h"
 #include "suite/tasks.h"
 
 namespace afb::planners {
@@ -34,7 +37,8 @@ struct PlannerFile {
   std::vector<Checkpoint> checkpoints;
 };
 
-// "afdt" | "imi" -> use_rtg; anything else is an afb::Error naming the choices.
+// "afdt" | "imi" -> use_rtg; anything else ("tt" included: it has no RTG switch) is an
+// afb::Error naming the choices.
 bool PlannerUsesRtg(const std::string& kind);
 
 // The paper's pretraining setup for a task: 128 wide, task.planner_blocks blocks, K 20,
@@ -67,15 +71,47 @@ PlannerFile PretrainToCache(const TaskSpec& task, const std::string& kind,
                             const std::function<void(int64_t, double)>& progress = {},
                             std::string* path = nullptr);
 
+// ---------------------------------------------------------------------------------------------
+// AFTT ("tt") planner files.
+inline constexpr char kTtPlannerFileMagic[] = "AFBTTPLN";
+inline constexpr uint32_t kTtPlannerFileVersion = 1;
+
+struct TtPlannerFile {
+  std::string task;
+  TtConfig model;
+  std::string train_config;   // TtPretrainConfig::Describe()
+  uint64_t dataset_hash = 0;  // ActionFreeView::content_hash()
+  Discretizer disc;           // (state_dim + 2) dims
+  std::vector<float> state_std;
+  std::vector<Checkpoint> checkpoints;
+};
+
+// Faster-TT's model (4 layers x 4 heads x 128, 100 bins, 10 transitions) and schedule (AdamW
+// 6e-4, warmup + cosine) at afbench's CPU batch and length (aftt_trainer.h).
+TtPretrainConfig DefaultTtPretrainConfig(const TaskSpec& task);
+uint64_t TtPlannerKey(uint64_t dataset_hash, const TtPretrainConfig& config);
+void SaveTtPlannerFile(const std::string& path, const TtPlannerFile& file);
+TtPlannerFile LoadTtPlannerFile(const std::string& path);
+int SelectCheckpoint(const TtPlannerFile& file, int64_t update = 0);
+std::unique_ptr<TtPlanner> MakeTtPlanner(const TtPlannerFile& file, int index,
+                                         const TtPlannerOptions& options = {});
+// Trains an AFTT planner on `view` and writes it to PlannerCachePath(task, "tt", key).
+TtPlannerFile TtPretrainToCache(const TaskSpec& task, const data::ActionFreeView& view,
+                                TtPretrainConfig config,
+                                const std::function<void(int64_t, double)>& progress = {},
+                                std::string* path = nullptr);
+
 struct PlannerLoadOptions {
   int64_t updates = 0;     // training length the planner was made with (0: the default 50k)
   uint64_t seed = 0;       // pretraining seed
   int64_t checkpoint = 0;  // SelectCheckpoint's `update` (0: lowest validation loss)
   AfdtPlannerOptions planner;
+  // "tt": beam search settings; its threads are planner.threads, its sampling seed tt.seed.
+  TtPlannerOptions tt;
 };
 
-// The factory the online loop calls: finds the task's dataset, computes the cache key and loads
-// the cached planner. Throws afb::Error saying `afbench pretrain --task T --planner P` makes
+// The factory the online loop calls (kind "afdt", "imi" or "tt"): finds the task's dataset,
+// computes the cache key and loads the cached planner. Throws afb::Error saying `afbench pretrain --task T --planner P` makes
 // it when it is not there.
 std::unique_ptr<Planner> LoadCachedPlanner(const std::string& task, const std::string& kind,
                                            const PlannerLoadOptions& options = {});

@@ -1,5 +1,5 @@
-// afbench pretrain: trains an AFDT or AF-Imitation planner on a task's action-free dataset and
-// writes it to the planner cache, keyed by (dataset hash, training config). A planner already
+// afbench pretrain: trains an AFDT, AF-Imitation or AFTT planner on a task's action-free dataset
+// and writes it to the planner cache, keyed by (dataset hash, training config). A planner already
 // in the cache is reused unless --force.
 #include <fmt/format.h>
 
@@ -33,64 +33,88 @@ ProgressBar::Mode ProgressMode(const std::string& s) {
   Fail("--progress must be auto, always or never (got '{}')", s);
 }
 
-void RunPretrain(const PretrainArgs& a) {
-  // task, dataset and the training config
-  const TaskSpec& task = FindTask(a.task);
-  planners::PretrainConfig config = planners::DefaultPretrainConfig(task, a.planner);
-  config.updates = a.updates;
-  config.seed = a.seed;
-  config.threads = a.threads;
-  const std::string data_path =
-      a.dataset.empty() ? data::FindDatasetFile(task.name, task.d4rl_file) : a.dataset;
-  const data::ActionFreeView view = data::ReadActionFreeView(data_path);
-  config.model.state_dim = view.obs_dim();
-  const std::string path = planners::PlannerCachePath(
-      task.name, a.planner, planners::PlannerKey(view.content_hash(), config));
-  if (!a.force && std::filesystem::exists(path)) {
-    const planners::PlannerFile f = planners::LoadPlannerFile(path);  // validates it
-    fmt::print("{} {} planner already cached ({} checkpoints): {}\n", task.name, a.planner,
-               f.checkpoints.size(), path);
-    return;
-  }
-  fmt::print("pretraining {} on {} ({} transitions, {} trajectories, obs_dim {}): {}\n", a.planner,
-             task.name, view.size(), view.num_trajectories(), view.obs_dim(), config.Describe());
-
-  // train with a progress bar (loss = running mean over about 100 updates), write the file
-  ProgressBar bar("pretrain " + a.planner, config.updates, ProgressMode(a.progress));
-  double ema = 0;
-  Stopwatch watch;
-  std::string written;
-  const planners::PlannerFile f = planners::PretrainToCache(
-      task, a.planner, view, config,
-      [&](int64_t step, double loss) {
-        ema = step == 1 ? loss : 0.99 * ema + 0.01 * loss;
-        if (step % 10 == 0 || step == config.updates)
-          bar.Update(step, fmt::format("loss {:.4f}", ema));
-      },
-      &written);
-  bar.Finish();
-  const double seconds = watch.Seconds();
-
-  // a checkpoint table
-  const auto& checkpoints = f.checkpoints;
-  const int best = planners::SelectCheckpoint(f);
-  fmt::print("{:>8}  {:>10}  {:>10}\n", "update", "train L1", "valid L1");
+// Prints the checkpoint table and the summary line.
+void PrintCheckpoints(const std::vector<planners::Checkpoint>& checkpoints, int best,
+                      const char* loss, int64_t updates, double seconds,
+                      const std::string& written) {
+  fmt::print("{:>8}  {:>10}  {:>10}\n", "update", fmt::format("train {}", loss),
+             fmt::format("valid {}", loss));
   for (size_t i = 0; i < checkpoints.size(); ++i)
     fmt::print("{:>8}  {:>10.5f}  {:>10.5f}{}\n", checkpoints[i].update, checkpoints[i].train_loss,
                checkpoints[i].valid_loss,
                int(i) == best ? "  <- default (lowest validation loss)" : "");
-  fmt::print("{} updates in {} ({:.1f} updates/s); planner written to {}\n", config.updates,
-             FormatDuration(seconds), double(config.updates) / seconds, written);
+  fmt::print("{} updates in {} ({:.2f} updates/s); planner written to {}\n", updates,
+             FormatDuration(seconds), double(updates) / seconds, written);
+}
+
+void RunPretrain(const PretrainArgs& a) {
+  // task, dataset and the training config (AFDT / AF-Imitation, or AFTT)
+  const TaskSpec& task = FindTask(a.task);
+  const bool tt = a.planner == "tt";
+  planners::PretrainConfig config;
+  planners::TtPretrainConfig tt_config;
+  if (tt) {
+    tt_config = planners::DefaultTtPretrainConfig(task);
+    tt_config.updates = a.updates;
+    tt_config.seed = a.seed;
+    tt_config.threads = a.threads;
+  } else {
+    config = planners::DefaultPretrainConfig(task, a.planner);
+    config.updates = a.updates;
+    config.seed = a.seed;
+    config.threads = a.threads;
+  }
+  const std::string data_path =
+      a.dataset.empty() ? data::FindDatasetFile(task.name, task.d4rl_file) : a.dataset;
+  const data::ActionFreeView view = data::ReadActionFreeView(data_path);
+  config.model.state_dim = view.obs_dim();
+  tt_config.model.state_dim = view.obs_dim();
+  const uint64_t key = tt ? planners::TtPlannerKey(view.content_hash(), tt_config)
+                          : planners::PlannerKey(view.content_hash(), config);
+  const std::string path = planners::PlannerCachePath(task.name, a.planner, key);
+  if (!a.force && std::filesystem::exists(path)) {
+    const size_t n = tt ? planners::LoadTtPlannerFile(path).checkpoints.size()
+                        : planners::LoadPlannerFile(path).checkpoints.size();  // validates it
+    fmt::print("{} {} planner already cached ({} checkpoints): {}\n", task.name, a.planner, n,
+               path);
+    return;
+  }
+  fmt::print("pretraining {} on {} ({} transitions, {} trajectories, obs_dim {}): {}\n", a.planner,
+             task.name, view.size(), view.num_trajectories(), view.obs_dim(),
+             tt ? tt_config.Describe() : config.Describe());
+
+  // train with a progress bar (loss = running mean over about 100 updates), write the file
+  ProgressBar bar("pretrain " + a.planner, a.updates, ProgressMode(a.progress));
+  double ema = 0;
+  Stopwatch watch;
+  std::string written;
+  auto progress = [&](int64_t step, double loss) {
+    ema = step == 1 ? loss : 0.99 * ema + 0.01 * loss;
+    if (step % 10 == 0 || step == a.updates) bar.Update(step, fmt::format("loss {:.4f}", ema));
+  };
+  if (tt) {
+    const planners::TtPlannerFile f =
+        planners::TtPretrainToCache(task, view, tt_config, progress, &written);
+    bar.Finish();
+    PrintCheckpoints(f.checkpoints, planners::SelectCheckpoint(f), "CE", a.updates,
+                     watch.Seconds(), written);
+  } else {
+    const planners::PlannerFile f =
+        planners::PretrainToCache(task, a.planner, view, config, progress, &written);
+    bar.Finish();
+    PrintCheckpoints(f.checkpoints, planners::SelectCheckpoint(f), "L1", a.updates,
+                     watch.Seconds(), written);
+  }
 }
 
 }  // namespace
 
 void AddPretrainCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
-      "pretrain", "Pretrain an AFDT or AF-Imitation planner on a task's dataset (cached)");
+      "pretrain", "Pretrain an AFDT, AF-Imitation or AFTT planner on a task's dataset (cached)");
   auto a = std::make_shared<PretrainArgs>();
   cmd->add_option("--task", a->task, "Task whose dataset to train on")->required();
-  cmd->add_option("--planner", a->planner, "afdt | imi")->capture_default_str();
+  cmd->add_option("--planner", a->planner, "afdt | imi | tt")->capture_default_str();
   cmd->add_option("--updates", a->updates, "Gradient updates (the paper: 50000)")
       ->capture_default_str();
   cmd->add_option("--seed", a->seed, "Pretraining seed")->capture_default_str();

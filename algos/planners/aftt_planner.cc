@@ -1,0 +1,544 @@
+#include "algos/planners/aftt_planner.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <unsupported/Eigen/SpecialFunctions>
+
+#include "suite/core/error.h"
+
+namespace afb::planners {
+
+using nn::Mat;
+
+namespace {
+constexpr int kMaxBins = 1024;  // sampling workspace on the stack
+}  // namespace
+
+// One column of an incremental feed: where its keys live and where its own key goes.
+struct TtPlanner::Col {
+  int env = 0;
+  int pos = 0;       // position in the window (position embedding)
+  int pre_len = 0;   // prefix keys 0..pre_len-1 (value positions hidden)
+  int levels = 0;    // ancestor chunks at levels 0..levels-1, found through anc_[cur_]
+  int beam = -1;     // global beam index whose ancestry is used
+  int level = -1;    // own chunk level (-1: none)
+  int cand = 0;      // own global candidate index
+  int chk_len = 0;   // own chunk keys visible (including this token when written)
+  int write = 0;     // 0: none, 1: prefix slot `pos`, 2: own chunk slot chk_len - 1
+};
+
+// Workspace of one thread: envs [e0, e1) for the prefix, candidates [c0, c1) for the beams.
+struct TtPlanner::Group {
+  int e0 = 0, e1 = 0, c0 = 0, c1 = 0;
+  std::vector<Col> cols;
+  std::vector<int32_t> tok;
+  Mat<float> x, h1, q, kn, vn, y, a, h2, m2, z;  // (C x W)
+  Mat<float> f;                                  // (4C x W)
+  Mat<float> logits;                             // (V x W)
+  nn::LayerNormCache<float> ln1, ln2, lnf;
+  Mat<float> spre, sext;  // (PM x W), (H*KC x W) attention scores / probabilities
+  std::vector<TtCache<float>> full;  // prefix forward, one per history length
+  Rng rng{0};                        // unused (eval mode)
+};
+
+TtPlanner::TtPlanner(std::shared_ptr<const TtNet<float>> net, Discretizer disc,
+                     std::vector<float> state_std, const TtPlannerOptions& options)
+    : net_(std::move(net)),
+      disc_(std::move(disc)),
+      state_std_(std::move(state_std)),
+      options_(options) {
+  AFB_CHECK(net_ != nullptr, "TtPlanner: no network");
+  const TtConfig& c = net_->config();
+  D_ = c.state_dim;
+  M_ = c.transition_dim();
+  V_ = c.bins;
+  C_ = c.hidden;
+  L_ = c.layers;
+  KC_ = D_ + 1;
+  AFB_CHECK(disc_.dims() == M_ && disc_.bins() == V_,
+            "TtPlanner: discretiser has {} dims x {} bins, the model {} x {}", disc_.dims(),
+            disc_.bins(), M_, V_);
+  AFB_CHECK_EQ(int64_t(state_std_.size()), int64_t{D_}, "TtPlanner: state_std size");
+  AFB_CHECK(V_ <= kMaxBins, "TtPlanner: {} bins, at most {}", V_, kMaxBins);
+  const TtPlannerOptions& o = options_;
+  AFB_CHECK(o.beam_width >= 1 && o.expansion >= 1 && o.horizon >= 1,
+            "TtPlanner: beam width {}, expansion {}, horizon {} must be >= 1", o.beam_width,
+            o.expansion, o.horizon);
+  AFB_CHECK(o.top_k_state >= 1 && o.top_k_reward >= 1 && o.temperature > 0,
+            "TtPlanner: top-k {} / {} must be >= 1 and temperature {} > 0", o.top_k_state,
+            o.top_k_reward, o.temperature);
+  AFB_CHECK_GE(o.threads, 1, "TtPlanner threads");
+  B_ = o.beam_width;
+  E_ = o.expansion;
+  BE_ = B_ * E_;
+  H_ = o.horizon;
+  CX_ = o.context_transitions < 0 ? c.context_len - 1 - H_ : o.context_transitions;
+  AFB_CHECK(CX_ >= 0 && CX_ + H_ + 1 <= c.context_len,
+            "TtPlanner: {} context transitions + horizon {} + 1 exceed the model's window of {} "
+            "transitions",
+            CX_, H_, c.context_len);
+  PM_ = (CX_ + 1) * M_;
+}
+
+TtPlanner::~TtPlanner() = default;
+
+void TtPlanner::Allocate(int num_envs) {
+  AFB_CHECK_GE(num_envs, 1, "TtPlanner::Allocate num_envs");
+  const int N = num_envs;
+  N_ = N;
+  n_past_.assign(N, 0);
+  hist_.assign(size_t(M_) * std::max(CX_, 1) * N, 0);
+  cur_state_.assign(size_t(D_) * N, 0);
+  cur_value_.assign(N, 0);
+  planned_.assign(N, 0);
+  plan_count_.assign(N, 0);
+  pre_tok_.assign(size_t(PM_) * N, 0);
+  pre_len_.assign(N, 0);
+  pre_k_.assign(L_, Mat<float>::Zero(C_, int64_t{PM_} * N));
+  pre_v_.assign(L_, Mat<float>::Zero(C_, int64_t{PM_} * N));
+  env_logits_.setZero(V_, N);
+  chk_k_.assign(H_, std::vector<Mat<float>>(L_, Mat<float>::Zero(C_, int64_t{KC_} * N * BE_)));
+  chk_v_.assign(H_, std::vector<Mat<float>>(L_, Mat<float>::Zero(C_, int64_t{KC_} * N * BE_)));
+  cand_logits_.setZero(V_, int64_t{N} * BE_);
+  cand_tok_.assign(size_t(M_) * N * BE_, 0);
+  cand_ret_.assign(size_t(N) * BE_, 0);
+  cand_score_.assign(size_t(N) * BE_, 0);
+  for (int i = 0; i < 2; ++i) {
+    beam_logits_[i].setZero(V_, int64_t{N} * B_);
+    beam_tok_[i].assign(size_t(H_) * M_ * N * B_, 0);
+    anc_[i].assign(size_t(H_) * N * B_, 0);
+    beam_ret_[i].assign(size_t(N) * B_, 0);
+  }
+  beam_score_.assign(size_t(N) * B_, 0);
+  order_.assign(BE_, 0);
+  cur_ = 0;
+  // groups: envs split for the prefix, candidates split for the beams
+  const int G = std::max(1, std::min(options_.threads, N * BE_));
+  groups_.clear();
+  for (int gi = 0; gi < G; ++gi) {
+    auto g = std::make_unique<Group>();
+    g->e0 = int(int64_t{N} * gi / G);
+    g->e1 = int(int64_t{N} * (gi + 1) / G);
+    g->c0 = int(int64_t{N} * BE_ * gi / G);
+    g->c1 = int(int64_t{N} * BE_ * (gi + 1) / G);
+    const int W = std::max(g->e1 - g->e0, g->c1 - g->c0);
+    g->cols.assign(W, Col{});
+    g->tok.assign(W, 0);
+    for (Mat<float>* m : {&g->x, &g->h1, &g->q, &g->kn, &g->vn, &g->y, &g->a, &g->h2, &g->m2, &g->z})
+      m->setZero(C_, W);
+    g->f.setZero(4 * C_, W);
+    g->logits.setZero(V_, W);
+    g->ln1.Allocate(C_, W);
+    g->ln2.Allocate(C_, W);
+    g->lnf.Allocate(C_, W);
+    g->spre.setZero(PM_, W);
+    g->sext.setZero(H_ * KC_, W);
+    if (g->e1 > g->e0) {
+      g->full.resize(CX_ + 1);
+      for (int np = 0; np <= CX_; ++np) net_->AllocateCache(&g->full[np], 1, np * M_ + D_);
+    }
+    groups_.push_back(std::move(g));
+  }
+  team_ = G > 1 ? std::make_unique<nn::TaskTeam>(G) : nullptr;
+  std::vector<uint8_t> all(N, 1);
+  Reset(all);
+}
+
+void TtPlanner::Reset(std::span<const uint8_t> env_mask) {
+  AFB_CHECK_EQ(int64_t(env_mask.size()), int64_t{N_}, "TtPlanner::Reset mask size");
+  for (int e = 0; e < N_; ++e)
+    if (env_mask[e]) {
+      n_past_[e] = 0;
+      planned_[e] = 0;
+    }
+}
+
+void TtPlanner::Observe(const float* /*obs_next*/, const float* reward) {
+  for (int e = 0; e < N_; ++e) {
+    AFB_CHECK(planned_[e], "TtPlanner::Observe for env {} without a Plan", e);
+    planned_[e] = 0;
+    if (CX_ == 0) continue;
+    // append (s_t, r_t, V_t) to the history, dropping the oldest when full
+    int32_t* h = hist_.data() + size_t(e) * CX_ * M_;
+    if (n_past_[e] == CX_) {
+      std::copy(h + M_, h + CX_ * M_, h);
+      --n_past_[e];
+    }
+    int32_t* t = h + n_past_[e] * M_;
+    std::copy(cur_state_.begin() + size_t(e) * D_, cur_state_.begin() + size_t(e + 1) * D_, t);
+    t[D_] = disc_.Encode(D_, reward[e]);
+    t[D_ + 1] = cur_value_[e];
+    ++n_past_[e];
+  }
+}
+
+namespace {
+constexpr uint32_t kTtStateTag = 0x41465454;  // "AFTT"
+}  // namespace
+
+void TtPlanner::SaveState(BinaryWriter& w) const {
+  w.Put<uint32_t>(kTtStateTag);
+  w.Put<int32_t>(N_);
+  for (int v : {B_, E_, H_, CX_, M_}) w.Put<int32_t>(v);
+  w.Put<uint64_t>(options_.seed);
+  w.PutVector(n_past_);
+  w.PutVector(hist_);
+  w.PutVector(cur_state_);
+  w.PutVector(cur_value_);
+  w.PutVector(planned_);
+  w.PutVector(plan_count_);
+}
+
+void TtPlanner::LoadState(BinaryReader& r) {
+  if (r.Get<uint32_t>() != kTtStateTag)
+    Fail("{}: not an AFTT planner state (checkpoint from another planner?)", r.what());
+  const int n = r.Get<int32_t>();
+  if (n != N_)
+    Fail("{}: planner state holds {} envs, this planner was allocated for {}", r.what(), n, N_);
+  int shape[5];
+  for (int& v : shape) v = r.Get<int32_t>();
+  if (shape[0] != B_ || shape[1] != E_ || shape[2] != H_ || shape[3] != CX_ || shape[4] != M_)
+    Fail("{}: planner state is for beam {} x {}, horizon {}, context {}, {} tokens per transition; "
+         "this planner has {} x {}, {}, {}, {}",
+         r.what(), shape[0], shape[1], shape[2], shape[3], shape[4], B_, E_, H_, CX_, M_);
+  const uint64_t seed = r.Get<uint64_t>();
+  if (seed != options_.seed)
+    Fail("{}: planner state was made with sampling seed {}, this planner has {}", r.what(), seed,
+         options_.seed);
+  auto get = [&](auto* v, const char* name) {
+    const size_t want = v->size();
+    r.GetVector(v, want);
+    if (v->size() != want)
+      Fail("{}: planner state {} has {} entries, expected {}", r.what(), name, v->size(), want);
+  };
+  get(&n_past_, "history lengths");
+  get(&hist_, "history");
+  get(&cur_state_, "current states");
+  get(&cur_value_, "current values");
+  get(&planned_, "plan flags");
+  get(&plan_count_, "plan counters");
+  for (int e = 0; e < N_; ++e)
+    if (n_past_[e] < 0 || n_past_[e] > CX_) Fail("{}: corrupt planner state (history)", r.what());
+}
+
+std::vector<int32_t> TtPlanner::LastPrefix(int e) const {
+  return std::vector<int32_t>(pre_tok_.begin() + size_t(e) * PM_,
+                              pre_tok_.begin() + size_t(e) * PM_ + pre_len_[e]);
+}
+
+std::vector<int32_t> TtPlanner::LastBestPlan(int e) const {
+  const auto& bt = beam_tok_[cur_];
+  return std::vector<int32_t>(bt.begin() + size_t(e) * B_ * H_ * M_,
+                              bt.begin() + (size_t(e) * B_ + 1) * H_ * M_);
+}
+
+// --- sampling ---------------------------------------------------------------------------------
+
+uint64_t TtPlanner::DrawKey(int e, int h, int c, int k) const {
+  const uint64_t env = SeedFor(options_.seed, uint64_t(e));
+  const uint64_t plan = SeedFor(env, plan_count_[e]);
+  return SeedFor(plan, (uint64_t(h) * uint64_t(BE_) + uint64_t(c)) * uint64_t(M_) + uint64_t(k));
+}
+
+// Top-k of the logits (ties: lower bin first), softmax with temperature, inverse-cdf draw.
+int32_t TtPlanner::Sample(const float* logits, int top_k, uint64_t key, int /*e*/) const {
+  const int k = std::min(top_k, V_);
+  if (k == 1) return int32_t(std::max_element(logits, logits + V_) - logits);
+  int32_t ids[kMaxBins];
+  for (int i = 0; i < V_; ++i) ids[i] = i;
+  std::partial_sort(ids, ids + k, ids + V_, [&](int32_t a, int32_t b) {
+    return logits[a] > logits[b] || (logits[a] == logits[b] && a < b);
+  });
+  const double mx = logits[ids[0]], inv_t = 1.0 / options_.temperature;
+  double w[kMaxBins], sum = 0;
+  for (int i = 0; i < k; ++i) sum += (w[i] = std::exp((logits[ids[i]] - mx) * inv_t));
+  const double u = double(Mix64(key) >> 11) * 0x1.0p-53 * sum;
+  double acc = 0;
+  for (int i = 0; i < k; ++i) {
+    acc += w[i];
+    if (u < acc) return ids[i];
+  }
+  return ids[k - 1];
+}
+
+// E[x] over bin centres of dimension `dim` under softmax(logits) (no temperature, no top-k).
+double TtPlanner::Expect(const float* logits, int dim) const {
+  const float mx = *std::max_element(logits, logits + V_);
+  double s = 0, ex = 0;
+  for (int i = 0; i < V_; ++i) {
+    const double p = std::exp(double(logits[i] - mx));
+    s += p;
+    ex += p * disc_.Centre(dim, i);
+  }
+  return ex / s;
+}
+
+// --- the incremental forward ---------------------------------------------------------------------
+
+void TtPlanner::Feed(Group* g, int n, int type) {
+  const TtNet<float>& net = *net_;
+  const nn::ParamStore<float>& ps = net.params();
+  const int C = C_, M = M_, NH = net.config().heads, hs = C / NH, KC = KC_;
+  const float scale = 1.0f / std::sqrt(float(hs));
+  const auto& anc = anc_[cur_];
+  const int NB = N_ * B_;
+  auto X = g->x.leftCols(n);
+  // token + position embeddings
+  const auto tab = ps.Param(net.tok_emb().weight());
+  const auto pos = ps.Param(net.pos_emb());
+  for (int j = 0; j < n; ++j)
+    X.col(j) = tab.col(type * V_ + g->tok[j]) + pos.col(g->cols[j].pos);
+  for (int l = 0; l < L_; ++l) {
+    const auto& blk = net.blocks()[l];
+    // h1 = LN1(x); q, k, v of the new tokens; keys/values into their slots
+    blk.ln1.Forward(ps, X, &g->ln1, g->h1.leftCols(n));
+    blk.q.Forward(ps, g->h1.leftCols(n), g->q.leftCols(n));
+    blk.k.Forward(ps, g->h1.leftCols(n), g->kn.leftCols(n));
+    blk.v.Forward(ps, g->h1.leftCols(n), g->vn.leftCols(n));
+    for (int j = 0; j < n; ++j) {
+      const Col& c = g->cols[j];
+      if (c.write == 1) {
+        pre_k_[l].col(int64_t{c.env} * PM_ + c.pos) = g->kn.col(j);
+        pre_v_[l].col(int64_t{c.env} * PM_ + c.pos) = g->vn.col(j);
+      } else if (c.write == 2) {
+        chk_k_[c.level][l].col(int64_t{c.cand} * KC + c.chk_len - 1) = g->kn.col(j);
+        chk_v_[c.level][l].col(int64_t{c.cand} * KC + c.chk_len - 1) = g->vn.col(j);
+      }
+    }
+    // attention: runs of columns sharing env and prefix length take the prefix as one GEMM
+    for (int a = 0; a < n;) {
+      int b = a + 1;
+      while (b < n && g->cols[b].env == g->cols[a].env && g->cols[b].pre_len == g->cols[a].pre_len)
+        ++b;
+      const int e = g->cols[a].env, pl = g->cols[a].pre_len, nr = b - a;
+      for (int hh = 0; hh < NH; ++hh) {
+        const auto Kp = pre_k_[l].block(hh * hs, int64_t{e} * PM_, hs, pl);
+        const auto Vp = pre_v_[l].block(hh * hs, int64_t{e} * PM_, hs, pl);
+        auto S = g->spre.block(0, a, pl, nr);
+        S.noalias() = Kp.transpose() * g->q.block(hh * hs, a, hs, nr);
+        for (int j = a; j < b; ++j) {
+          const Col& c = g->cols[j];
+          const auto qj = g->q.col(j).segment(hh * hs, hs);
+          // scores of the ancestors' chunks and the own chunk
+          int ne = 0;
+          auto se = g->sext.col(j);
+          for (int lv = 0; lv < c.levels; ++lv) {
+            const int64_t cand = anc[size_t(lv) * NB + c.beam];
+            se.segment(ne, KC).noalias() =
+                chk_k_[lv][l].block(hh * hs, cand * KC, hs, KC).transpose() * qj;
+            ne += KC;
+          }
+          if (c.level >= 0 && c.chk_len > 0) {
+            se.segment(ne, c.chk_len).noalias() =
+                chk_k_[c.level][l].block(hh * hs, int64_t{c.cand} * KC, hs, c.chk_len).transpose() *
+                qj;
+            ne += c.chk_len;
+          }
+          // softmax over visible prefix keys and all chunk keys
+          auto sp = g->spre.col(j).head(pl);
+          float mx = -std::numeric_limits<float>::infinity();
+          for (int i = 0; i < pl; ++i)
+            if (TtNet<float>::KeyVisible(i, M)) mx = std::max(mx, sp(i) * scale);
+          for (int i = 0; i < ne; ++i) mx = std::max(mx, se(i) * scale);
+          float sum = 0;
+          for (int i = 0; i < pl; ++i) {
+            sp(i) = TtNet<float>::KeyVisible(i, M) ? std::exp(sp(i) * scale - mx) : 0.0f;
+            sum += sp(i);
+          }
+          for (int i = 0; i < ne; ++i) {
+            se(i) = std::exp(se(i) * scale - mx);
+            sum += se(i);
+          }
+          const float inv = 1.0f / sum;
+          sp *= inv;
+          se.head(ne) *= inv;
+        }
+        // y = Vp P_prefix (one GEMM for the run) + the chunks' values
+        g->y.block(hh * hs, a, hs, nr).noalias() = Vp * g->spre.block(0, a, pl, nr);
+        for (int j = a; j < b; ++j) {
+          const Col& c = g->cols[j];
+          auto yj = g->y.col(j).segment(hh * hs, hs);
+          const auto se = g->sext.col(j);
+          int ne = 0;
+          for (int lv = 0; lv < c.levels; ++lv) {
+            const int64_t cand = anc[size_t(lv) * NB + c.beam];
+            yj.noalias() += chk_v_[lv][l].block(hh * hs, cand * KC, hs, KC) * se.segment(ne, KC);
+            ne += KC;
+          }
+          if (c.level >= 0 && c.chk_len > 0)
+            yj.noalias() += chk_v_[c.level][l].block(hh * hs, int64_t{c.cand} * KC, hs, c.chk_len) *
+                            se.segment(ne, c.chk_len);
+        }
+      }
+      a = b;
+    }
+    // x += proj(y);  x += fc2(GELU(fc(LN2(x))))
+    blk.proj.Forward(ps, g->y.leftCols(n), g->a.leftCols(n));
+    X += g->a.leftCols(n);
+    blk.ln2.Forward(ps, X, &g->ln2, g->h2.leftCols(n));
+    blk.fc.Forward(ps, g->h2.leftCols(n), g->f.leftCols(n));
+    auto F = g->f.leftCols(n).array();
+    F = 0.5f * F * (1.0f + (F * float(M_SQRT1_2)).erf());
+    blk.fc2.Forward(ps, g->f.leftCols(n), g->m2.leftCols(n));
+    X += g->m2.leftCols(n);
+  }
+  // final LayerNorm and this token type's head
+  net.ln_f().Forward(ps, X, &g->lnf, g->z.leftCols(n));
+  net.heads()[type].Forward(ps, g->z.leftCols(n), g->logits.leftCols(n));
+}
+
+// --- planning -------------------------------------------------------------------------------------
+
+// Prefix of every env of the group: full forward over history + s_t, then r_t and V_t fed.
+void TtPlanner::PrefixGroup(Group* g) {
+  const TtNet<float>& net = *net_;
+  const int ne = g->e1 - g->e0;
+  if (ne == 0) return;
+  for (int i = 0; i < ne; ++i) {
+    const int e = g->e0 + i, np = n_past_[e], P0 = np * M_ + D_;
+    int32_t* pt = pre_tok_.data() + size_t(e) * PM_;
+    std::copy(hist_.begin() + size_t(e) * CX_ * M_, hist_.begin() + (size_t(e) * CX_ + np) * M_, pt);
+    std::copy(cur_state_.begin() + size_t(e) * D_, cur_state_.begin() + size_t(e + 1) * D_,
+              pt + np * M_);
+    TtCache<float>& fc = g->full[np];
+    net.Forward(net.params(), pt, /*training=*/false, g->rng, &fc);
+    for (int l = 0; l < L_; ++l) {
+      pre_k_[l].middleCols(int64_t{e} * PM_, P0) = fc.blk[l].k;
+      pre_v_[l].middleCols(int64_t{e} * PM_, P0) = fc.blk[l].v;
+    }
+    // r_t from the last state token's logits
+    pt[P0] = Sample(fc.logits.col(P0 - 1).data(), options_.top_k_reward, DrawKey(e, 0, 0, D_), e);
+    Col& c = g->cols[i];
+    c = Col{};
+    c.env = e;
+    c.pos = P0;
+    c.pre_len = P0 + 1;
+    c.write = 1;
+    g->tok[i] = pt[P0];
+  }
+  Feed(g, ne, D_);  // r_t -> logits of V_t
+  for (int i = 0; i < ne; ++i) {
+    const int e = g->e0 + i, P0 = n_past_[e] * M_ + D_;
+    int32_t* pt = pre_tok_.data() + size_t(e) * PM_;
+    pt[P0 + 1] = Sample(g->logits.col(i).data(), options_.top_k_reward, DrawKey(e, 0, 0, D_ + 1), e);
+    cur_value_[e] = pt[P0 + 1];
+    Col& c = g->cols[i];
+    c.pos = P0 + 1;
+    c.pre_len = P0 + 1;  // the value token attends to everything before it
+    c.write = 0;
+    g->tok[i] = pt[P0 + 1];
+  }
+  Feed(g, ne, D_ + 1);  // V_t -> logits of s_{t+1}[0]
+  for (int i = 0; i < ne; ++i) {
+    const int e = g->e0 + i;
+    env_logits_.col(e) = g->logits.col(i);
+    pre_len_[e] = (n_past_[e] + 1) * M_;
+  }
+}
+
+// Step h (1-based) for the group's candidates: sample and feed the M tokens of a transition.
+void TtPlanner::StepGroup(Group* g, int h) {
+  const int n = g->c1 - g->c0;
+  if (n == 0) return;
+  const double gamma = options_.discount;
+  const double gh1 = std::pow(gamma, h - 1), gh = std::pow(gamma, h);
+  const auto& bl = beam_logits_[cur_];
+  const auto& bret = beam_ret_[cur_];
+  for (int j = 0; j < n; ++j) {
+    const int gc = g->c0 + j, e = gc / BE_, c = gc % BE_, parent = c / E_;
+    Col& col = g->cols[j];
+    col = Col{};
+    col.env = e;
+    col.pre_len = pre_len_[e];
+    col.levels = h - 1;
+    col.beam = e * B_ + parent;
+    col.level = h - 1;
+    col.cand = gc;
+    cand_ret_[gc] = bret[size_t(e) * B_ + parent];
+  }
+  for (int k = 0; k < M_; ++k) {
+    // sample token k of every candidate from its current logits
+    for (int j = 0; j < n; ++j) {
+      const int gc = g->c0 + j, e = gc / BE_, c = gc % BE_;
+      const float* lg = k == 0 ? bl.col(int64_t{e} * B_ + c / E_).data() : g->logits.col(j).data();
+      const int top_k = k < D_ ? options_.top_k_state : options_.top_k_reward;
+      const int32_t t = Sample(lg, top_k, DrawKey(e, h, c, k), e);
+      cand_tok_[size_t(gc) * M_ + k] = t;
+      g->tok[j] = t;
+      if (k == D_) cand_ret_[gc] += gh1 * Expect(lg, D_);
+      if (k == D_ + 1) cand_score_[gc] = cand_ret_[gc] + gh * Expect(lg, D_ + 1);
+      Col& col = g->cols[j];
+      col.pos = pre_len_[e] + (h - 1) * M_ + k;
+      col.write = k < M_ - 1 ? 2 : 0;
+      col.chk_len = k < M_ - 1 ? k + 1 : k;
+    }
+    if (k == M_ - 1 && h == H_) break;  // the last value is scored, not fed
+    Feed(g, n, k);
+    if (k == M_ - 1)
+      for (int j = 0; j < n; ++j) cand_logits_.col(g->c0 + j) = g->logits.col(j);
+  }
+}
+
+// Keeps env e's best B candidates of step h as the new beams.
+void TtPlanner::Select(int e, int h) {
+  const int nxt = 1 - cur_, NB = N_ * B_;
+  for (int c = 0; c < BE_; ++c) order_[c] = c;
+  const double* sc = cand_score_.data() + size_t(e) * BE_;
+  std::partial_sort(order_.begin(), order_.begin() + B_, order_.end(), [&](int32_t a, int32_t b) {
+    return sc[a] > sc[b] || (sc[a] == sc[b] && a < b);
+  });
+  const int HM = H_ * M_;
+  for (int b = 0; b < B_; ++b) {
+    const int c = order_[b], parent = c / E_, gc = e * BE_ + c;
+    const int nb = e * B_ + b, pb = e * B_ + parent;
+    beam_ret_[nxt][nb] = cand_ret_[gc];
+    beam_score_[nb] = cand_score_[gc];
+    // tokens: the parent's steps 1..h-1, then this candidate's transition
+    std::copy(beam_tok_[cur_].begin() + size_t(pb) * HM,
+              beam_tok_[cur_].begin() + size_t(pb) * HM + (h - 1) * M_,
+              beam_tok_[nxt].begin() + size_t(nb) * HM);
+    std::copy(cand_tok_.begin() + size_t(gc) * M_, cand_tok_.begin() + size_t(gc + 1) * M_,
+              beam_tok_[nxt].begin() + size_t(nb) * HM + (h - 1) * M_);
+    // ancestry: the parent's chunks, then this candidate's
+    for (int lv = 0; lv < h - 1; ++lv) anc_[nxt][size_t(lv) * NB + nb] = anc_[cur_][size_t(lv) * NB + pb];
+    anc_[nxt][size_t(h - 1) * NB + nb] = gc;
+    if (h < H_) beam_logits_[nxt].col(nb) = cand_logits_.col(gc);
+  }
+}
+
+void TtPlanner::Plan(const float* obs, float* goal) {
+  AFB_CHECK(N_ > 0, "TtPlanner::Plan before Allocate");
+  // current states into bins
+  for (int e = 0; e < N_; ++e) {
+    for (int d = 0; d < D_; ++d) cur_state_[size_t(e) * D_ + d] = disc_.Encode(d, obs[e * D_ + d]);
+    planned_[e] = 1;
+  }
+  auto run = [&](auto&& f) {
+    if (team_)
+      team_->Run(int(groups_.size()), f);
+    else
+      f(0);
+  };
+  // prefixes, then every beam starts from its env's prefix
+  run([&](int g) { PrefixGroup(groups_[g].get()); });
+  for (int e = 0; e < N_; ++e)
+    for (int b = 0; b < B_; ++b) {
+      beam_logits_[cur_].col(int64_t{e} * B_ + b) = env_logits_.col(e);
+      beam_ret_[cur_][size_t(e) * B_ + b] = 0;
+    }
+  // H steps of expansion, sampling and selection
+  for (int h = 1; h <= H_; ++h) {
+    run([&](int g) { StepGroup(groups_[g].get(), h); });
+    for (int e = 0; e < N_; ++e) Select(e, h);
+    cur_ = 1 - cur_;
+  }
+  // goal: the best beam's first state, from bin centres
+  for (int e = 0; e < N_; ++e) {
+    const int32_t* t = beam_tok_[cur_].data() + size_t(e) * B_ * H_ * M_;
+    for (int d = 0; d < D_; ++d) goal[e * D_ + d] = disc_.Centre(d, t[d]);
+    ++plan_count_[e];
+  }
+}
+
+}  // namespace afb::planners
