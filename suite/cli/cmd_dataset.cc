@@ -16,6 +16,7 @@
 #include <string>
 
 #include "datasets/cache.h"
+#include "datasets/gen/antmaze_recipe.h"
 #include "datasets/gen/maze2d_recipe.h"
 #include "datasets/inspect.h"
 #include "datasets/offline_dataset.h"
@@ -119,8 +120,36 @@ struct MakeArgs {
   bool noisy = false, force = false;
 };
 
+// antmaze tasks: D4RL's antmaze recipe driving the committed ant-goal reacher (always with
+// D4RL's N(0, 0.2^2) action noise; --noisy is maze2d's).
+void RunMakeAntMaze(const TaskSpec& task, const MakeArgs& args) {
+  const std::string out =
+      args.out.empty() ? data::DatasetCacheDir() + "/" + task.d4rl_file : args.out;
+  if (!args.force && std::filesystem::exists(out))
+    Fail("{} exists; pass --force to regenerate it", out);
+  data::AntMazeRecipe recipe;
+  recipe.task = task.name;
+  recipe.size = args.size;
+  recipe.seed = args.seed;
+  recipe.num_envs = args.num_envs;
+  recipe.threads = args.threads;
+  data::AntMazeStats st;
+  data::OfflineDataset d = data::MakeAntMazeDataset(recipe, &st);
+  d.metadata["afbench/generate_seconds"] = st.seconds;
+  d.metadata["afbench/threads"] = int64_t(args.threads);
+  Stopwatch watch;
+  data::WriteDataset(out, d);
+  fmt::print(
+      "wrote {}: {} transitions, {} episodes; the ant reached its target in {} ({:.1f}%), "
+      "visited the eval goal in {}; return {:.2f} +- {:.2f} (generated in {:.1f} s, written in "
+      "{:.1f} s)\n",
+      out, d.size, st.episodes, st.reached_target, 100.0 * st.reached_target / st.episodes,
+      st.episodes_with_reward, st.mean_return, st.std_return, st.seconds, watch.Seconds());
+}
+
 void RunMake(const MakeArgs& args) {
   const TaskSpec& task = FindTask(args.task);
+  if (task.family == "antmaze") return RunMakeAntMaze(task, args);
   if (task.family != "maze2d")
     Fail(
         "`dataset make --task {}` needs the behaviour policies of issue 5, not built yet; "
