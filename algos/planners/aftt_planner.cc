@@ -79,6 +79,10 @@ TtPlanner::TtPlanner(std::shared_ptr<const TtNet<float>> net, Discretizer disc,
             "transitions",
             CX_, H_, c.context_len);
   PM_ = (CX_ + 1) * M_;
+  // attention bias per prefix position: value tokens are hidden
+  key_bias_.setZero(PM_);
+  for (int i = 0; i < PM_; ++i)
+    if (!TtNet<float>::KeyVisible(i, M_)) key_bias_(i) = -1e30f;
 }
 
 TtPlanner::~TtPlanner() = default;
@@ -320,39 +324,31 @@ void TtPlanner::Feed(Group* g, int n, int type) {
         for (int j = a; j < b; ++j) {
           const Col& c = g->cols[j];
           const auto qj = g->q.col(j).segment(hh * hs, hs);
-          // scores of the ancestors' chunks and the own chunk
+          // scores of the ancestors' chunks and the own chunk (inline dot products: the chunks
+          // are too small for a GEMV call)
           int ne = 0;
           auto se = g->sext.col(j);
-          for (int lv = 0; lv < c.levels; ++lv) {
-            const int64_t cand = anc[size_t(lv) * NB + c.beam];
-            se.segment(ne, KC).noalias() =
-                chk_k_[lv][l].block(hh * hs, cand * KC, hs, KC).transpose() * qj;
-            ne += KC;
-          }
-          if (c.level >= 0 && c.chk_len > 0) {
-            se.segment(ne, c.chk_len).noalias() =
-                chk_k_[c.level][l].block(hh * hs, int64_t{c.cand} * KC, hs, c.chk_len).transpose() *
-                qj;
-            ne += c.chk_len;
-          }
-          // softmax over visible prefix keys and all chunk keys
-          auto sp = g->spre.col(j).head(pl);
-          float mx = -std::numeric_limits<float>::infinity();
-          for (int i = 0; i < pl; ++i)
-            if (TtNet<float>::KeyVisible(i, M)) mx = std::max(mx, sp(i) * scale);
-          for (int i = 0; i < ne; ++i) mx = std::max(mx, se(i) * scale);
-          float sum = 0;
-          for (int i = 0; i < pl; ++i) {
-            sp(i) = TtNet<float>::KeyVisible(i, M) ? std::exp(sp(i) * scale - mx) : 0.0f;
-            sum += sp(i);
-          }
-          for (int i = 0; i < ne; ++i) {
-            se(i) = std::exp(se(i) * scale - mx);
-            sum += se(i);
-          }
-          const float inv = 1.0f / sum;
+          auto chunk_scores = [&](const Mat<float>& K, int64_t col0, int n_keys) {
+            for (int i = 0; i < n_keys; ++i) se(ne + i) = K.col(col0 + i).segment(hh * hs, hs).dot(qj);
+            ne += n_keys;
+          };
+          for (int lv = 0; lv < c.levels; ++lv)
+            chunk_scores(chk_k_[lv][l], anc[size_t(lv) * NB + c.beam] * KC, KC);
+          if (c.level >= 0 && c.chk_len > 0)
+            chunk_scores(chk_k_[c.level][l], int64_t{c.cand} * KC, c.chk_len);
+          // softmax over visible prefix keys (value positions get -1e30 before exp) and all
+          // chunk keys, vectorised
+          auto sp = g->spre.col(j).head(pl).array();
+          sp = sp * scale + key_bias_.head(pl).array();
+          auto sx = se.head(ne).array();
+          sx *= scale;
+          float mx = sp.maxCoeff();
+          if (ne > 0) mx = std::max(mx, sx.maxCoeff());
+          sp = (sp - mx).exp();
+          sx = (sx - mx).exp();
+          const float inv = 1.0f / (sp.sum() + sx.sum());
           sp *= inv;
-          se.head(ne) *= inv;
+          sx *= inv;
         }
         // y = Vp P_prefix (one GEMM for the run) + the chunks' values
         g->y.block(hh * hs, a, hs, nr).noalias() = Vp * g->spre.block(0, a, pl, nr);
@@ -361,14 +357,14 @@ void TtPlanner::Feed(Group* g, int n, int type) {
           auto yj = g->y.col(j).segment(hh * hs, hs);
           const auto se = g->sext.col(j);
           int ne = 0;
-          for (int lv = 0; lv < c.levels; ++lv) {
-            const int64_t cand = anc[size_t(lv) * NB + c.beam];
-            yj.noalias() += chk_v_[lv][l].block(hh * hs, cand * KC, hs, KC) * se.segment(ne, KC);
-            ne += KC;
-          }
+          auto chunk_values = [&](const Mat<float>& Vc, int64_t col0, int n_keys) {
+            for (int i = 0; i < n_keys; ++i) yj += se(ne + i) * Vc.col(col0 + i).segment(hh * hs, hs);
+            ne += n_keys;
+          };
+          for (int lv = 0; lv < c.levels; ++lv)
+            chunk_values(chk_v_[lv][l], anc[size_t(lv) * NB + c.beam] * KC, KC);
           if (c.level >= 0 && c.chk_len > 0)
-            yj.noalias() += chk_v_[c.level][l].block(hh * hs, int64_t{c.cand} * KC, hs, c.chk_len) *
-                            se.segment(ne, c.chk_len);
+            chunk_values(chk_v_[c.level][l], int64_t{c.cand} * KC, c.chk_len);
         }
       }
       a = b;

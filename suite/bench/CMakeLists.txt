@@ -16,3 +16,7 @@ target_link_libraries(datagen_bench PRIVATE afb_datagen benchmark::benchmark)
 # in afdt_torch.py.
 add_executable(planner_bench planner_bench.cc)
 target_link_libraries(planner_bench PRIVATE afb_planners benchmark::benchmark)
+
+# tt_bench: AF-Guide[TT]'s planner (AFTT) training step and planning latency beside AFDT's.
+add_executable(tt_bench tt_bench.cc)
+target_link_libraries(tt_bench PRIVATE afb_planners benchmark::benchmark)
