@@ -2,3 +2,7 @@
 add_library(afb_online STATIC evaluate.cc methods.cc online_loop.cc)
 target_link_libraries(afb_online PUBLIC afb_sac afb_planners afb_envs afb_reports afb_suite
                                         nlohmann_json::nlohmann_json)
+
+# online_speed: loop wall time per method with the phase breakdown (reports/bench/online-speed.md).
+add_executable(online_speed speed_main.cc)
+target_link_libraries(online_speed PRIVATE afb_online CLI11::CLI11)

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -535,6 +536,42 @@ TEST(GuidedConfigTest, BadGuidanceSettingsAreClearErrors) {
         << e.what();
   }
   EXPECT_FALSE(fs::exists("/tmp/afb_never_written"));
+}
+
+}  // namespace
+}  // namespace afb::online
+
+// --- no allocation per step ---------------------------------------------------------------------
+
+// Counts every allocation of this test binary (the no-allocation test reads the count).
+static std::atomic<int64_t> g_allocations{0};
+
+void* operator new(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace afb::online {
+namespace {
+
+// Between evaluations, the loop's steps (plan, act, step, r_g, store, update) allocate nothing.
+TEST(GuidedLoopTest, StepsBetweenEvaluationsDoNotAllocate) {
+  const std::string dir = Cache::Get().Dir("alloc");
+  OnlineConfig c = SmallRun("hopper-medium", "af-guide", dir);
+  c.total_steps = 400;
+  c.eval_every = 400;
+  c.checkpoint_every = 0;
+  int64_t at_200 = -1, at_390 = -1;
+  c.on_step = [&](int64_t step) {
+    if (step == 200) at_200 = g_allocations.load();
+    if (step == 390) at_390 = g_allocations.load();
+  };
+  RunOnline(c);
+  ASSERT_GT(at_200, 0) << "the counter counts (set-up allocates)";
+  EXPECT_EQ(at_390 - at_200, 0) << "allocations in 190 steps with 38 updates";
 }
 
 }  // namespace
