@@ -206,6 +206,25 @@ TEST_F(AntMazeRecipeTest, DiverseHasVariedStartsAndGoals) {
   EXPECT_GE(goal_cells.size(), 3u);
 }
 
+TEST_F(AntMazeRecipeTest, MediumAndLargeTargetsComeFromTheDataMaps) {
+  for (const char* task : {"antmaze-medium-play", "antmaze-large-diverse"}) {
+    AntMazeRecipe r = Small(task);
+    r.size = 400;
+    r.max_episode_steps = 20;
+    const OfflineDataset d = MakeAntMazeDataset(r);
+    const bool play = std::string(task).ends_with("play");
+    const envs::MazeLayout& layout = envs::AntMazeDataLayout(play ? "medium" : "large");
+    std::set<std::pair<int, int>> goal_cells;
+    for (int64_t t = 0; t < d.size; t += 21) {
+      const Cell g = envs::AntMazeCellAt(layout, {d.goals[2 * t], d.goals[2 * t + 1]});
+      ASSERT_FALSE(layout.IsWall(g)) << task;
+      if (play) ASSERT_EQ(layout.At(g), 'G') << task;
+      goal_cells.insert({g.row, g.col});
+    }
+    EXPECT_GE(goal_cells.size(), play ? 2u : 5u) << task;
+  }
+}
+
 TEST_F(AntMazeRecipeTest, FileRoundTripValidatesAndReadsInH5py) {
   const OfflineDataset d = MakeAntMazeDataset(Small("antmaze-umaze"));
   const std::string path = dir_ + "/umaze.hdf5";
