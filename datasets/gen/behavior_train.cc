@@ -36,10 +36,8 @@ std::string RunLine(const std::string& cmd) {
   return rc == 0 ? out : "";
 }
 
-// The source tree this file was compiled from (__FILE__ is datasets/gen/behavior_train.cc).
-std::string SourceDir() {
-  return fs::path(__FILE__).parent_path().parent_path().parent_path().string();
-}
+// The source tree this binary was built from.
+std::string SourceDir() { return AFB_SOURCE_DIR; }
 
 // D4RL score references of the env's first task (the locomotion tasks share them).
 bool ScoreRefs(const std::string& env, double* lo, double* hi) {
@@ -71,7 +69,7 @@ void CopyFileAtomic(const std::string& from, const std::string& to) {
 }  // namespace
 
 double DefaultMediumScore(const std::string& env) {
-  if (env == "halfcheetah") return 42.5;
+  if (env == "halfcheetah") return 40.0;
   if (env == "hopper") return 50.0;
   if (env == "walker2d") return 65.0;
   return -1.0;
@@ -165,6 +163,11 @@ BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config) {
     result.expert_step = expert_info["env_steps"];
     result.expert_return = expert_info["sampled_eval"]["mean_return"];
   }
+  if (config.stop_at_medium && result.medium_step >= 0) {
+    result.stopped = true;
+    result.env_steps = result.medium_step;
+    return result;
+  }
   auto write_status = [&](int64_t step) {
     Json s;
     s["env"] = config.env;
@@ -257,7 +260,28 @@ BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config) {
     write_status(step);
   };
 
-  const online::OnlineResult r = online::RunOnline(oc);
+  // stop_at_medium: leave right after the first checkpoint taken with a medium policy (RunOnline
+  // checkpoints every checkpoint_every rounded up to eval_every, after the evaluation hook).
+  struct Stop {
+    int64_t step;
+  };
+  const int64_t ckpt_every =
+      (config.checkpoint_every + config.eval_every - 1) / config.eval_every * config.eval_every;
+  if (config.stop_at_medium && ckpt_every > 0) {
+    oc.on_step = [&](int64_t step) {
+      const int64_t last = step - oc.num_envs;  // the step the loop just evaluated/checkpointed
+      if (result.medium_step >= 0 && last > 0 && last % ckpt_every == 0 &&
+          last < config.total_steps)
+        throw Stop{last};
+    };
+  }
+  online::OnlineResult r;
+  try {
+    r = online::RunOnline(oc);
+  } catch (const Stop& stop) {
+    r.env_steps = stop.step;
+    result.stopped = true;
+  }
   result.env_steps = r.env_steps;
   result.finished = r.env_steps >= config.total_steps;
   result.wall_s = wall.Seconds();

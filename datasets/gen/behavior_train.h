@@ -24,9 +24,12 @@
 
 namespace afb::data {
 
-// facts.md Part A (ours): the medium threshold as a D4RL normalized score (x100) of the
-// sampled-action evaluation: halfcheetah 42.5, hopper 50, walker2d 65 (the middles of the
-// accepted medium ranges 35-50, 35-65, 50-80). Returns a negative value for envs without one.
+// Our decision (D4RL: "about 1/3 of expert"; issue 5 accepts medium data at normalized 35-50
+// halfcheetah, 35-65 hopper, 50-80 walker2d): the medium threshold as a D4RL normalized score
+// (x100) of the sampled-action evaluation, hopper 50 and walker2d 65 (the middles of their
+// ranges), halfcheetah 40 (5 points inside its narrower range; its evaluations vary little).
+// The first noisy evaluation past a threshold tends to overstate the policy, so a threshold
+// near the middle keeps the data inside the range. Negative for envs without one.
 double DefaultMediumScore(const std::string& env);
 
 struct BehaviorTrainConfig {
@@ -44,12 +47,16 @@ struct BehaviorTrainConfig {
   // Medium-replay regeneration: stop after this step's evaluation and write the buffer there as
   // the medium-replay file, whatever the score (0: off).
   int64_t replay_at = 0;
+  // Stop at the first checkpoint once the medium policy exists (the same command without it
+  // continues; it is not part of the run's config).
+  bool stop_at_medium = false;
   ProgressBar::Mode progress = ProgressBar::Mode::kAuto;
 };
 
 struct BehaviorTrainResult {
   int64_t env_steps = 0;
   bool finished = false;     // total_steps reached
+  bool stopped = false;      // stop_at_medium ended it early (resumable)
   int64_t medium_step = -1;  // -1: no medium policy yet
   int64_t expert_step = -1;
   double expert_return = 0;  // sampled-action evaluation return of expert.policy

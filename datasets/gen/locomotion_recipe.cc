@@ -110,8 +110,7 @@ OfflineDataset MediumReplay(const LocomotionRecipe& r, const TaskSpec& task,
 
 std::string DefaultBehaviorDir() {
   if (const char* e = std::getenv("AFBENCH_BEHAVIOR"); e && *e) return e;
-  // __FILE__ is <source>/datasets/gen/locomotion_recipe.cc
-  const fs::path here = fs::path(__FILE__).parent_path().parent_path() / "behavior";
+  const fs::path here = fs::path(AFB_SOURCE_DIR) / "datasets" / "behavior";
   if (fs::exists(here)) return here.string();
   return "datasets/behavior";
 }
@@ -273,8 +272,11 @@ OfflineDataset MakeLocomotionDataset(const LocomotionRecipe& recipe) {
     how = fmt::format("D4RL medium-replay: the SAC replay buffer up to the {}", PolicyNote(medium));
   } else if (task.dataset == "medium-expert") {
     const int64_t cap = recipe.size > 0 ? recipe.size : kMediumExpertCap;
-    const OfflineDataset m = Rollout(recipe, task.env, medium, "medium", kMediumSize);
-    const OfflineDataset e = Rollout(recipe, task.env, expert, "expert", kExpertSize);
+    // Each part is 1M (or the cap, if smaller: nothing past the cap is ever used).
+    const OfflineDataset m =
+        Rollout(recipe, task.env, medium, "medium", std::min(kMediumSize, cap));
+    const OfflineDataset e =
+        Rollout(recipe, task.env, expert, "expert", std::min(kExpertSize, cap));
     d = ConcatMediumExpert(m, e, cap);
     how = fmt::format(
         "D4RL medium-expert: the medium data ({}; 1M sampled) cut at its last episode end, then "

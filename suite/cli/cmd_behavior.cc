@@ -47,8 +47,11 @@ void AddBehaviorCommand(CLI::App& app) {
   train
       ->add_option("--medium-score", c.medium_score,
                    "Medium threshold, D4RL normalized score of the sampled-action evaluation "
-                   "(default: halfcheetah 42.5, hopper 50, walker2d 65; none for other envs)")
+                   "(default: halfcheetah 40, hopper 50, walker2d 65; none for other envs)")
       ->check(CLI::NonNegativeNumber);
+  train->add_flag("--stop-at-medium", c.stop_at_medium,
+                  "Stop at the first checkpoint after the medium policy (rerun without it to "
+                  "continue)");
   train->add_option("--out", c.out, "Output folder (default runs/behavior/<env>/seed-<k>)");
   train->add_option("--threads", c.threads, "Learner and env threads")->capture_default_str();
   train->add_option("--progress", a->progress, "auto | always | never")->capture_default_str();
@@ -65,8 +68,10 @@ void AddBehaviorCommand(CLI::App& app) {
         c.medium_score >= 0 ? fmt::format(" --medium-score {}", c.medium_score) : "", c.out,
         c.threads);
     const data::BehaviorTrainResult r = data::TrainBehavior(c);
-    fmt::print("{}: {} of {} env steps{} in {:.1f} s; medium policy: {}; expert (best so far): {}\n",
-               c.out, r.env_steps, c.total_steps, r.finished ? " (finished)" : "", r.wall_s,
+    fmt::print("{}: {} of {} env steps{}{} in {:.1f} s; medium policy: {}; expert (best so far): {}\n",
+               c.out, r.env_steps, c.total_steps, r.finished ? " (finished)" : "",
+               r.stopped ? " (stopped at medium; rerun without --stop-at-medium to continue)" : "",
+               r.wall_s,
                r.medium_step >= 0 ? fmt::format("step {}", r.medium_step) : "none yet",
                r.expert_step >= 0
                    ? fmt::format("step {}, sampled return {:.1f}", r.expert_step, r.expert_return)

@@ -17,6 +17,8 @@
 
 #include "datasets/cache.h"
 #include "datasets/gen/antmaze_recipe.h"
+#include "datasets/gen/dataset_report.h"
+#include "datasets/gen/locomotion_recipe.h"
 #include "datasets/gen/maze2d_recipe.h"
 #include "datasets/inspect.h"
 #include "datasets/offline_dataset.h"
@@ -118,7 +120,32 @@ struct MakeArgs {
   int num_envs = 64;
   int threads = 1;
   bool noisy = false, force = false;
+  std::string behavior_dir, work_dir;  // locomotion: policies; medium-replay regeneration
 };
+
+// Locomotion tasks: D4RL's MuJoCo recipe with the committed behavior policies.
+void RunMakeLocomotion(const TaskSpec& task, const MakeArgs& args) {
+  const std::string out =
+      args.out.empty() ? data::DatasetCacheDir() + "/" + task.d4rl_file : args.out;
+  if (!args.force && std::filesystem::exists(out))
+    Fail("{} exists; pass --force to regenerate it", out);
+  data::LocomotionRecipe recipe;
+  recipe.task = task.name;
+  recipe.size = args.size;
+  recipe.seed = args.seed;
+  recipe.num_envs = args.num_envs;
+  recipe.threads = args.threads;
+  recipe.behavior_dir = args.behavior_dir;
+  recipe.work_dir = args.work_dir;
+  Stopwatch watch;
+  data::OfflineDataset d = data::MakeLocomotionDataset(recipe);
+  const double gen_s = watch.Seconds();
+  d.metadata["afbench/generate_seconds"] = gen_s;
+  d.metadata["afbench/threads"] = int64_t(args.threads);
+  data::WriteDataset(out, d);
+  fmt::print("wrote {}: {} transitions (generated in {:.1f} s, written in {:.1f} s)\n", out, d.size,
+             gen_s, watch.Seconds() - gen_s);
+}
 
 // antmaze tasks: D4RL's antmaze recipe driving the committed ant-goal reacher (always with
 // D4RL's N(0, 0.2^2) action noise; --noisy is maze2d's).
@@ -149,6 +176,7 @@ void RunMakeAntMaze(const TaskSpec& task, const MakeArgs& args) {
 
 void RunMake(const MakeArgs& args) {
   const TaskSpec& task = FindTask(args.task);
+  if (task.family == "locomotion") return RunMakeLocomotion(task, args);
   if (task.family == "antmaze") return RunMakeAntMaze(task, args);
   if (task.family != "maze2d")
     Fail(
@@ -206,7 +234,8 @@ void AddDatasetCommand(CLI::App& app) {
 
 auto make = std::make_shared<MakeArgs>();
 CLI::App* mk = cmd->add_subcommand("make", "Generate a task's dataset by the D4RL recipe");
-mk->add_option("--task", make->task, "Task (maze2d-umaze, maze2d-medium, maze2d-large)")
+mk->add_option("--task", make->task,
+               "Task (maze2d-*, {halfcheetah,hopper,walker2d}-{medium,medium-replay,medium-expert})")
     ->required();
 mk->add_option("--size", make->size, "Transitions (default: D4RL's size)");
 mk->add_option("--seed", make->seed, "Generation seed")->capture_default_str();
@@ -217,6 +246,18 @@ mk->add_option("--threads", make->threads,
 mk->add_flag("--noisy", make->noisy, "D4RL's --noisy: Gaussian action noise (sd 0.5)");
 mk->add_option("--out", make->out, "Output file (default: the dataset cache, D4RL's name)");
 mk->add_flag("--force", make->force, "Replace an existing file");
+mk->add_option("--behavior-dir", make->behavior_dir,
+               "Locomotion: folder of <env>/medium.policy, expert.policy (default: "
+               "$AFBENCH_BEHAVIOR, else datasets/behavior)");
+mk->add_option("--work-dir", make->work_dir,
+               "Locomotion medium-replay: where the training rerun goes (default: the cache)");
+
+auto report = std::make_shared<data::DatasetsReportOptions>();
+CLI::App* rep = cmd->add_subcommand(
+    "report", "Markdown table of every generated dataset beside D4RL's figures");
+rep->add_option("--out", report->out, "Markdown file (default: stdout)");
+rep->add_option("--tasks", report->tasks, "Tasks (default: every locomotion and maze2d task)");
+rep->callback([report] { data::WriteDatasetsReport(*report); });
 mk->callback([make] { RunMake(*make); });
 }  // namespace afb::cli
 

@@ -1,0 +1,54 @@
+#!/bin/bash
+# Trains (or continues) the locomotion behavior policies and publishes them here.
+#
+#   datasets/behavior/train_all.sh            phase 1 (medium) for every env, then phase 2
+#   datasets/behavior/train_all.sh medium     phase 1 only: train each env until its medium
+#                                             policy exists (stops at the next checkpoint)
+#   datasets/behavior/train_all.sh expert     phase 2 only: continue each env to 1M env steps
+#
+# Every call resumes where the last one stopped (the runs are bitwise resumable, also after a
+# kill), one env at a time, in the order halfcheetah, hopper, walker2d, on one thread each.
+# After each env, its medium and expert policies (weights + JSON sidecars) are copied to
+# datasets/behavior/<env>/; commit them with the exact command in the sidecar.
+# AFBENCH names the binary (default ./afbench, which builds the release binary); RUNS the
+# folder for the training runs (default runs/behavior; checkpoints there are large).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+AFBENCH=${AFBENCH:-./afbench}
+RUNS=${RUNS:-runs/behavior}
+PHASES=${1:-all}
+ENVS=${ENVS:-"halfcheetah hopper walker2d"}
+
+train() {  # env [extra flags]
+  local env=$1
+  shift
+  "$AFBENCH" behavior train --env "$env" --steps 1000000 --seed 0 --eval-every 10000 \
+    --eval-episodes 10 --checkpoint-every 20000 --out "$RUNS/$env/seed-0" --threads 1 \
+    --progress never "$@"
+}
+
+publish() {  # env
+  local env=$1 from="$RUNS/$1/seed-0" to="datasets/behavior/$1"
+  mkdir -p "$to"
+  for name in medium expert final; do
+    if [ -f "$from/$name.policy" ]; then
+      cp "$from/$name.policy" "$to/$name.policy.tmp" && mv "$to/$name.policy.tmp" "$to/$name.policy"
+      cp "$from/$name.json" "$to/$name.json.tmp" && mv "$to/$name.json.tmp" "$to/$name.json"
+    fi
+  done
+  cp "$from/status.json" "$to/status.json"
+  echo "published $env: $(tr -d '\n ' < "$to/status.json")"
+}
+
+if [ "$PHASES" = all ] || [ "$PHASES" = medium ]; then
+  for env in $ENVS; do
+    train "$env" --stop-at-medium
+    publish "$env"
+  done
+fi
+if [ "$PHASES" = all ] || [ "$PHASES" = expert ]; then
+  for env in $ENVS; do
+    train "$env"
+    publish "$env"
+  done
+fi
