@@ -128,6 +128,8 @@ struct TtCache {
   int B = 0, TT = 0;
   bool training = false;
   std::vector<int32_t> ids;       // (B*T) embedding rows (type * V + token)
+  nn::Mat<T> bias, vis;           // (T x T) attention mask: 0 / -1e30 and 1 / 0 (key j, query i)
+  Eigen::Matrix<T, 1, Eigen::Dynamic> colmax;  // (1 x T) softmax workspace
   nn::Mat<T> e, emask;            // (C x BT) token + position embedding, its dropout mask
   std::vector<nn::Mat<T>> x;      // L + 1 of (C x BT): block inputs, last block's output
   std::vector<TtBlockCache<T>> blk;
@@ -210,6 +212,15 @@ class TtNet {
     c->B = B;
     c->TT = TT;
     c->ids.assign(BT, 0);
+    c->bias.resize(TT, TT);
+    c->vis.resize(TT, TT);
+    c->colmax.resize(TT);
+    for (int i = 0; i < TT; ++i)
+      for (int j = 0; j < TT; ++j) {
+        const bool on = j <= i && KeyVisible(j, M);
+        c->vis(j, i) = on ? T(1) : T(0);
+        c->bias(j, i) = on ? T(0) : T(-1e30);
+      }
     c->e.resize(C, BT);
     c->emask.resize(C, BT);
     c->x.assign(c_.layers + 1, nn::Mat<T>(C, BT));
@@ -329,7 +340,7 @@ class TtNet {
                     TtCache<T>* c) const {
     const Block& blk = blocks_[l];
     TtBlockCache<T>& bc = c->blk[l];
-    const int B = c->B, TT = c->TT, M = c_.transition_dim(), NH = c_.heads, hs = c_.hidden / NH;
+    const int B = c->B, TT = c->TT, NH = c_.heads, hs = c_.hidden / NH;
     const T scale = T(1) / std::sqrt(T(hs));
     const nn::Dropout<T> drop(c_.dropout);
     const nn::Mat<T>& x = c->x[l];
@@ -345,18 +356,14 @@ class TtNet {
         auto P = bc.att.middleCols(col, TT);
         P.noalias() = bc.k.block(h * hs, b * TT, hs, TT).transpose() *
                       bc.q.block(h * hs, b * TT, hs, TT);
-        for (int i = 0; i < TT; ++i) {
-          T mx = -std::numeric_limits<T>::infinity();
-          for (int j = 0; j <= i; ++j)
-            if (KeyVisible(j, M)) mx = std::max(mx, P(j, i) * scale);
-          T sum = 0;
-          for (int j = 0; j < TT; ++j) {
-            const bool on = j <= i && KeyVisible(j, M);
-            P(j, i) = on ? std::exp(P(j, i) * scale - mx) : T(0);
-            sum += P(j, i);
-          }
-          P.col(i) /= sum;
-        }
+        // softmax per query column over its visible keys, vectorised: hidden keys get -1e30
+        // before the column max and exactly 0 after exp
+        P.array() = P.array() * scale + c->bias.array();
+        c->colmax = P.colwise().maxCoeff();
+        P.array().rowwise() -= c->colmax.array();
+        P.array() = P.array().exp() * c->vis.array();
+        c->colmax = P.colwise().sum();
+        P.array().rowwise() /= c->colmax.array();
         auto Pd = bc.att_drop.middleCols(col, TT);
         if (drop.Active(training)) {
           const T keep = T(1.0 / (1.0 - c_.dropout));

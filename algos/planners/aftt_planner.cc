@@ -81,8 +81,12 @@ TtPlanner::TtPlanner(std::shared_ptr<const TtNet<float>> net, Discretizer disc,
   PM_ = (CX_ + 1) * M_;
   // attention bias per prefix position: value tokens are hidden
   key_bias_.setZero(PM_);
+  key_vis_.setOnes(PM_);
   for (int i = 0; i < PM_; ++i)
-    if (!TtNet<float>::KeyVisible(i, M_)) key_bias_(i) = -1e30f;
+    if (!TtNet<float>::KeyVisible(i, M_)) {
+      key_bias_(i) = -1e30f;
+      key_vis_(i) = 0;
+    }
 }
 
 TtPlanner::~TtPlanner() = default;
@@ -283,7 +287,7 @@ double TtPlanner::Expect(const float* logits, int dim) const {
 void TtPlanner::Feed(Group* g, int n, int type) {
   const TtNet<float>& net = *net_;
   const nn::ParamStore<float>& ps = net.params();
-  const int C = C_, M = M_, NH = net.config().heads, hs = C / NH, KC = KC_;
+  const int C = C_, NH = net.config().heads, hs = C / NH, KC = KC_;
   const float scale = 1.0f / std::sqrt(float(hs));
   const auto& anc = anc_[cur_];
   const int NB = N_ * B_;
@@ -344,7 +348,7 @@ void TtPlanner::Feed(Group* g, int n, int type) {
           sx *= scale;
           float mx = sp.maxCoeff();
           if (ne > 0) mx = std::max(mx, sx.maxCoeff());
-          sp = (sp - mx).exp();
+          sp = (sp - mx).exp() * key_vis_.head(pl).array();
           sx = (sx - mx).exp();
           const float inv = 1.0f / (sp.sum() + sx.sum());
           sp *= inv;

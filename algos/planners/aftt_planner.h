@@ -106,7 +106,7 @@ class TtPlanner : public Planner {
   std::vector<int32_t> pre_tok_;  // (PM x N)
   std::vector<int32_t> pre_len_;  // (N) tokens incl. r_t and V_t
   std::vector<nn::Mat<float>> pre_k_, pre_v_;  // L of (C x PM*N)
-  Eigen::VectorXf key_bias_;                   // (PM) 0, or -1e30 at value positions
+  Eigen::VectorXf key_bias_, key_vis_;         // (PM) 0 / -1e30 and 1 / 0 (value positions)
   nn::Mat<float> env_logits_;                  // (V x N) first state token after the prefix
   // --- candidates (global index e*BE + c) and beams (e*B + b) ---
   std::vector<std::vector<nn::Mat<float>>> chk_k_, chk_v_;  // [level][layer] (C x KC*N*BE)

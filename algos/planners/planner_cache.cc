@@ -17,6 +17,8 @@ namespace afb::planners {
 bool PlannerUsesRtg(const std::string& kind) {
   if (kind == "afdt") return true;
   if (kind == "imi") return false;
+  if (kind == "tt")
+    Fail("planner 'tt' (AFTT) has its own trainer: DefaultTtPretrainConfig / TtPretrainToCache");
   Fail("unknown planner '{}' (choose afdt, imi or tt)", kind);
 }
 

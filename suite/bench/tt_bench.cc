@@ -107,11 +107,12 @@ void BM_Tt_Plan(benchmark::State& state) {
   state.counters["us_per_env"] =
       benchmark::Counter(double(state.iterations()) * N * 1e-6,
                          benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
-  // tokens through the network per env step: the beams' and the prefix's
-  const int M = kStateDim + 2;
-  const double beam_tokens =
-      double(o.horizon) * (double(o.beam_width) * o.expansion * M - (o.beam_width * o.expansion));
-  state.counters["tokens_per_env"] = beam_tokens + 2;
+  // tokens through the network per env step: the beams' (the last value is not fed) and the
+  // prefix's (full history + s_t, then r_t and V_t)
+  const int M = kStateDim + 2, context = 10 - 1 - o.horizon;
+  const double beam_tokens = double(o.horizon) * o.beam_width * o.expansion * M -
+                             double(o.beam_width) * o.expansion;
+  state.counters["tokens_per_env"] = beam_tokens + context * M + kStateDim + 2;
 }
 BENCHMARK(BM_Tt_Plan)
     ->ArgNames({"N", "beam", "expand", "horizon", "threads"})
