@@ -3,11 +3,14 @@
 #include <fmt/format.h>
 
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <thread>
+#include <utility>
 
 #include "algos/online/methods.h"
 #include "algos/planners/planner_cache.h"
@@ -54,7 +57,7 @@ struct TrainStats {
 struct IntervalStats {
   double guide_reward = 0, episode_return = 0;
   int64_t env_steps = 0, episodes = 0;
-  double env_s = 0, planner_s = 0, update_s = 0;
+  double env_s = 0, planner_s = 0, planner_wait_s = 0, update_s = 0;
 };
 
 // The same run: equal config.json contents except for the commit that wrote them.
@@ -72,6 +75,75 @@ bool SameRunConfig(const std::string& old_json, const std::string& new_json,
   b.erase("commit");
   return a == b;
 }
+
+// Runs planner->Plan on a thread of its own, so planning the next step overlaps with the
+// gradient step, the next action and the next env step (the planner's arithmetic does not
+// depend on which thread runs it, so results are unchanged). One job at a time; Start after
+// Wait. Waiting spins briefly, then sleeps on a futex (std::atomic::wait). An exception thrown
+// by Plan is rethrown by Wait. The destructor waits for a running job.
+class AsyncPlanner {
+ public:
+  explicit AsyncPlanner(planners::Planner* planner)
+      : planner_(planner), thread_([this] { Loop(); }) {}
+  ~AsyncPlanner() {
+    Drain();
+    stop_.store(true);
+    jobs_.fetch_add(1);
+    jobs_.notify_one();
+    thread_.join();
+  }
+  AsyncPlanner(const AsyncPlanner&) = delete;
+  AsyncPlanner& operator=(const AsyncPlanner&) = delete;
+
+  // Plans obs (obs_dim x N) into goal; both must stay untouched until Wait returns.
+  void Start(const float* obs, float* goal) {
+    obs_ = obs;
+    goal_ = goal;
+    jobs_.fetch_add(1);
+    jobs_.notify_one();
+  }
+  void Wait() {
+    Drain();
+    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
+  }
+  // Seconds spent in Plan since the last call (after Wait).
+  double TakeSeconds() { return std::exchange(seconds_, 0.0); }
+
+ private:
+  static constexpr int kSpins = 2000;
+  void Drain() {
+    const uint32_t target = jobs_.load();
+    for (int spin = 0; spin < kSpins && done_.load() != target; ++spin) __builtin_ia32_pause();
+    for (uint32_t d; (d = done_.load()) != target;) done_.wait(d);
+  }
+  void Loop() {
+    uint32_t seen = 0;
+    for (;;) {
+      for (int spin = 0; spin < kSpins && jobs_.load() == seen; ++spin) __builtin_ia32_pause();
+      for (uint32_t j; (j = jobs_.load()) == seen;) jobs_.wait(j);
+      if (stop_.load()) return;
+      seen = jobs_.load();
+      const Stopwatch watch;
+      try {
+        planner_->Plan(obs_, goal_);
+      } catch (...) {
+        error_ = std::current_exception();
+      }
+      seconds_ += watch.Seconds();
+      done_.store(seen);
+      done_.notify_one();
+    }
+  }
+
+  planners::Planner* planner_;
+  const float* obs_ = nullptr;
+  float* goal_ = nullptr;
+  std::exception_ptr error_;
+  double seconds_ = 0;
+  std::atomic<uint32_t> jobs_{0}, done_{0};
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
 
 // Position of the agent in a maze observation.
 inline float X(const float* obs) { return obs[0]; }
@@ -223,7 +295,7 @@ OnlineResult RunOnline(const OnlineConfig& config) {
 
   // Per-step buffers, allocated once.
   envs::StepBatch batch = env.MakeBatch();
-  nn::Mat<float> obs(D, N), actions(A, N), goal(D, N);
+  nn::Mat<float> obs(D, N), actions(A, N), goal(D, N), plan_obs(D, N);
   goal.setZero();
   std::vector<float> r_g(N, 0.0f);
   std::vector<uint8_t> ended(N, 0);
@@ -285,7 +357,9 @@ OnlineResult RunOnline(const OnlineConfig& config) {
     return result;
   }
 
+  bool goal_pending = false;  // a Plan of the current batch.obs is running into `goal`
   auto save_checkpoint = [&] {
+    AFB_CHECK(!goal_pending, "checkpoint while the planner is planning");
     agent.Save(fmt::format("{}/agent-{}.bin", ckpt_dir, step));
     BinaryWriter w;
     w.Put<int64_t>(step);
@@ -365,6 +439,10 @@ OnlineResult RunOnline(const OnlineConfig& config) {
     return ev;
   };
 
+  // Planning runs on its own thread (after the planner: destroyed first, waiting for its job).
+  std::unique_ptr<AsyncPlanner> async_plan =
+      planner ? std::make_unique<AsyncPlanner>(planner.get()) : nullptr;
+
   ProgressBar bar(fmt::format("{} {} seed {}", config.task, method.report_name, config.seed),
                   config.total_steps, config.progress);
   bar.Update(step);
@@ -375,12 +453,13 @@ OnlineResult RunOnline(const OnlineConfig& config) {
 
   // --- the loop: plan, act, step, guide reward, store, update, evaluate, checkpoint ---
   while (step < config.total_steps) {
-    // Plan: the planner's target s~(t+1) for every env, before acting.
+    // Plan: the planner's target s~(t+1) for every env from obs_t, on the planner's thread
+    // while the agent acts and the env steps (usually started at the end of the last step).
     obs = batch.obs;
-    if (planner) {
-      phase.Restart();
-      planner->Plan(obs.data(), goal.data());
-      iv.planner_s += phase.Seconds();
+    if (planner && !goal_pending) {
+      plan_obs = obs;
+      async_plan->Start(plan_obs.data(), goal.data());
+      goal_pending = true;
     }
 
     // Act: uniform random actions until learning_starts, then the stochastic policy.
@@ -397,6 +476,11 @@ OnlineResult RunOnline(const OnlineConfig& config) {
     env.Step(actions, &batch);
     iv.env_s += phase.Seconds();
     if (planner) {
+      phase.Restart();
+      async_plan->Wait();
+      goal_pending = false;
+      iv.planner_wait_s += phase.Seconds();
+      iv.planner_s += async_plan->TakeSeconds();
       phase.Restart();
       GuideRewards(batch.final_obs.data(), goal.data(), planner->state_std(), N, r_g.data());
       planner->Observe(batch.final_obs.data(), batch.reward.data());
@@ -420,6 +504,14 @@ OnlineResult RunOnline(const OnlineConfig& config) {
       phase.Restart();
       planner->Reset(ended);
       iv.planner_s += phase.Seconds();
+    }
+
+    // Plan the next step during the update, unless an evaluation (and maybe a checkpoint of
+    // the planner's state) or the end comes first.
+    if (planner && (step + N) % config.eval_every != 0 && step + N < config.total_steps) {
+      plan_obs = batch.obs;
+      async_plan->Start(plan_obs.data(), goal.data());
+      goal_pending = true;
     }
 
     // Update: one gradient step at every env step t >= learning_starts with t % every == 0.
@@ -463,6 +555,7 @@ OnlineResult RunOnline(const OnlineConfig& config) {
       if (planner) {
         sink.Log(step, kTrainGuideReward, iv.guide_reward / iv.env_steps, t);
         sink.Log(step, kTimePlannerUs, 1e6 * iv.planner_s / iv.env_steps, t);
+        sink.Log(step, kTimePlannerWaitUs, 1e6 * iv.planner_wait_s / iv.env_steps, t);
       }
       sink.Log(step, kTimeEnvUs, 1e6 * iv.env_s / iv.env_steps, t);
       sink.Log(step, kTimeEvalS, eval_s, t);

@@ -9,7 +9,10 @@
 // that was never interrupted (time/* rows and wall_s excepted).
 //
 // Per env step, for all N training envs at once (facts.md §1.7-1.10, Part A):
-//   goal = planner.Plan(obs_t)                       s~(t+1), methods with a planner
+//   goal = planner.Plan(obs_t)                       s~(t+1), methods with a planner; runs on a
+//                                                    thread of its own during the previous
+//                                                    step's update and this step's act and env
+//                                                    step (same numbers as running it inline)
 //   a_t  = uniform random (t < learning_starts) or a sample of pi(.|obs_t)
 //   env.Step(a_t)                                    final_obs = the real s(t+1), also on reset
 //   r_g  = -||(final_obs - goal) / sigma_D||_2       sigma_D = planner.state_std()
@@ -61,6 +64,8 @@ inline constexpr const char* kTrainGuideReward = "train/guide_reward";  // mean 
 inline constexpr const char* kTimeSps = "time/env_steps_per_s";         // wall, evals included
 inline constexpr const char* kTimeUpdateMs = "time/update_ms";          // per gradient step
 inline constexpr const char* kTimePlannerUs = "time/planner_us";  // Plan+Observe+Reset per env step
+// The part of planning the loop waited for (Plan runs on its own thread beside the update).
+inline constexpr const char* kTimePlannerWaitUs = "time/planner_wait_us";
 inline constexpr const char* kTimeEnvUs = "time/env_us";          // BatchedEnv::Step per env step
 inline constexpr const char* kTimeEvalS = "time/eval_s";          // this evaluation
 
