@@ -221,8 +221,8 @@ OfflineDataset MakeAntMazeDataset(const AntMazeRecipe& recipe, AntMazeStats* sta
   d.metadata["afbench/eval_goal_y"] = eval_goal.y();
   d.metadata["afbench/policy"] = policy_path;
   d.metadata["afbench/policy_hash"] = HashToHex(HashString(ReadFile(policy_path)));
-  if (policy_info.contains("commit"))
-    d.metadata["afbench/policy_commit"] = policy_info["commit"].get<std::string>();
+  for (const char* key : {"git_commit", "env_steps"})
+    if (policy_info.contains(key)) d.metadata[fmt::format("afbench/policy_{}", key)] = policy_info[key].dump();
   d.metadata["afbench/episodes"] = stats.episodes;
   d.metadata["afbench/reached_target"] = stats.reached_target;
   d.metadata["afbench/episodes_with_reward"] = stats.episodes_with_reward;
