@@ -33,6 +33,7 @@ struct TtPlanner::Group {
   int e0 = 0, e1 = 0, c0 = 0, c1 = 0;
   std::vector<Col> cols;
   std::vector<int32_t> tok;
+  std::vector<int32_t> ids;  // active envs (prefix) or candidates (beams) of this call
   Mat<float> x, h1, q, kn, vn, y, a, h2, m2, z;  // (C x W)
   Mat<float> f;                                  // (4C x W)
   Mat<float> logits;                             // (V x W)
@@ -69,6 +70,7 @@ TtPlanner::TtPlanner(std::shared_ptr<const TtNet<float>> net, Discretizer disc,
             "TtPlanner: top-k {} / {} must be >= 1 and temperature {} > 0", o.top_k_state,
             o.top_k_reward, o.temperature);
   AFB_CHECK_GE(o.threads, 1, "TtPlanner threads");
+  AFB_CHECK_GE(o.replan_every, 1, "TtPlanner replan_every");
   B_ = o.beam_width;
   E_ = o.expansion;
   BE_ = B_ * E_;
@@ -101,6 +103,9 @@ void TtPlanner::Allocate(int num_envs) {
   cur_value_.assign(N, 0);
   planned_.assign(N, 0);
   plan_count_.assign(N, 0);
+  plan_age_.assign(N, 0);
+  replan_.assign(N, 1);
+  best_plan_.assign(size_t(H_) * M_ * N, 0);
   pre_tok_.assign(size_t(PM_) * N, 0);
   pre_len_.assign(N, 0);
   pre_k_.assign(L_, Mat<float>::Zero(C_, int64_t{PM_} * N));
@@ -133,6 +138,7 @@ void TtPlanner::Allocate(int num_envs) {
     const int W = std::max(g->e1 - g->e0, g->c1 - g->c0);
     g->cols.assign(W, Col{});
     g->tok.assign(W, 0);
+    g->ids.assign(W, 0);
     for (Mat<float>* m : {&g->x, &g->h1, &g->q, &g->kn, &g->vn, &g->y, &g->a, &g->h2, &g->m2, &g->z})
       m->setZero(C_, W);
     g->f.setZero(4 * C_, W);
@@ -159,6 +165,7 @@ void TtPlanner::Reset(std::span<const uint8_t> env_mask) {
     if (env_mask[e]) {
       n_past_[e] = 0;
       planned_[e] = 0;
+      plan_age_[e] = std::numeric_limits<int32_t>::max() / 2;  // the next Plan searches
     }
 }
 
@@ -196,6 +203,9 @@ void TtPlanner::SaveState(BinaryWriter& w) const {
   w.PutVector(cur_value_);
   w.PutVector(planned_);
   w.PutVector(plan_count_);
+  w.Put<int32_t>(options_.replan_every);
+  w.PutVector(plan_age_);
+  w.PutVector(best_plan_);
 }
 
 void TtPlanner::LoadState(BinaryReader& r) {
@@ -226,6 +236,12 @@ void TtPlanner::LoadState(BinaryReader& r) {
   get(&cur_value_, "current values");
   get(&planned_, "plan flags");
   get(&plan_count_, "plan counters");
+  const int replan = r.Get<int32_t>();
+  if (replan != options_.replan_every)
+    Fail("{}: planner state replans every {} steps, this planner every {}", r.what(), replan,
+         options_.replan_every);
+  get(&plan_age_, "plan ages");
+  get(&best_plan_, "plans");
   for (int e = 0; e < N_; ++e)
     if (n_past_[e] < 0 || n_past_[e] > CX_) Fail("{}: corrupt planner state (history)", r.what());
 }
@@ -236,9 +252,8 @@ std::vector<int32_t> TtPlanner::LastPrefix(int e) const {
 }
 
 std::vector<int32_t> TtPlanner::LastBestPlan(int e) const {
-  const auto& bt = beam_tok_[cur_];
-  return std::vector<int32_t>(bt.begin() + size_t(e) * B_ * H_ * M_,
-                              bt.begin() + (size_t(e) * B_ + 1) * H_ * M_);
+  return std::vector<int32_t>(best_plan_.begin() + size_t(e) * H_ * M_,
+                              best_plan_.begin() + size_t(e + 1) * H_ * M_);
 }
 
 // --- sampling ---------------------------------------------------------------------------------
@@ -393,10 +408,12 @@ void TtPlanner::Feed(Group* g, int n, int type) {
 // Prefix of every env of the group: full forward over history + s_t, then r_t and V_t fed.
 void TtPlanner::PrefixGroup(Group* g) {
   const TtNet<float>& net = *net_;
-  const int ne = g->e1 - g->e0;
+  int ne = 0;  // active envs of the group, listed in g->ids
+  for (int e = g->e0; e < g->e1; ++e)
+    if (replan_[e]) g->ids[ne++] = e;
   if (ne == 0) return;
   for (int i = 0; i < ne; ++i) {
-    const int e = g->e0 + i, np = n_past_[e], P0 = np * M_ + D_;
+    const int e = g->ids[i], np = n_past_[e], P0 = np * M_ + D_;
     int32_t* pt = pre_tok_.data() + size_t(e) * PM_;
     std::copy(hist_.begin() + size_t(e) * CX_ * M_, hist_.begin() + (size_t(e) * CX_ + np) * M_, pt);
     std::copy(cur_state_.begin() + size_t(e) * D_, cur_state_.begin() + size_t(e + 1) * D_,
@@ -419,7 +436,7 @@ void TtPlanner::PrefixGroup(Group* g) {
   }
   Feed(g, ne, D_);  // r_t -> logits of V_t
   for (int i = 0; i < ne; ++i) {
-    const int e = g->e0 + i, P0 = n_past_[e] * M_ + D_;
+    const int e = g->ids[i], P0 = n_past_[e] * M_ + D_;
     int32_t* pt = pre_tok_.data() + size_t(e) * PM_;
     pt[P0 + 1] = Sample(g->logits.col(i).data(), options_.top_k_reward, DrawKey(e, 0, 0, D_ + 1), e);
     cur_value_[e] = pt[P0 + 1];
@@ -431,7 +448,7 @@ void TtPlanner::PrefixGroup(Group* g) {
   }
   Feed(g, ne, D_ + 1);  // V_t -> logits of s_{t+1}[0]
   for (int i = 0; i < ne; ++i) {
-    const int e = g->e0 + i;
+    const int e = g->ids[i];
     env_logits_.col(e) = g->logits.col(i);
     pre_len_[e] = (n_past_[e] + 1) * M_;
   }
@@ -439,14 +456,16 @@ void TtPlanner::PrefixGroup(Group* g) {
 
 // Step h (1-based) for the group's candidates: sample and feed the M tokens of a transition.
 void TtPlanner::StepGroup(Group* g, int h) {
-  const int n = g->c1 - g->c0;
+  int n = 0;  // candidates of active envs, listed in g->ids
+  for (int gc = g->c0; gc < g->c1; ++gc)
+    if (replan_[gc / BE_]) g->ids[n++] = gc;
   if (n == 0) return;
   const double gamma = options_.discount;
   const double gh1 = std::pow(gamma, h - 1), gh = std::pow(gamma, h);
   const auto& bl = beam_logits_[cur_];
   const auto& bret = beam_ret_[cur_];
   for (int j = 0; j < n; ++j) {
-    const int gc = g->c0 + j, e = gc / BE_, c = gc % BE_, parent = c / E_;
+    const int gc = g->ids[j], e = gc / BE_, c = gc % BE_, parent = c / E_;
     Col& col = g->cols[j];
     col = Col{};
     col.env = e;
@@ -460,7 +479,7 @@ void TtPlanner::StepGroup(Group* g, int h) {
   for (int k = 0; k < M_; ++k) {
     // sample token k of every candidate from its current logits
     for (int j = 0; j < n; ++j) {
-      const int gc = g->c0 + j, e = gc / BE_, c = gc % BE_;
+      const int gc = g->ids[j], e = gc / BE_, c = gc % BE_;
       const float* lg = k == 0 ? bl.col(int64_t{e} * B_ + c / E_).data() : g->logits.col(j).data();
       const int top_k = k < D_ ? options_.top_k_state : options_.top_k_reward;
       const int32_t t = Sample(lg, top_k, DrawKey(e, h, c, k), e);
@@ -476,7 +495,7 @@ void TtPlanner::StepGroup(Group* g, int h) {
     if (k == M_ - 1 && h == H_) break;  // the last value is scored, not fed
     Feed(g, n, k);
     if (k == M_ - 1)
-      for (int j = 0; j < n; ++j) cand_logits_.col(g->c0 + j) = g->logits.col(j);
+      for (int j = 0; j < n; ++j) cand_logits_.col(g->ids[j]) = g->logits.col(j);
   }
 }
 
@@ -509,10 +528,13 @@ void TtPlanner::Select(int e, int h) {
 
 void TtPlanner::Plan(const float* obs, float* goal) {
   AFB_CHECK(N_ > 0, "TtPlanner::Plan before Allocate");
-  // current states into bins
+  // current states into bins; which envs search (the others follow their last plan)
+  bool any = false;
   for (int e = 0; e < N_; ++e) {
     for (int d = 0; d < D_; ++d) cur_state_[size_t(e) * D_ + d] = disc_.Encode(d, obs[e * D_ + d]);
     planned_[e] = 1;
+    replan_[e] = plan_age_[e] >= std::min(options_.replan_every, H_);
+    any = any || replan_[e];
   }
   auto run = [&](auto&& f) {
     if (team_)
@@ -520,23 +542,39 @@ void TtPlanner::Plan(const float* obs, float* goal) {
     else
       f(0);
   };
-  // prefixes, then every beam starts from its env's prefix
-  run([&](int g) { PrefixGroup(groups_[g].get()); });
-  for (int e = 0; e < N_; ++e)
-    for (int b = 0; b < B_; ++b) {
-      beam_logits_[cur_].col(int64_t{e} * B_ + b) = env_logits_.col(e);
-      beam_ret_[cur_][size_t(e) * B_ + b] = 0;
+  if (any) {
+    // prefixes, then every beam starts from its env's prefix
+    run([&](int g) { PrefixGroup(groups_[g].get()); });
+    for (int e = 0; e < N_; ++e) {
+      if (!replan_[e]) continue;
+      for (int b = 0; b < B_; ++b) {
+        beam_logits_[cur_].col(int64_t{e} * B_ + b) = env_logits_.col(e);
+        beam_ret_[cur_][size_t(e) * B_ + b] = 0;
+      }
     }
-  // H steps of expansion, sampling and selection
-  for (int h = 1; h <= H_; ++h) {
-    run([&](int g) { StepGroup(groups_[g].get(), h); });
-    for (int e = 0; e < N_; ++e) Select(e, h);
-    cur_ = 1 - cur_;
+    // H steps of expansion, sampling and selection
+    for (int h = 1; h <= H_; ++h) {
+      run([&](int g) { StepGroup(groups_[g].get(), h); });
+      for (int e = 0; e < N_; ++e)
+        if (replan_[e]) Select(e, h);
+      cur_ = 1 - cur_;  // (envs that did not search never read their beams)
+    }
   }
-  // goal: the best beam's first state, from bin centres
+  // goal: the next state of the env's best plan, decoded from bin centres
+  const int HM = H_ * M_;
   for (int e = 0; e < N_; ++e) {
-    const int32_t* t = beam_tok_[cur_].data() + size_t(e) * B_ * H_ * M_;
-    for (int d = 0; d < D_; ++d) goal[e * D_ + d] = disc_.Centre(d, t[d]);
+    int32_t* best = best_plan_.data() + size_t(e) * HM;
+    if (replan_[e]) {
+      const int32_t* t = beam_tok_[cur_].data() + size_t(e) * B_ * HM;
+      std::copy(t, t + HM, best);
+      plan_age_[e] = 0;
+    } else {
+      // the value token of the current transition: the plan's (values are never attended to)
+      cur_value_[e] = best[(plan_age_[e] - 1) * M_ + D_ + 1];
+    }
+    const int32_t* s = best + plan_age_[e] * M_;
+    for (int d = 0; d < D_; ++d) goal[e * D_ + d] = disc_.Centre(d, s[d]);
+    ++plan_age_[e];
     ++plan_count_[e];
   }
 }

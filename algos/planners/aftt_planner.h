@@ -11,7 +11,8 @@
 //              sum_{j <= h} gamma^(j-1) E[r_{t+j}] + gamma^h E[V_{t+h}]
 //            (expectations over bin centres of the full softmax, as Faster-TT); the best
 //            `beam_width` candidates are kept;
-//   goal     s~(t+1) = the first planned state of the best beam, decoded from bin centres.
+//   goal     s~(t+1) = the first planned state of the best beam, decoded from bin centres
+//            (with replan_every k > 1, the next k - 1 goals are that plan's next states).
 // Reward and value of the step being planned from are shared by all beams, so they do not
 // change the ranking. The model's window must hold the prefix and the plan:
 // context_transitions + horizon + 1 <= context_len.
@@ -46,6 +47,9 @@ struct TtPlannerOptions {
   double discount = 0.99;
   uint64_t seed = 0;
   int threads = 1;
+  // Search every k-th step per env (Faster-TT's plan_every); in between the goal is the next
+  // state of the env's last best plan (at most horizon steps old). An episode start searches.
+  int replan_every = 1;
 };
 
 class TtPlanner : public Planner {
@@ -68,7 +72,8 @@ class TtPlanner : public Planner {
   void LoadState(BinaryReader& r) override;
 
   // --- the last Plan, for tests and diagnostics ---
-  // Env e's prefix tokens (including the sampled r_t and V_t) and the best beam's H*M tokens.
+  // Env e's prefix tokens (including the sampled r_t and V_t) and its last search's best plan
+  // (H*M tokens), as of that search.
   std::vector<int32_t> LastPrefix(int e) const;
   std::vector<int32_t> LastBestPlan(int e) const;
   double LastBestScore(int e) const { return beam_score_[size_t(e) * B_]; }
@@ -102,6 +107,9 @@ class TtPlanner : public Planner {
   std::vector<int32_t> cur_value_;   // (N) V_t's sampled bin
   std::vector<uint8_t> planned_;     // (N)
   std::vector<uint64_t> plan_count_; // (N) plans so far (sampling counter)
+  std::vector<int32_t> plan_age_;    // (N) goals served from the last search
+  std::vector<uint8_t> replan_;      // (N) this Plan searches
+  std::vector<int32_t> best_plan_;   // (H*M x N) the last search's best plan
   // --- prefix, per env ---
   std::vector<int32_t> pre_tok_;  // (PM x N)
   std::vector<int32_t> pre_len_;  // (N) tokens incl. r_t and V_t

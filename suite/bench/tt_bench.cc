@@ -3,8 +3,9 @@
 //
 //   BM_Tt_TrainStep/threads:T             one AdamW update, batch 64, 10 transitions (189
 //                                         tokens), 4 layers x 4 heads x 128; GFLOP/s counter
-//   BM_Tt_Plan/N/beam/expand/horizon/T    Plan + Observe per env step in steady state (history
-//                                         full); us_per_env and tokens_per_env counters
+//   BM_Tt_Plan/N/beam/expand/horizon/T/R  Plan + Observe per env step in steady state (history
+//                                         full), searching every R-th step; us_per_env and
+//                                         tokens_per_env (averaged over R steps) counters
 //   BM_Afdt_Plan/N/threads                the AFDT planner (3 blocks, exact KV cache) in the
 //                                         same process, for the side-by-side table
 // reports/bench/aftt.md holds the numbers and the command.
@@ -86,6 +87,7 @@ void BM_Tt_Plan(benchmark::State& state) {
   o.expansion = int(state.range(2));
   o.horizon = int(state.range(3));
   o.threads = int(state.range(4));
+  o.replan_every = int(state.range(5));
   const TtTokens tok = TokenizeView(BenchView(), 100, 0.99);
   TtPlanner planner(BenchTtNet(), tok.disc,
                     std::vector<float>(BenchView().state_std().begin(),
@@ -112,13 +114,17 @@ void BM_Tt_Plan(benchmark::State& state) {
   const int M = kStateDim + 2, context = 10 - 1 - o.horizon;
   const double beam_tokens = double(o.horizon) * o.beam_width * o.expansion * M -
                              double(o.beam_width) * o.expansion;
-  state.counters["tokens_per_env"] = beam_tokens + context * M + kStateDim + 2;
+  state.counters["tokens_per_env"] =
+      (beam_tokens + context * M + kStateDim + 2) / double(o.replan_every);
 }
 BENCHMARK(BM_Tt_Plan)
-    ->ArgNames({"N", "beam", "expand", "horizon", "threads"})
-    ->ArgsProduct({{1, 8}, {32}, {2}, {5}, {1, 2}})  // the paper's setting (Faster-TT's)
-    ->ArgsProduct({{1, 8}, {8}, {2}, {3}, {1, 2}})   // a cheaper beam
-    ->ArgsProduct({{1, 8}, {4}, {1}, {2}, {1}})      // cheaper still
+    ->ArgNames({"N", "beam", "expand", "horizon", "threads", "replan"})
+    ->ArgsProduct({{1, 8}, {32}, {2}, {5}, {1, 2}, {1}})  // the paper's setting (Faster-TT's)
+    ->ArgsProduct({{1}, {32}, {2}, {5}, {1}, {5}})        // ... searching every 5th step
+    ->ArgsProduct({{1, 8}, {8}, {2}, {3}, {1, 2}, {1}})   // a cheaper beam
+    ->ArgsProduct({{1}, {8}, {2}, {3}, {1}, {3}})         // ... searching every 3rd step
+    ->ArgsProduct({{1, 8}, {4}, {1}, {2}, {1}, {1}})      // cheaper still
+    ->ArgsProduct({{1}, {4}, {1}, {2}, {1}, {2}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

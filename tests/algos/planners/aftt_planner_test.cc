@@ -304,6 +304,57 @@ TEST(TtPlannerTest, SaveLoadResumesBitwise) {
   EXPECT_THROW(d.LoadState(r2), Error);
 }
 
+// replan_every 3: steps 2 and 3 follow step 1's plan; step 4 searches again; resets search.
+TEST(TtPlannerTest, ReplanEveryFollowsTheLastPlanInBetween) {
+  const TtConfig c = SmallConfig();
+  auto net = RandomNet(c, 9);
+  const Discretizer disc = SmallDisc();
+  TtPlannerOptions o;
+  o.beam_width = 3;
+  o.expansion = 2;
+  o.horizon = 3;
+  o.top_k_state = 3;
+  o.replan_every = 3;
+  o.seed = 2;
+  const int N = 2, D = 3, M = 5;
+  TtPlanner p(net, disc, {1.f, 1.f, 1.f}, o), every(net, disc, {1.f, 1.f, 1.f}, [&] {
+    TtPlannerOptions e = o;
+    e.replan_every = 1;
+    return e;
+  }());
+  p.Allocate(N);
+  every.Allocate(N);
+  Rng rng(3);
+  std::vector<float> obs(D * N), goal(D * N), goal1(D * N), reward(N, 1.f);
+  std::vector<int32_t> plan0;
+  for (int step = 0; step < 7; ++step) {
+    for (float& x : obs) x = float(rng.Uniform(-1, 2));
+    p.Plan(obs.data(), goal.data());
+    every.Plan(obs.data(), goal1.data());
+    const int age = step < 5 ? step % 3 : (step - 5) % 3;  // env 0 resets after step 4
+    if (age == 0) plan0 = p.LastBestPlan(0);
+    for (int d = 0; d < D; ++d)
+      EXPECT_EQ(goal[d], disc.Centre(d, plan0[age * M + d])) << "step " << step << " dim " << d;
+    // a searching step gives the same plan as searching every step (same draws, same context)
+    if (step == 0)
+      for (int i = 0; i < D * N; ++i) EXPECT_EQ(goal[i], goal1[i]);
+    p.Observe(obs.data(), reward.data());
+    every.Observe(obs.data(), reward.data());
+    if (step == 4) {
+      p.Reset(std::vector<uint8_t>{1, 0});
+      every.Reset(std::vector<uint8_t>{1, 0});
+    }
+  }
+  // save in the middle of a plan, resume bitwise
+  TtPlanner q(net, disc, {1.f, 1.f, 1.f}, o);
+  q.Allocate(N);
+  BinaryWriter w;
+  p.SaveState(w);
+  BinaryReader r(w.bytes(), "state");
+  q.LoadState(r);
+  EXPECT_EQ(RunPlans(&p, 5, 4, N), RunPlans(&q, 5, 4, N));
+}
+
 TEST(TtPlannerTest, RejectsAPlanLongerThanTheWindow) {
   const TtConfig c = SmallConfig();  // 6 transitions
   auto net = RandomNet(c, 8);
