@@ -3,8 +3,9 @@
 //
 //   BM_Tt_TrainStep/threads:T             one AdamW update, batch 64, 10 transitions (189
 //                                         tokens), 4 layers x 4 heads x 128; GFLOP/s counter
-//   BM_Tt_Plan/N/beam/expand/horizon/T/R  Plan + Observe per env step in steady state (history
-//                                         full), searching every R-th step; us_per_env and
+//   BM_Tt_Plan/N/beam/expand/horizon/T/R/X  Plan + Observe per env step in steady state
+//                                         (history full), searching every R-th step with X past
+//                                         transitions (-1: as many as fit); us_per_env and
 //                                         tokens_per_env (averaged over R steps) counters
 //   BM_Afdt_Plan/N/threads                the AFDT planner (3 blocks, exact KV cache) in the
 //                                         same process, for the side-by-side table
@@ -88,6 +89,7 @@ void BM_Tt_Plan(benchmark::State& state) {
   o.horizon = int(state.range(3));
   o.threads = int(state.range(4));
   o.replan_every = int(state.range(5));
+  o.context_transitions = int(state.range(6));
   const TtTokens tok = TokenizeView(BenchView(), 100, 0.99);
   TtPlanner planner(BenchTtNet(), tok.disc,
                     std::vector<float>(BenchView().state_std().begin(),
@@ -111,20 +113,21 @@ void BM_Tt_Plan(benchmark::State& state) {
                          benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   // tokens through the network per env step: the beams' (the last value is not fed) and the
   // prefix's (full history + s_t, then r_t and V_t)
-  const int M = kStateDim + 2, context = 10 - 1 - o.horizon;
+  const int M = kStateDim + 2;
+  const int context = o.context_transitions < 0 ? 10 - 1 - o.horizon : o.context_transitions;
   const double beam_tokens = double(o.horizon) * o.beam_width * o.expansion * M -
                              double(o.beam_width) * o.expansion;
   state.counters["tokens_per_env"] =
       (beam_tokens + context * M + kStateDim + 2) / double(o.replan_every);
 }
 BENCHMARK(BM_Tt_Plan)
-    ->ArgNames({"N", "beam", "expand", "horizon", "threads", "replan"})
-    ->ArgsProduct({{1, 8}, {32}, {2}, {5}, {1, 2}, {1}})  // the paper's setting (Faster-TT's)
-    ->ArgsProduct({{1}, {32}, {2}, {5}, {1}, {5}})        // ... searching every 5th step
-    ->ArgsProduct({{1, 8}, {8}, {2}, {3}, {1, 2}, {1}})   // a cheaper beam
-    ->ArgsProduct({{1}, {8}, {2}, {3}, {1}, {3}})         // ... searching every 3rd step
-    ->ArgsProduct({{1, 8}, {4}, {1}, {2}, {1}, {1}})      // cheaper still
-    ->ArgsProduct({{1}, {4}, {1}, {2}, {1}, {2}})
+    ->ArgNames({"N", "beam", "expand", "horizon", "threads", "replan", "context"})
+    ->ArgsProduct({{1, 8}, {32}, {2}, {5}, {1, 2}, {1}, {-1}})  // the paper's (Faster-TT's)
+    ->ArgsProduct({{1}, {32}, {2}, {5}, {1}, {5}, {-1}})        // ... searching every 5th step
+    ->ArgsProduct({{1, 8}, {8}, {2}, {3}, {1, 2}, {1}, {-1}})   // a cheaper beam
+    ->ArgsProduct({{1}, {8}, {2}, {3}, {1}, {3}, {-1, 2}})      // ... every 3rd step
+    ->ArgsProduct({{1, 8}, {4}, {1}, {2}, {1}, {1}, {-1}})      // cheaper still
+    ->ArgsProduct({{1}, {4}, {1}, {2}, {1}, {2}, {-1, 2}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
