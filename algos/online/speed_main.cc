@@ -10,6 +10,8 @@
 // prints one Markdown table row per method.
 #include <fmt/format.h>
 
+#include <sys/resource.h>
+
 #include <CLI/CLI.hpp>
 #include <filesystem>
 #include <sstream>
@@ -56,6 +58,14 @@ data::OfflineDataset RandomRollouts(const TaskSpec& task, int64_t size, uint64_t
   return d;
 }
 
+// CPU seconds of this process so far (all threads, user + system).
+double CpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 double Mean(const std::vector<reports::MetricRow>& rows, const std::string& metric) {
   double s = 0;
   int n = 0;
@@ -90,9 +100,9 @@ int Main(int argc, char** argv) {
     const std::string file = work + "/data/" + task.d4rl_file;
     if (!fs::exists(file)) data::WriteDataset(file, RandomRollouts(task, 50000, 1));
   }
-  fmt::print("| method | threads | planner threads | env steps | wall s | env steps/s | update ms "
-             "| planner us/step | env us/step | eval s (total) |\n|---|---:|---:|---:|---:|---:|"
-             "---:|---:|---:|---:|\n");
+  fmt::print("| method | threads | planner threads | env steps | wall s | env steps/s | CPU s "
+             "| update ms | planner us/step | planner wait us/step | env us/step | eval s (total) "
+             "|\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   std::stringstream ss(methods);
   std::string m;
   while (std::getline(ss, m, ',')) {
@@ -126,15 +136,19 @@ int Main(int argc, char** argv) {
         planners::PretrainToCache(task, kind, data::ReadActionFreeView(file), pc);
       }
     }
+    const double cpu0 = CpuSeconds();
     const online::OnlineResult r = online::RunOnline(c);
+    const double cpu = CpuSeconds() - cpu0;
     const auto rows = reports::ReadMetrics(c.run_dir + "/progress.csv");
     double eval_s = 0;
     for (const auto& row : rows)
       if (row.metric == online::kTimeEvalS) eval_s += row.value;
-    fmt::print("| {} | {} | {} | {} | {:.1f} | {:.0f} | {:.2f} | {:.0f} | {:.1f} | {:.1f} |\n",
-               spec.report_name, threads, planner_threads, r.env_steps, r.wall_s,
-               r.env_steps / r.wall_s, Mean(rows, online::kTimeUpdateMs),
-               Mean(rows, online::kTimePlannerUs), Mean(rows, online::kTimeEnvUs), eval_s);
+    fmt::print(
+        "| {} | {} | {} | {} | {:.1f} | {:.0f} | {:.1f} | {:.2f} | {:.0f} | {:.0f} | {:.1f} | "
+        "{:.1f} |\n",
+        spec.report_name, threads, planner_threads, r.env_steps, r.wall_s, r.env_steps / r.wall_s,
+        cpu, Mean(rows, online::kTimeUpdateMs), Mean(rows, online::kTimePlannerUs),
+        Mean(rows, online::kTimePlannerWaitUs), Mean(rows, online::kTimeEnvUs), eval_s);
     std::fflush(stdout);
   }
   return 0;
