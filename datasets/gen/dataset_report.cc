@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <map>
+#include <nlohmann/json.hpp>
 
 #include "datasets/cache.h"
 #include "datasets/inspect.h"
@@ -37,6 +38,8 @@ const std::map<std::string, Published>& PublishedFigures() {
       {"maze2d-umaze", {"1,000,000 (unconfirmed)", "—", "—"}},
       {"maze2d-medium", {"2,000,000 (unconfirmed)", "—", "—"}},
       {"maze2d-large", {"4,000,000 (unconfirmed)", "—", "—"}},
+      {"antmaze-umaze", {"1,000,000", "10,154 (v0)", "—"}},
+      {"antmaze-umaze-diverse", {"1,000,000", "1,154 (v0)", "—"}},
   };
   return m;
 }
@@ -65,13 +68,33 @@ std::string Meta(const DatasetSummary& s, const std::string& key) {
   return "";
 }
 
+// "medium policy at env step 120000, sampled-action evaluation score 41.2" from the policy
+// sidecar a locomotion file records (afbench/policy), or "".
+std::string PolicyText(const DatasetSummary& s) {
+  const std::string text = Meta(s, "afbench/policy");
+  if (text.empty()) return "";
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded()) return "";
+  std::string out = fmt::format("{} policy at env step {}", j.value("label", "?"),
+                                j.value("env_steps", int64_t{-1}));
+  if (j.contains("sampled_eval") && j["sampled_eval"].contains("normalized_score"))
+    out += fmt::format(", its sampled-action evaluation score {:.1f}",
+                       j["sampled_eval"]["normalized_score"].get<double>());
+  if (j.contains("training_finished") && !j["training_finished"].get<bool>())
+    out += fmt::format(" (training not finished: {} of {} steps)",
+                       j.value("evaluated_up_to", int64_t{-1}),
+                       j["training"].value("total_steps", int64_t{-1}));
+  return out;
+}
+
 }  // namespace
 
 void WriteDatasetsReport(const DatasetsReportOptions& options) {
   std::vector<const TaskSpec*> tasks;
   if (options.tasks.empty()) {
     for (const TaskSpec& t : AllTasks())
-      if (t.family == "locomotion" || t.family == "maze2d") tasks.push_back(&t);
+      if (t.family == "locomotion" || t.family == "maze2d" || t.family == "antmaze")
+        tasks.push_back(&t);
   } else {
     for (const std::string& name : options.tasks) tasks.push_back(&FindTask(name));
   }
@@ -112,8 +135,16 @@ void WriteDatasetsReport(const DatasetsReportOptions& options) {
                       Thousands(s.size), Thousands(s.num_trajectories), s.return_mean,
                       s.return_std, score, p.n, p.episodes, p.accepted,
                       secs.empty() ? "—" : fmt::format("{:.0f}", std::stod(secs)));
-    how += fmt::format("- **{}** (`{}`, seed {}): {}\n", t->name, fs::path(path).filename().string(),
-                       Meta(s, "afbench/seed"), Meta(s, "afbench/recipe"));
+    const std::string policy = PolicyText(s);
+    how += fmt::format("- **{}** (`{}`, seed {}): {}{}\n", t->name,
+                       fs::path(path).filename().string(), Meta(s, "afbench/seed"),
+                       Meta(s, "afbench/recipe"),
+                       policy.empty() ? ""
+                                      : fmt::format(". Sampled from{}: the {}",
+                                                    t->dataset == "medium-expert"
+                                                        ? " (expert part)"
+                                                        : "",
+                                                    policy));
   }
   md += "\n## How each was made\n\n" + (how.empty() ? std::string("(no files yet)\n") : how);
   if (options.out.empty()) {

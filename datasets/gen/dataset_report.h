@@ -11,7 +11,7 @@ namespace afb::data {
 
 struct DatasetsReportOptions {
   std::string out;                 // Markdown file ("" = stdout)
-  std::vector<std::string> tasks;  // default: every locomotion and maze2d task
+  std::vector<std::string> tasks;  // default: every locomotion, maze2d and antmaze task
 };
 
 // Finds each task's file in the dataset search folders (a missing one is listed as such).
