@@ -19,8 +19,6 @@
 #include "datasets/gen/antmaze_recipe.h"
 #include "datasets/gen/dataset_report.h"
 #include "datasets/gen/locomotion_recipe.h"
-#include "datasets/gen/dataset_report.h"
-#include "datasets/gen/locomotion_recipe.h"
 #include "datasets/gen/maze2d_recipe.h"
 #include "datasets/inspect.h"
 #include "datasets/offline_dataset.h"
@@ -179,7 +177,6 @@ void RunMakeAntMaze(const TaskSpec& task, const MakeArgs& args) {
 void RunMake(const MakeArgs& args) {
   const TaskSpec& task = FindTask(args.task);
   if (task.family == "locomotion") return RunMakeLocomotion(task, args);
-  if (task.family == "locomotion") return RunMakeLocomotion(task, args);
   if (task.family == "antmaze") return RunMakeAntMaze(task, args);
   if (task.family != "maze2d")
     Fail(
@@ -249,8 +246,6 @@ mk->add_option("--threads", make->threads,
 mk->add_flag("--noisy", make->noisy, "D4RL's --noisy: Gaussian action noise (sd 0.5)");
 mk->add_option("--out", make->out, "Output file (default: the dataset cache, D4RL's name)");
 mk->add_flag("--force", make->force, "Replace an existing file");
-mk->add_flag("--deterministic-policy", make->deterministic_policy,
-            "antmaze: the goal reacher's tanh(mean) actions (default: sampled, as D4RL)");
 mk->add_option("--behavior-dir", make->behavior_dir,
                "Locomotion: folder of <env>/medium.policy, expert.policy (default: "
                "$AFBENCH_BEHAVIOR, else datasets/behavior)");
@@ -263,18 +258,6 @@ CLI::App* rep = cmd->add_subcommand(
 rep->add_option("--out", report->out, "Markdown file (default: stdout)");
 rep->add_option("--tasks", report->tasks,
                 "Tasks (default: every locomotion, maze2d and antmaze task)");
-rep->callback([report] { data::WriteDatasetsReport(*report); });
-mk->add_option("--behavior-dir", make->behavior_dir,
-               "Locomotion: folder of <env>/medium.policy, expert.policy (default: "
-               "$AFBENCH_BEHAVIOR, else datasets/behavior)");
-mk->add_option("--work-dir", make->work_dir,
-               "Locomotion medium-replay: where the training rerun goes (default: the cache)");
-
-auto report = std::make_shared<data::DatasetsReportOptions>();
-CLI::App* rep = cmd->add_subcommand(
-    "report", "Markdown table of every generated dataset beside D4RL's figures");
-rep->add_option("--out", report->out, "Markdown file (default: stdout)");
-rep->add_option("--tasks", report->tasks, "Tasks (default: every locomotion and maze2d task)");
 rep->callback([report] { data::WriteDatasetsReport(*report); });
 mk->callback([make] { RunMake(*make); });
 }  // namespace afb::cli
