@@ -120,6 +120,7 @@ struct MakeArgs {
   int num_envs = 64;
   int threads = 1;
   bool noisy = false, force = false;
+  bool deterministic_policy = false;  // antmaze: tanh(mean) instead of sampled actions
   std::string behavior_dir, work_dir;  // locomotion: policies; medium-replay regeneration
 };
 
@@ -160,6 +161,8 @@ void RunMakeAntMaze(const TaskSpec& task, const MakeArgs& args) {
   recipe.seed = args.seed;
   recipe.num_envs = args.num_envs;
   recipe.threads = args.threads;
+  if (!args.behavior_dir.empty()) recipe.policy = args.behavior_dir + "/ant-goal/reacher.policy";
+  recipe.deterministic = args.deterministic_policy;
   data::AntMazeStats st;
   data::OfflineDataset d = data::MakeAntMazeDataset(recipe, &st);
   d.metadata["afbench/generate_seconds"] = st.seconds;
@@ -246,6 +249,8 @@ mk->add_option("--threads", make->threads,
 mk->add_flag("--noisy", make->noisy, "D4RL's --noisy: Gaussian action noise (sd 0.5)");
 mk->add_option("--out", make->out, "Output file (default: the dataset cache, D4RL's name)");
 mk->add_flag("--force", make->force, "Replace an existing file");
+mk->add_flag("--deterministic-policy", make->deterministic_policy,
+            "antmaze: the goal reacher's tanh(mean) actions (default: sampled, as D4RL)");
 mk->add_option("--behavior-dir", make->behavior_dir,
                "Locomotion: folder of <env>/medium.policy, expert.policy (default: "
                "$AFBENCH_BEHAVIOR, else datasets/behavior)");
@@ -256,8 +261,7 @@ auto report = std::make_shared<data::DatasetsReportOptions>();
 CLI::App* rep = cmd->add_subcommand(
     "report", "Markdown table of every generated dataset beside D4RL's figures");
 rep->add_option("--out", report->out, "Markdown file (default: stdout)");
-rep->add_option("--tasks", report->tasks,
-                "Tasks (default: every locomotion, maze2d and antmaze task)");
+rep->add_option("--tasks", report->tasks, "Tasks (default: every locomotion and maze2d task)");
 rep->callback([report] { data::WriteDatasetsReport(*report); });
 mk->callback([make] { RunMake(*make); });
 }  // namespace afb::cli
