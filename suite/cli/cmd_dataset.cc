@@ -261,7 +261,8 @@ auto report = std::make_shared<data::DatasetsReportOptions>();
 CLI::App* rep = cmd->add_subcommand(
     "report", "Markdown table of every generated dataset beside D4RL's figures");
 rep->add_option("--out", report->out, "Markdown file (default: stdout)");
-rep->add_option("--tasks", report->tasks, "Tasks (default: every locomotion and maze2d task)");
+rep->add_option("--tasks", report->tasks,
+                "Tasks (default: every locomotion, maze2d and antmaze task)");
 rep->callback([report] { data::WriteDatasetsReport(*report); });
 mk->callback([make] { RunMake(*make); });
 }  // namespace afb::cli
