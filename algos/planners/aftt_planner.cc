@@ -70,6 +70,7 @@ TtPlanner::TtPlanner(std::shared_ptr<const TtNet<float>> net, Discretizer disc,
             "TtPlanner: top-k {} / {} must be >= 1 and temperature {} > 0", o.top_k_state,
             o.top_k_reward, o.temperature);
   AFB_CHECK_GE(o.threads, 1, "TtPlanner threads");
+  AFB_CHECK_GE(o.groups, 1, "TtPlanner groups");
   AFB_CHECK_GE(o.replan_every, 1, "TtPlanner replan_every");
   B_ = o.beam_width;
   E_ = o.expansion;
@@ -126,8 +127,9 @@ void TtPlanner::Allocate(int num_envs) {
   beam_score_.assign(size_t(N) * B_, 0);
   order_.assign(BE_, 0);
   cur_ = 0;
-  // groups: envs split for the prefix, candidates split for the beams
-  const int G = std::max(1, std::min(options_.threads, N * BE_));
+  // groups: envs split for the prefix, candidates split for the beams; fixed by options.groups,
+  // not by threads (a GEMM's rounding can depend on its column count)
+  const int G = std::max(1, std::min(options_.groups, N * BE_));
   groups_.clear();
   for (int gi = 0; gi < G; ++gi) {
     auto g = std::make_unique<Group>();
@@ -154,7 +156,8 @@ void TtPlanner::Allocate(int num_envs) {
     }
     groups_.push_back(std::move(g));
   }
-  team_ = G > 1 ? std::make_unique<nn::TaskTeam>(G) : nullptr;
+  const int threads = std::min(options_.threads, G);
+  team_ = threads > 1 ? std::make_unique<nn::TaskTeam>(threads) : nullptr;
   std::vector<uint8_t> all(N, 1);
   Reset(all);
 }
@@ -540,7 +543,7 @@ void TtPlanner::Plan(const float* obs, float* goal) {
     if (team_)
       team_->Run(int(groups_.size()), f);
     else
-      f(0);
+      for (int g = 0; g < int(groups_.size()); ++g) f(g);
   };
   if (any) {
     // prefixes, then every beam starts from its env's prefix

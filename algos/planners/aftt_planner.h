@@ -20,9 +20,10 @@
 // Key/value cache: the prefix keys/values are computed once per env and shared by its beams;
 // each candidate stores only the keys/values of its own D + 1 tokens (value tokens are never
 // attended to, so theirs are not kept), and reaches its ancestors' tokens through a table of
-// candidate indices per step, so selecting beams copies no keys. Candidates are split into
-// contiguous column ranges, one per thread; sampling draws come from a counter-based stream per
-// (env, plan, step, candidate, token), so plans do not depend on the thread count.
+// candidate indices per step, so selecting beams copies no keys. Candidates are split into a
+// fixed number of contiguous column ranges that threads take in turn; sampling draws come from a
+// counter-based stream per (env, plan, step, candidate, token), so plans do not depend on the
+// thread count.
 #pragma once
 
 #include <memory>
@@ -46,7 +47,8 @@ struct TtPlannerOptions {
   double temperature = 1.0;
   double discount = 0.99;
   uint64_t seed = 0;
-  int threads = 1;
+  int threads = 1;  // threads running the groups
+  int groups = 2;   // column groups (fixed: plans do not depend on threads)
   // Search every k-th step per env (Faster-TT's plan_every); in between the goal is the next
   // state of the env's last best plan (at most horizon steps old). An episode start searches.
   int replan_every = 1;

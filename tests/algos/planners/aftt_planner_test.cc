@@ -276,6 +276,27 @@ TEST(TtPlannerTest, SameSeedSamePlansAtAnyThreadCount) {
   EXPECT_NE(a, goals(1, 12));
 }
 
+// The same at the locomotion size (17 dims, 4 x 128), where GEMMs are blocked.
+TEST(TtPlannerTest, SamePlansAtAnyThreadCountAtFullSize) {
+  TtConfig c;
+  c.state_dim = 17;
+  auto net = RandomNet(c, 3);
+  std::vector<float> lo(19, -2.f), hi(19, 2.f);
+  const Discretizer disc(lo, hi, 100);
+  TtPlannerOptions o;
+  o.beam_width = 8;
+  o.expansion = 2;
+  o.horizon = 3;
+  auto goals = [&](int threads) {
+    TtPlannerOptions oo = o;
+    oo.threads = threads;
+    TtPlanner p(net, disc, std::vector<float>(17, 1.f), oo);
+    p.Allocate(2);
+    return RunPlans(&p, 3, 1, 2);
+  };
+  EXPECT_EQ(goals(1), goals(2));
+}
+
 TEST(TtPlannerTest, SaveLoadResumesBitwise) {
   const TtConfig c = SmallConfig();
   auto net = RandomNet(c, 7);

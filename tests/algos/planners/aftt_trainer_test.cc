@@ -10,6 +10,8 @@
 #include <filesystem>
 
 #include "algos/planners/planner_cache.h"
+#include "datasets/cache.h"
+#include "datasets/offline_dataset.h"
 #include "tests/algos/planners/synthetic.h"
 
 namespace afb::planners {
@@ -146,6 +148,67 @@ TEST(TtTrainerTest, PlannerFileRoundTripAndKinds) {
   EXPECT_THROW(LoadPlannerFile(path), Error);
   EXPECT_THROW(PlannerUsesRtg("nope"), Error);
   std::filesystem::remove_all(dir);
+  unsetenv("AFBENCH_CACHE");
+}
+
+// The factory end to end for "tt": a tiny maze2d-medium-shaped file in a private dataset cache,
+// TtPretrainToCache with the default model, LoadCachedPlanner("tt") plans with it; another
+// seed is an error naming the command.
+TEST(TtTrainerTest, PretrainThenLoadCachedPlanner) {
+  const auto dir = std::filesystem::temp_directory_path() / "afb-aftt-factory-test";
+  std::filesystem::remove_all(dir);
+  setenv("AFBENCH_DATA", (dir / "data").c_str(), 1);
+  setenv("AFBENCH_CACHE", (dir / "cache").c_str(), 1);
+  const TaskSpec& task = FindTask("maze2d-medium");
+  data::OfflineDataset d;
+  d.obs_dim = 4;
+  d.act_dim = 2;
+  for (int j = 0; j < 12; ++j)
+    for (int t = 0; t < 25; ++t) {
+      for (int k = 0; k < 4; ++k) d.observations.push_back(0.1f * float(t * (k + 1) + j));
+      d.actions.insert(d.actions.end(), {0.f, 0.f});
+      d.rewards.push_back(t == 24 ? 1.f : 0.f);
+      d.terminals.push_back(0);
+      d.timeouts.push_back(t == 24);
+    }
+  d.size = int64_t(d.rewards.size());
+  d.metadata[data::kMetaRecipe] = std::string("test");
+  d.metadata[data::kMetaSeed] = int64_t{0};
+  std::filesystem::create_directories(dir / "data");
+  data::WriteDataset((dir / "data" / task.d4rl_file).string(), d);
+  const data::ActionFreeView view =
+      data::ReadActionFreeView((dir / "data" / task.d4rl_file).string());
+
+  TtPretrainConfig config = DefaultTtPretrainConfig(task);
+  config.updates = 2;
+  config.valid_batches = 1;
+  std::string path;
+  TtPretrainToCache(task, view, config, {}, &path);
+  EXPECT_TRUE(std::filesystem::exists(path));
+  PlannerLoadOptions o;
+  o.updates = 2;
+  o.tt.beam_width = 4;
+  EXPECT_THROW(LoadCachedPlanner("maze2d-medium", "tt", o), Error);  // valid_batches differs
+  config.valid_batches = TtPretrainConfig{}.valid_batches;
+  TtPretrainToCache(task, view, config, {}, &path);
+  const auto planner = LoadCachedPlanner("maze2d-medium", "tt", o);
+  EXPECT_EQ(planner->kind(), "tt");
+  EXPECT_EQ(planner->obs_dim(), 4);
+  planner->Allocate(1);
+  std::vector<float> goal(4);
+  planner->Plan(view.state(0), goal.data());
+  for (int k = 0; k < 4; ++k) EXPECT_TRUE(std::isfinite(goal[k]));
+  o.seed = 5;
+  try {
+    LoadCachedPlanner("maze2d-medium", "tt", o);
+    ADD_FAILURE() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("afbench pretrain --task maze2d-medium --planner tt"),
+              std::string::npos)
+        << e.what();
+  }
+  std::filesystem::remove_all(dir);
+  unsetenv("AFBENCH_DATA");
   unsetenv("AFBENCH_CACHE");
 }
 
