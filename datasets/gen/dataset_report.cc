@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 
 #include "datasets/cache.h"
+#include "datasets/gen/behavior_train.h"
+#include "datasets/gen/locomotion_recipe.h"
 #include "datasets/inspect.h"
 #include "suite/core/atomic_file.h"
 #include "suite/core/error.h"
@@ -87,6 +89,49 @@ std::string PolicyText(const DatasetSummary& s) {
   return out;
 }
 
+// One row per behavior policy found in the behavior folder.
+std::string BehaviorSection() {
+  const std::string root = DefaultBehaviorDir();
+  std::string rows;
+  for (const char* env : {"halfcheetah", "hopper", "walker2d"}) {
+    for (const char* label : {"medium", "expert"}) {
+      const fs::path path = fs::path(root) / env / (std::string(label) + ".json");
+      if (!fs::exists(path)) {
+        rows += fmt::format("| {} | {} | not trained yet | | | | |\n", env, label);
+        continue;
+      }
+      const nlohmann::json j = nlohmann::json::parse(ReadFile(path.string()), nullptr, false);
+      if (j.is_discarded()) Fail("{}: not valid JSON", path.string());
+      auto score = [&](const char* key) {
+        return j.contains(key) && j[key].contains("normalized_score")
+                   ? fmt::format("{:.1f}", j[key]["normalized_score"].get<double>())
+                   : std::string("—");
+      };
+      std::string state = "—";
+      if (j.contains("training_finished"))
+        state = j["training_finished"].get<bool>()
+                    ? "finished"
+                    : fmt::format("best of the evaluations up to step {}",
+                                  j.value("evaluated_up_to", int64_t{-1}));
+      rows += fmt::format("| {} | {} | {} | {} | {} | {} | `{}` |\n", env, label,
+                          j.value("env_steps", int64_t{-1}), score("deterministic_eval"),
+                          score("sampled_eval"), state, j.value("git_commit", "?"));
+    }
+  }
+  std::string md = "\n## Behavior policies (`datasets/behavior/`)\n\n";
+  md += fmt::format(
+      "SAC with SB3 defaults (one gradient step per env step), 1M env steps planned per env; "
+      "scores are D4RL normalized ×100 of 10 evaluation episodes each (deterministic tanh(mean) "
+      "and sampled actions). Medium = the first evaluation whose sampled-action score reached "
+      "the threshold (halfcheetah {:.0f}, hopper {:.0f}, walker2d {:.0f}); expert = the best "
+      "sampled-action evaluation so far. Made by `datasets/behavior/train_all.sh`.\n\n",
+      DefaultMediumScore("halfcheetah"), DefaultMediumScore("hopper"),
+      DefaultMediumScore("walker2d"));
+  md += "| env | policy | env step | deterministic score | sampled score | training | commit |\n";
+  md += "|---|---|---:|---:|---:|---|---|\n";
+  return md + rows;
+}
+
 }  // namespace
 
 void WriteDatasetsReport(const DatasetsReportOptions& options) {
@@ -111,7 +156,7 @@ void WriteDatasetsReport(const DatasetsReportOptions& options) {
         "columns: its file's N (facts.md §2.3), TFDS's episode count for the v0 file, and the "
         "normalized-score range issue 5 accepts for the data.\n\n";
   md += "| dataset | N | episodes | return mean ± std | normalized score | D4RL N | D4RL "
-        "episodes | accepted score | generation wall s |\n";
+        "episodes | accepted score | generation wall s (threads) |\n";
   md += "|---|---:|---:|---:|---:|---:|---:|---|---:|\n";
   std::string how;
   for (const TaskSpec* t : tasks) {
@@ -131,10 +176,13 @@ void WriteDatasetsReport(const DatasetsReportOptions& options) {
                           100.0 * s.return_std / range)
             : "—";
     const std::string secs = Meta(s, "afbench/generate_seconds");
+    const std::string threads = Meta(s, "afbench/threads");
     md += fmt::format("| {} | {} | {} | {:.1f} ± {:.1f} | {} | {} | {} | {} | {} |\n", t->name,
                       Thousands(s.size), Thousands(s.num_trajectories), s.return_mean,
                       s.return_std, score, p.n, p.episodes, p.accepted,
-                      secs.empty() ? "—" : fmt::format("{:.0f}", std::stod(secs)));
+                      secs.empty() ? "—"
+                                   : fmt::format("{:.0f}{}", std::stod(secs),
+                                                 threads.empty() ? "" : " (" + threads + ")"));
     const std::string policy = PolicyText(s);
     how += fmt::format("- **{}** (`{}`, seed {}): {}{}\n", t->name,
                        fs::path(path).filename().string(), Meta(s, "afbench/seed"),
@@ -147,6 +195,7 @@ void WriteDatasetsReport(const DatasetsReportOptions& options) {
                                                     policy));
   }
   md += "\n## How each was made\n\n" + (how.empty() ? std::string("(no files yet)\n") : how);
+  if (options.tasks.empty()) md += BehaviorSection();
   if (options.out.empty()) {
     fmt::print("{}", md);
   } else {
