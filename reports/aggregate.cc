@@ -7,6 +7,7 @@
 #include <limits>
 #include <map>
 
+#include "reports/report.h"
 #include "suite/core/rng.h"
 
 namespace afb::reports {
@@ -47,6 +48,88 @@ double InterquartileMean(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const size_t cut = v.size() / 4;
   return Mean(std::vector<double>(v.begin() + cut, v.end() - cut));
+}
+
+IqmInterval StratifiedBootstrapIqm(const std::vector<std::vector<double>>& strata, int samples,
+                                   uint64_t seed) {
+  IqmInterval out;
+  std::vector<double> pooled;
+  for (const auto& s : strata) pooled.insert(pooled.end(), s.begin(), s.end());
+  out.iqm = InterquartileMean(pooled);
+  if (pooled.empty() || samples <= 0) {
+    out.lo = out.hi = out.iqm;
+    return out;
+  }
+  Rng rng(SeedFor(seed, "stratified-bootstrap"));
+  std::vector<double> boots(samples), sample(pooled.size());
+  for (int b = 0; b < samples; ++b) {
+    size_t k = 0;
+    for (const auto& s : strata)  // resample within each stratum
+      for (size_t i = 0; i < s.size(); ++i) sample[k++] = s[rng.UniformInt(s.size())];
+    boots[b] = InterquartileMean(sample);
+  }
+  std::sort(boots.begin(), boots.end());
+  out.lo = boots[static_cast<size_t>(0.025 * (samples - 1))];
+  out.hi = boots[static_cast<size_t>(0.975 * (samples - 1))];
+  return out;
+}
+
+SeedStat Summarize(std::vector<double> per_seed, int bootstrap_samples, uint64_t bootstrap_seed) {
+  SeedStat s;
+  s.per_seed = std::move(per_seed);
+  s.mean = Mean(s.per_seed);
+  s.std = Std(s.per_seed);
+  const IqmInterval iqm = StratifiedBootstrapIqm({s.per_seed}, bootstrap_samples, bootstrap_seed);
+  s.iqm = iqm.iqm;
+  s.iqm_lo = iqm.lo;
+  s.iqm_hi = iqm.hi;
+  return s;
+}
+
+double NormalizedAuc(const std::vector<std::pair<int64_t, double>>& points) {
+  if (points.empty()) return NAN;
+  if (points.size() == 1 || points.back().first == points.front().first)
+    return points.back().second;
+  double area = 0;
+  for (size_t i = 1; i < points.size(); ++i)
+    area += 0.5 * (points[i].second + points[i - 1].second) *
+            static_cast<double>(points[i].first - points[i - 1].first);
+  return area / static_cast<double>(points.back().first - points.front().first);
+}
+
+std::vector<MethodSummary> Summaries(const std::vector<MetricRow>& rows, std::string_view metric,
+                                     int last_k, int bootstrap_samples, uint64_t bootstrap_seed) {
+  std::vector<MethodSummary> out;
+  for (const Key& k : KeysInOrder(rows, metric)) {
+    std::map<int, std::map<int64_t, double>> by_seed;  // seed -> step -> value (last wins)
+    for (const MetricRow& r : rows)
+      if (r.metric == metric && r.task == k.first && r.method == k.second)
+        by_seed[r.seed][r.env_step] = r.value;
+    MethodSummary m;
+    m.task = k.first;
+    m.method = k.second;
+    m.env_step = std::numeric_limits<int64_t>::max();
+    std::vector<double> finals, bests, aucs;
+    for (const auto& [seed, series] : by_seed) {
+      m.seeds.push_back(seed);
+      m.env_step = std::min(m.env_step, series.rbegin()->first);
+      std::vector<double> tail;
+      for (auto it = series.rbegin(); it != series.rend() && static_cast<int>(tail.size()) < last_k;
+           ++it)
+        tail.push_back(it->second);
+      finals.push_back(Mean(tail));
+      double best = -std::numeric_limits<double>::infinity();
+      for (const auto& [step, v] : series) best = std::max(best, v);
+      bests.push_back(best);
+      aucs.push_back(NormalizedAuc({series.begin(), series.end()}));
+    }
+    const uint64_t seed = SeedFor(bootstrap_seed, k.first + "/" + k.second);
+    m.final_value = Summarize(finals, bootstrap_samples, SeedFor(seed, "final"));
+    m.best = Summarize(bests, bootstrap_samples, SeedFor(seed, "best"));
+    m.auc = Summarize(aucs, bootstrap_samples, SeedFor(seed, "auc"));
+    out.push_back(std::move(m));
+  }
+  return out;
 }
 
 std::vector<Curve> Curves(const std::vector<MetricRow>& rows, std::string_view metric) {
@@ -127,8 +210,6 @@ std::string FinalScoresMarkdown(const std::vector<FinalScore>& scores, std::stri
 std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
                       std::string_view y_label) {
   constexpr double kW = 640, kH = 400, kL = 70, kR = 150, kT = 40, kB = 50;
-  static const char* kColors[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd",
-                                  "#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f"};
   double x0 = 0, x1 = 1, y0 = std::numeric_limits<double>::max(), y1 = -y0;
   for (const Curve& c : curves)
     for (const CurvePoint& p : c.points) {
@@ -140,9 +221,14 @@ std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
     y0 = 0;
     y1 = 1;
   }
-  const double pad = 0.05 * (y1 - y0);
-  y0 -= pad;
-  y1 += pad;
+  // Round the y range out to "nice" ticks (1, 2 or 5 times a power of ten).
+  const double raw = (y1 - y0) / 4;
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  const double tick = raw <= mag ? mag : raw <= 2 * mag ? 2 * mag : raw <= 5 * mag ? 5 * mag
+                                                                                   : 10 * mag;
+  y0 = std::floor(y0 / tick) * tick;
+  y1 = std::ceil(y1 / tick) * tick;
+  const int y_ticks = static_cast<int>(std::lround((y1 - y0) / tick));
   auto X = [&](double x) { return kL + (x - x0) / (x1 - x0) * (kW - kL - kR); };
   auto Y = [&](double y) { return kH - kB - (y - y0) / (y1 - y0) * (kH - kT - kB); };
   std::string s = fmt::format(
@@ -155,12 +241,20 @@ std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
                    kH - kB, kW - kR);
   s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{0}\" y2=\"{2}\" stroke=\"black\"/>\n", kL, kT,
                    kH - kB);
+  for (int i = 0; i <= y_ticks; ++i) {
+    const double yv = y0 + tick * i;
+    s += fmt::format("<line x1=\"{}\" y1=\"{:.1f}\" x2=\"{}\" y2=\"{:.1f}\" stroke=\"#ddd\"/>\n",
+                     kL, Y(yv), kW - kR, Y(yv));
+    s += fmt::format("<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\">{:g}</text>\n", kL - 6,
+                     Y(yv) + 4, std::abs(yv) < 1e-9 * tick ? 0.0 : yv);
+  }
   for (int i = 0; i <= 4; ++i) {
-    const double xv = x0 + (x1 - x0) * i / 4, yv = y0 + (y1 - y0) * i / 4;
-    s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">{:.3g}</text>\n", X(xv),
-                     kH - kB + 18, xv);
-    s += fmt::format("<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\">{:.4g}</text>\n", kL - 6,
-                     Y(yv) + 4, yv);
+    const double xv = x0 + (x1 - x0) * i / 4;
+    const std::string xs = xv >= 1e6   ? fmt::format("{:.3g}M", xv / 1e6)
+                           : xv >= 1e3 ? fmt::format("{:.3g}k", xv / 1e3)
+                                       : fmt::format("{:.3g}", xv);
+    s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n", X(xv),
+                     kH - kB + 18, xs);
   }
   s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">env steps</text>\n",
                    (kL + kW - kR) / 2, kH - 12);
@@ -171,7 +265,7 @@ std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
   // Bands, lines, legend.
   for (size_t i = 0; i < curves.size(); ++i) {
     const Curve& c = curves[i];
-    const char* color = kColors[i % 8];
+    const char* color = MethodColor(c.method);
     std::string band, line;
     for (const CurvePoint& p : c.points)
       band += fmt::format("{:.1f},{:.1f} ", X(p.env_step), Y(p.mean + p.std));

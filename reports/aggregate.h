@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "reports/metric_sink.h"
@@ -42,6 +43,40 @@ std::vector<FinalScore> FinalScores(const std::vector<MetricRow>& rows, std::str
 
 // Interquartile mean: mean after dropping floor(n/4) values at each end (scipy trim_mean 0.25).
 double InterquartileMean(std::vector<double> values);
+
+// IQM of the pooled values and its 95% stratified percentile-bootstrap interval (rliable's
+// protocol): each stratum (a task's per-seed values) is resampled with replacement on its own,
+// the resamples are pooled and their IQM taken, `samples` times.
+struct IqmInterval {
+  double iqm = 0, lo = 0, hi = 0;
+};
+IqmInterval StratifiedBootstrapIqm(const std::vector<std::vector<double>>& strata, int samples,
+                                   uint64_t seed);
+
+// One per-seed quantity summarised across seeds.
+struct SeedStat {
+  std::vector<double> per_seed;  // in seed order
+  double mean = 0, std = 0;      // sample std (n - 1; 0 for one seed)
+  double iqm = 0, iqm_lo = 0, iqm_hi = 0;
+};
+SeedStat Summarize(std::vector<double> per_seed, int bootstrap_samples, uint64_t bootstrap_seed);
+
+// Area under one seed's learning curve, normalised by its step span: the trapezoid integral over
+// the (env_step, value) points divided by (last step - first step), i.e. the curve's time
+// average in the metric's own unit. One point gives its value; none gives NaN.
+double NormalizedAuc(const std::vector<std::pair<int64_t, double>>& points);
+
+// Per (task, method): final (mean of each seed's last `last_k` values), best so far (each
+// seed's maximum) and area under the curve, each across seeds.
+struct MethodSummary {
+  std::string task, method;
+  std::vector<int> seeds;
+  int64_t env_step = 0;  // the smallest last step over seeds
+  SeedStat final_value, best, auc;
+};
+std::vector<MethodSummary> Summaries(const std::vector<MetricRow>& rows, std::string_view metric,
+                                     int last_k, int bootstrap_samples = 2000,
+                                     uint64_t bootstrap_seed = 0);
 
 // Markdown table of final scores, one row per (task, method).
 std::string FinalScoresMarkdown(const std::vector<FinalScore>& scores, std::string_view unit);

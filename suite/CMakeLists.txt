@@ -1,5 +1,5 @@
 # suite: task registry, CLI, benchmarks.
-add_library(afb_suite STATIC tasks.cc)
+add_library(afb_suite STATIC tasks.cc presets.cc)
 target_link_libraries(afb_suite PUBLIC afb_core)
 
 add_executable(afbench

@@ -1,15 +1,17 @@
-// afbench list: the tasks and envs, with observation/action dims and episode limits.
+// afbench list: the tasks and envs (observation/action dims, episode limits), the methods and the
+// budget presets.
 #include <fmt/format.h>
 
 #include "algos/online/methods.h"
 #include "envs/env_spec.h"
 #include "suite/cli/commands.h"
+#include "suite/presets.h"
 #include "suite/tasks.h"
 
 namespace afb::cli {
 
 void AddListCommand(CLI::App& app) {
-  CLI::App* cmd = app.add_subcommand("list", "List tasks and envs (dims, episode limits)");
+  CLI::App* cmd = app.add_subcommand("list", "List tasks, envs, methods and presets");
   cmd->callback([] {
     fmt::print("Tasks (--task; D4RL ids accepted as aliases)\n");
     fmt::print("  {:<26} {:<29} {:<15} {:>4} {:>4} {:>6}  {}\n", "task", "d4rl id", "env", "obs",
@@ -32,6 +34,10 @@ void AddListCommand(CLI::App& app) {
     for (const online::MethodSpec& m : online::AllMethods())
       fmt::print("  {:<14} {:<15} {:<8} {}\n", m.cli_name, m.report_name,
                  online::PlannerName(m.planner), sac::GuideModeName(m.guide));
+    fmt::print(
+        "\nPresets (--preset; env steps per run by task family, eval every N env steps, planner "
+        "pretraining updates)\n{}",
+        PresetTable());
   });
 }
 

@@ -7,8 +7,10 @@
 #include "algos/online/methods.h"
 #include "algos/online/online_loop.h"
 #include "envs/env_spec.h"
+#include "reports/provenance.h"
 #include "suite/cli/commands.h"
 #include "suite/core/error.h"
+#include "suite/presets.h"
 #include "suite/tasks.h"
 
 namespace afb::cli {
@@ -71,6 +73,8 @@ void AddTrainCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--planner-threads", c.planner_threads, "Planner threads (env groups)")
       ->capture_default_str();
+  cmd->add_option("--preset", c.preset, "Budget preset the run belongs to (recorded)");
+  cmd->add_option("--commit", c.commit, "Source commit to record (default: this checkout's)");
   cmd->add_option("--run-dir", a->run_dir, "Run folder (default runs/<task>/<method>/seed-<k>)");
   cmd->add_flag("--overwrite", c.overwrite, "Replace an existing run folder");
   cmd->add_option("--progress", a->progress, "auto | always | never")->capture_default_str();
@@ -99,6 +103,8 @@ void AddTrainCommand(CLI::App& app) {
     c.run_dir = a->run_dir.empty() ? fmt::format("runs/{}/{}/seed-{}", c.task, m.cli_name, c.seed)
                                    : a->run_dir;
     c.progress = ParseProgress(a->progress);
+    if (!c.preset.empty()) FindPreset(c.preset);  // validates the name
+    if (c.commit.empty()) c.commit = reports::SourceCommit();
     const online::OnlineResult r = online::RunOnline(c);
     if (r.already_finished) {
       fmt::print("{}: already finished ({} env steps); pass --overwrite to run it again\n",

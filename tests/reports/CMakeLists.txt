@@ -1,1 +1,2 @@
-afb_add_test(NAME reports_test SOURCES metric_sink_test.cc aggregate_test.cc LIBS afb_reports)
+afb_add_test(NAME reports_test SOURCES metric_sink_test.cc aggregate_test.cc report_test.cc
+             LIBS afb_reports)

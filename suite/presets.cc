@@ -1,0 +1,61 @@
+#include "suite/presets.h"
+
+#include <fmt/format.h>
+
+#include "suite/core/error.h"
+
+namespace afb {
+
+// The one table of budgets. quick is sized from measurements on the 2-core VM (README,
+// "Commands"): about 3 minutes per locomotion or maze2d run and 8 per antmaze run, two runs at a
+// time; its 3000 pretraining updates are the paper's first planner checkpoint. smoke and quick
+// run AF-Guide[TT] only when asked for (presets.h).
+const std::vector<Preset>& AllPresets() {
+  static const std::vector<std::string> kWithoutTt = {"sac", "af-guide", "af-guide-sac",
+                                                      "af-guide-imi"};
+  static const std::vector<Preset> presets = {
+      // name, purpose, steps: locomotion, maze2d, antmaze; eval every, episodes; checkpoint every;
+      // seeds; planner updates
+      {"smoke", "CI and tests: seconds per method; the numbers mean nothing", 2000, 2000, 2000,
+       500, 2, 500, 2, 200, kWithoutTt},
+      {"quick", "default: minutes per method on 2 cores; shows the trend", 100000, 100000, 200000,
+       5000, 5, 25000, 3, 3000, kWithoutTt},
+      {"paper", "the paper's protocol (facts.md Part A)", 1000000, 1000000, 1000000, 10000, 10,
+       50000, 4, 50000, {}},
+  };
+  return presets;
+}
+
+const Preset& FindPreset(const std::string& name) {
+  for (const Preset& p : AllPresets())
+    if (p.name == name) return p;
+  std::string known;
+  for (const Preset& p : AllPresets()) known += (known.empty() ? "" : ", ") + p.name;
+  Fail("unknown preset '{}'; known presets: {}", name, known);
+}
+
+int64_t PresetSteps(const Preset& preset, const TaskSpec& task) {
+  if (task.family == "locomotion") return preset.steps_locomotion;
+  if (task.family == "maze2d") return preset.steps_maze2d;
+  if (task.family == "antmaze") return preset.steps_antmaze;
+  Fail("task {} has family '{}', which no preset budgets", task.name, task.family);
+}
+
+std::string PresetTable() {
+  std::string s = fmt::format("  {:<7} {:>10} {:>8} {:>8} {:>10} {:>8} {:>10} {:>5} {:>8}  {}\n",
+                              "preset", "locomotion", "maze2d", "antmaze", "eval every",
+                              "episodes", "checkpoint", "seeds", "planner", "purpose");
+  for (const Preset& p : AllPresets())
+    s += fmt::format("  {:<7} {:>10} {:>8} {:>8} {:>10} {:>8} {:>10} {:>5} {:>8}  {}\n", p.name,
+                     p.steps_locomotion, p.steps_maze2d, p.steps_antmaze, p.eval_every,
+                     p.eval_episodes, p.checkpoint_every, p.seeds, p.planner_updates, p.purpose);
+  for (const Preset& p : AllPresets()) {
+    std::string methods;
+    for (const std::string& m : p.default_methods) methods += (methods.empty() ? "" : ",") + m;
+    s += fmt::format("  {:<7} methods without --methods: {}\n", p.name,
+                     methods.empty() ? "all" : methods);
+  }
+  return s;
+}
+
+}  // namespace afb
