@@ -320,6 +320,10 @@ ReportData LoadRunFolders(const std::vector<std::string>& run_dirs) {
       }
     }
     run.has_trajectories = fs::exists(dir + "/trajectories.csv");
+    for (const RunInfo& other : d.runs)
+      if (other.task == run.task && other.method == run.method && other.seed == run.seed)
+        Fail("{} and {} both hold {} {} seed {}; report one of them", other.dir, dir, run.task,
+             run.method, run.seed);
     d.rows.insert(d.rows.end(), rows.begin(), rows.end());
     d.runs.push_back(std::move(run));
   }

@@ -18,7 +18,7 @@ const std::vector<Preset>& AllPresets() {
       // seeds; planner updates
       {"smoke", "CI and tests: seconds per method; the numbers mean nothing", 2000, 2000, 2000,
        500, 2, 500, 2, 200, kWithoutTt},
-      {"quick", "default: minutes per method on 2 cores; shows the trend", 100000, 100000, 200000,
+      {"quick", "minutes per method on 2 cores; shows the trend", 100000, 100000, 200000,
        5000, 5, 25000, 3, 3000, kWithoutTt},
       {"paper", "the paper's protocol (facts.md Part A)", 1000000, 1000000, 1000000, 10000, 10,
        50000, 4, 50000, {}},

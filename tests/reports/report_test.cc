@@ -177,6 +177,11 @@ TEST(ReportTest, TrajectoriesSvgDrawsTheMazePathsAndTargets) {
 TEST(ReportTest, BadInputsAreErrors) {
   EXPECT_THROW(FindRunFolders({"/nonexistent/afb/runs"}), Error);
   const std::string dir = TempDir("bad");
+  // The same (task, method, seed) in two folders is ambiguous.
+  MakeRun(dir + "/a/sac/seed-0", "SAC", 0, 2000, 2000, 1.0);
+  MakeRun(dir + "/b/sac/seed-0", "SAC", 0, 1000, 2000, 1.0);
+  EXPECT_THROW(LoadRunFolders(FindRunFolders({dir + "/a", dir + "/b"})), Error);
+  EXPECT_EQ(LoadRunFolders(FindRunFolders({dir + "/a"})).runs.size(), 1u);
   WriteFileAtomic(dir + "/t.csv", "method,episode,step,x,y\n");
   EXPECT_THROW(ReadTrajectories(dir + "/t.csv"), Error);
   WriteFileAtomic(dir + "/t.csv", "method,episode,step,x,y,goal_x,goal_y\nSAC,0,zero,1,2,,\n");
