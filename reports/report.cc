@@ -370,7 +370,7 @@ std::string TrajectoriesSvg(const std::string& env, const std::string& title,
   const double cell = 260.0 / maze.cols(), pw = cell * maze.cols(), ph = cell * maze.rows();
   const double gap = 20, top = 56, bottom = 34;
   const int n = std::max<int>(1, panels.size());
-  const double W = gap + n * (pw + gap), H = top + ph + bottom;
+  const double W = std::max(gap + n * (pw + gap), 660.0), H = top + ph + bottom;
   std::string s = fmt::format(
       "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{:.0f}\" height=\"{:.0f}\" "
       "font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" "
