@@ -70,7 +70,7 @@ TtPlanner::TtPlanner(std::shared_ptr<const TtNet<float>> net, Discretizer disc,
             "TtPlanner: top-k {} / {} must be >= 1 and temperature {} > 0", o.top_k_state,
             o.top_k_reward, o.temperature);
   AFB_CHECK_GE(o.threads, 1, "TtPlanner threads");
-  AFB_CHECK_GE(o.groups, 1, "TtPlanner groups");
+  AFB_CHECK_GE(o.groups, 0, "TtPlanner groups");
   AFB_CHECK_GE(o.replan_every, 1, "TtPlanner replan_every");
   B_ = o.beam_width;
   E_ = o.expansion;
@@ -129,7 +129,8 @@ void TtPlanner::Allocate(int num_envs) {
   cur_ = 0;
   // groups: envs split for the prefix, candidates split for the beams; fixed by options.groups,
   // not by threads (a GEMM's rounding can depend on its column count)
-  const int G = std::max(1, std::min(options_.groups, N * BE_));
+  const int want = options_.groups > 0 ? options_.groups : std::clamp(N * BE_ / 64, 1, 4);
+  const int G = std::max(1, std::min(want, N * BE_));
   groups_.clear();
   for (int gi = 0; gi < G; ++gi) {
     auto g = std::make_unique<Group>();

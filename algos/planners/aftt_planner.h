@@ -48,7 +48,9 @@ struct TtPlannerOptions {
   double discount = 0.99;
   uint64_t seed = 0;
   int threads = 1;  // threads running the groups
-  int groups = 2;   // column groups (fixed: plans do not depend on threads)
+  // Column groups, fixed so plans do not depend on threads; 0: one per 64 candidates (of all
+  // envs), 1 to 4 (small GEMMs lose more than a second thread gains).
+  int groups = 0;
   // Search every k-th step per env (Faster-TT's plan_every); in between the goal is the next
   // state of the env's last best plan (at most horizon steps old). An episode start searches.
   int replan_every = 1;

@@ -218,6 +218,7 @@ TEST(TtPlannerTest, CachedBeamSearchAgreesWithFullRecompute) {
   o.top_k_state = 3;
   o.top_k_reward = 2;
   o.threads = 2;
+  o.groups = 2;  // 36 candidate columns: env 1's are split between the groups
   TtPlanner p(net, disc, {1.f, 1.f, 1.f}, o);
   const int N = 3, D = 3;
   p.Allocate(N);
@@ -262,6 +263,7 @@ TEST(TtPlannerTest, SameSeedSamePlansAtAnyThreadCount) {
   o.horizon = 2;
   o.top_k_state = 4;
   o.seed = 11;
+  o.groups = 3;
   auto goals = [&](int threads, uint64_t seed) {
     TtPlannerOptions oo = o;
     oo.threads = threads;
@@ -287,6 +289,7 @@ TEST(TtPlannerTest, SamePlansAtAnyThreadCountAtFullSize) {
   o.beam_width = 8;
   o.expansion = 2;
   o.horizon = 3;
+  o.groups = 2;
   auto goals = [&](int threads) {
     TtPlannerOptions oo = o;
     oo.threads = threads;
