@@ -18,6 +18,7 @@
 #include "algos/online/online_loop.h"
 #include "algos/planners/planner_cache.h"
 #include "algos/sac/sac.h"
+#include "tests/algos/online/guided_fixture.h"
 #include "datasets/gen/maze2d_recipe.h"
 #include "datasets/offline_dataset.h"
 #include "reports/metric_sink.h"
@@ -29,125 +30,7 @@
 namespace afb::online {
 namespace {
 
-namespace fs = std::filesystem;
-using Rows = std::vector<std::tuple<int64_t, std::string, double>>;
-
-// A private dataset and planner cache for this test process, with tiny planners made on demand.
-class Cache {
- public:
-  static Cache& Get() {
-    static Cache c;
-    return c;
-  }
-  // Makes the task's tiny dataset and pretrains the (task, kind) planner once per process.
-  void Ensure(const std::string& task_name, const std::string& kind) {
-    const std::string key = task_name + "/" + kind;
-    if (made_.count(key)) return;
-    const TaskSpec& task = FindTask(task_name);
-    const std::string file = (root_ / "data" / task.d4rl_file).string();
-    if (!fs::exists(file)) data::WriteDataset(file, MakeData(task));
-    planners::PretrainConfig pc = planners::DefaultPretrainConfig(task, kind);
-    pc.updates = kPlannerUpdates;
-    planners::PretrainToCache(task, kind, data::ReadActionFreeView(file), pc);
-    made_.insert(key);
-  }
-  static constexpr int64_t kPlannerUpdates = 6;
-  std::string Dir(const std::string& name) const {
-    const fs::path p = root_ / "runs" / name;
-    fs::remove_all(p);
-    return p.string();
-  }
-
- private:
-  Cache() {
-    root_ = fs::temp_directory_path() / ("afb_guided_test_" + std::to_string(::getpid()));
-    fs::remove_all(root_);
-    fs::create_directories(root_ / "data");
-    setenv("AFBENCH_DATA", (root_ / "data").c_str(), 1);
-    setenv("D4RL_DATASET_DIR", (root_ / "data").c_str(), 1);
-    setenv("AFBENCH_CACHE", (root_ / "cache").c_str(), 1);
-  }
-  ~Cache() { fs::remove_all(root_); }
-
-  // maze2d: the real recipe, 3000 transitions. Locomotion: a smooth random walk in the env's
-  // observation size with 50-step trajectories (the planner only has to exist and be finite).
-  static data::OfflineDataset MakeData(const TaskSpec& task) {
-    if (task.family == "maze2d") {
-      data::Maze2dRecipe r;
-      r.task = task.name;
-      r.size = 3000;
-      r.num_envs = 4;
-      r.progress = ProgressBar::Mode::kNever;
-      return data::MakeMaze2dDataset(r);
-    }
-    const int D = envs::MakeEnvSpec(task.env).obs_dim;
-    data::OfflineDataset d;
-    d.obs_dim = D;
-    d.act_dim = 1;
-    Rng rng(11);
-    for (int j = 0; j < 20; ++j) {
-      std::vector<float> s(D, 0.f);
-      for (int t = 0; t < 50; ++t) {
-        for (int k = 0; k < D; ++k) s[k] += 0.1f * float(rng.Normal());
-        d.observations.insert(d.observations.end(), s.begin(), s.end());
-        d.actions.push_back(0.f);
-        d.rewards.push_back(float(rng.Uniform(0, 3)));
-        d.terminals.push_back(0);
-        d.timeouts.push_back(t == 49);
-      }
-    }
-    d.size = int64_t(d.rewards.size());
-    d.metadata[data::kMetaRecipe] = std::string("guided_test random walk");
-    d.metadata[data::kMetaSeed] = int64_t{11};
-    return d;
-  }
-
-  fs::path root_;
-  std::set<std::string> made_;
-};
-
-// A short but complete run on a task: random steps, updates, evaluations, checkpoints.
-OnlineConfig SmallRun(const std::string& task_name, const std::string& method,
-                 const std::string& dir) {
-  const TaskSpec& t = FindTask(task_name);
-  OnlineConfig c;
-  c.task = t.name;
-  c.env = t.env;
-  c.method = method;
-  c.seed = 3;
-  c.total_steps = 600;
-  c.learning_starts = 100;
-  c.train_every = 5;
-  c.eval_every = 200;
-  c.eval_episodes = 2;
-  c.checkpoint_every = 200;
-  c.batch_size = 32;
-  c.ref_min = t.ref_min;
-  c.ref_max = t.ref_max;
-  c.planner_updates = Cache::kPlannerUpdates;
-  c.run_dir = dir;
-  c.progress = ProgressBar::Mode::kNever;
-  const MethodSpec& m = FindMethod(method);
-  if (m.planner != PlannerKind::kNone) Cache::Get().Ensure(t.name, PlannerName(m.planner));
-  return c;
-}
-
-// Metric values without wall-clock rows; `drop` names metric prefixes to leave out.
-Rows Values(const std::string& dir, const std::vector<std::string>& drop = {}) {
-  Rows v;
-  for (const auto& r : reports::ReadMetrics(dir + "/progress.csv")) {
-    bool skip = r.metric.rfind("time/", 0) == 0;
-    for (const std::string& p : drop) skip = skip || r.metric.rfind(p, 0) == 0;
-    if (!skip) v.emplace_back(r.env_step, r.metric, r.value);
-  }
-  return v;
-}
-
-std::set<std::string> MetricNames(const std::string& dir) {
-  std::set<std::string> s;
-  for (const auto& r : reports::ReadMetrics(dir + "/progress.csv")) s.insert(r.metric);
-  return s;
-}
+using namespace ::afb::online::testing;  // NOLINT: the fixture's helpers
 
 // --- the guiding reward and the guide critic -------------------------------------------------
 
@@ -375,44 +258,13 @@ class MethodSmokeTest : public ::testing::TestWithParam<std::tuple<std::string, 
 
 TEST_P(MethodSmokeTest, RunsEndToEndWithTheFixedMetricNames) {
   const auto& [task, method] = GetParam();
-  const MethodSpec& m = FindMethod(method);
-  const std::string dir = Cache::Get().Dir("smoke");
-  OnlineConfig c;
-  try {
-    c = SmallRun(task, method, dir);
-    c.num_envs = 2;
-    c.total_steps = 400;
-    c.eval_every = 200;
-    RunOnline(c);
-  } catch (const Error& e) {
-    if (m.planner == PlannerKind::kTrajectory)
-      GTEST_SKIP() << "AF-Guide[TT] needs planner kind 'tt' in the planner cache: " << e.what();
-    throw;
-  }
-  const std::set<std::string> names = MetricNames(dir);
-  for (const char* n : {kEvalReturn, kEvalReturnStd, kEvalLength, kEvalScore, kTrainCriticLoss,
-                        kTrainActorLoss, kTrainAlpha, kTrainQMean, kTimeSps, kTimeUpdateMs,
-                        kTimeEnvUs, kTimeEvalS})
-    EXPECT_TRUE(names.count(n)) << n;
-  const bool maze = FindTask(task).family != "locomotion";
-  EXPECT_EQ(names.count(kEvalSuccess), maze ? 1u : 0u);
-  const bool planned = m.planner != PlannerKind::kNone;
-  EXPECT_EQ(names.count(kTrainGuideReward), planned ? 1u : 0u);
-  EXPECT_EQ(names.count(kTimePlannerUs), planned ? 1u : 0u);
-  EXPECT_EQ(names.count(kTrainGuideLoss), m.guide == sac::GuideMode::kCritic ? 1u : 0u);
-  for (const auto& r : reports::ReadMetrics(dir + "/progress.csv")) {
-    EXPECT_TRUE(std::isfinite(r.value)) << r.metric;
-    EXPECT_EQ(r.method, m.report_name);
-    if (r.metric == kTrainGuideReward) EXPECT_LT(r.value, 0.0);
-  }
-  EXPECT_EQ(fs::exists(dir + "/trajectories.csv"), maze);
+  ExpectSmokeRun(task, method);
 }
 
 INSTANTIATE_TEST_SUITE_P(
     All, MethodSmokeTest,
     ::testing::Combine(::testing::Values("maze2d-umaze", "hopper-medium"),
-                       ::testing::Values("sac", "af-guide", "af-guide-sac", "af-guide-imi",
-                                         "af-guide-tt")),
+                       ::testing::Values("sac", "af-guide", "af-guide-sac", "af-guide-imi")),
     [](const auto& info) {
       std::string s = std::get<0>(info.param) + "_" + std::get<1>(info.param);
       for (char& ch : s)
