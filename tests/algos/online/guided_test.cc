@@ -184,29 +184,47 @@ TEST(PlannerStateTest, ThreadCountDoesNotChangeGoals) {
 
 // --- beta = 0 reduces the guided methods to SAC ----------------------------------------------
 
-TEST(GuidedLoopTest, AfGuideWithBetaZeroIsSacBitwise) {
+// On a maze (long episodes, the window slides) and on hopper (early terminations reset the
+// planner's envs).
+class BetaZeroTest : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(BetaZeroTest, AfGuideWithBetaZeroIsSacBitwise) {
+  const std::string task = GetParam();
   const std::string sac_dir = Cache::Get().Dir("b0_sac"), g_dir = Cache::Get().Dir("b0_guide"),
                     g3_dir = Cache::Get().Dir("b3_guide");
-  RunOnline(SmallRun("maze2d-umaze", "sac", sac_dir));
-  OnlineConfig g = SmallRun("maze2d-umaze", "af-guide", g_dir);
+  RunOnline(SmallRun(task, "sac", sac_dir));
+  OnlineConfig g = SmallRun(task, "af-guide", g_dir);
   g.beta = 0;
   RunOnline(g);
   const Rows sac = Values(sac_dir);
   EXPECT_GT(sac.size(), 20u);
   EXPECT_EQ(sac, Values(g_dir, {"train/guide_"}));
   // with the default beta the guide critic does change the actor
-  RunOnline(SmallRun("maze2d-umaze", "af-guide", g3_dir));
+  RunOnline(SmallRun(task, "af-guide", g3_dir));
   EXPECT_NE(sac, Values(g3_dir, {"train/guide_"}));
 }
 
-TEST(GuidedLoopTest, AfGuideSacWithBetaZeroIsSacBitwise) {
-  const std::string sac_dir = Cache::Get().Dir("b0s_sac"), g_dir = Cache::Get().Dir("b0s_guide");
-  RunOnline(SmallRun("maze2d-umaze", "sac", sac_dir));
-  OnlineConfig g = SmallRun("maze2d-umaze", "af-guide-sac", g_dir);
+TEST_P(BetaZeroTest, AfGuideSacWithBetaZeroIsSacBitwise) {
+  const std::string task = GetParam();
+  const std::string sac_dir = Cache::Get().Dir("b0s_sac"), g_dir = Cache::Get().Dir("b0s_guide"),
+                    g3_dir = Cache::Get().Dir("b3s_guide");
+  RunOnline(SmallRun(task, "sac", sac_dir));
+  OnlineConfig g = SmallRun(task, "af-guide-sac", g_dir);
   g.beta = 0;
   RunOnline(g);
-  EXPECT_EQ(Values(sac_dir), Values(g_dir, {"train/guide_"}));
+  const Rows sac = Values(sac_dir);
+  EXPECT_EQ(sac, Values(g_dir, {"train/guide_"}));
+  RunOnline(SmallRun(task, "af-guide-sac", g3_dir));
+  EXPECT_NE(sac, Values(g3_dir, {"train/guide_"}));
 }
+
+INSTANTIATE_TEST_SUITE_P(Tasks, BetaZeroTest, ::testing::Values("maze2d-umaze", "hopper-medium"),
+                         [](const auto& info) {
+                           std::string s = info.param;
+                           for (char& ch : s)
+                             if (ch == '-') ch = '_';
+                           return s;
+                         });
 
 // --- resume with a planner ------------------------------------------------------------------
 
