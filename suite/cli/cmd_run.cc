@@ -794,6 +794,7 @@ void AddRunCommand(CLI::App& app) {
     if (a->steps > 0) argv.insert(argv.end(), {"--steps", std::to_string(a->steps)});
     if (a->out != "runs") argv.insert(argv.end(), {"--out", a->out});
     if (a->jobs > 0) argv.insert(argv.end(), {"--jobs", std::to_string(a->jobs)});
+    if (a->progress != "auto") argv.insert(argv.end(), {"--progress", a->progress});
     if (a->resume) argv.push_back("--resume");
     RunCommand(*a, argv);
   });
