@@ -6,9 +6,11 @@
 
 namespace afb {
 
-// The one table of budgets. quick is sized from measurements on the 2-core VM (README,
-// "Commands"): about 3 minutes per locomotion or maze2d run and 8 per antmaze run, two runs at a
-// time; its 3000 pretraining updates are the paper's first planner checkpoint. smoke and quick
+// The one table of budgets. quick: a 100k-step maze2d run took 11 (SAC) and 13 (AF-Guide)
+// minutes on the 2-core VM at load 11, i.e. a fraction of a core (reports/run-quick-sample);
+// from the benchmarked update cost (5.6 ms per SAC step, one every 5 env steps) an unloaded core
+// needs about 3. antmaze gets twice the steps as the paper needs more there. Its 3000
+// pretraining updates are the paper's first planner checkpoint. smoke and quick
 // run AF-Guide[TT] only when asked for (presets.h).
 const std::vector<Preset>& AllPresets() {
   static const std::vector<std::string> kWithoutTt = {"sac", "af-guide", "af-guide-sac",
