@@ -10,7 +10,13 @@ function(afb_add_test)
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 600)
   endif()
-  set(labels unit ${T_LABELS})
+  # One label per test: gtest_discover_tests splits a list-valued LABELS property, so a test is
+  # either "unit" (the default run) or the single label it was given ("long").
+  if(T_LABELS)
+    list(JOIN T_LABELS "_" labels)
+  else()
+    set(labels unit)
+  endif()
   gtest_discover_tests(${T_NAME}
     DISCOVERY_MODE PRE_TEST
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
