@@ -14,7 +14,7 @@ std::string PretrainConfig::Describe() const {
   return fmt::format(
       "{} | B={} updates={} lr={} wd={} warmup={} clip={} rtg_scale={} ckpt={} valid={} "
       "seed={} shards={}",
-      model.Describe(), batch_size, updates, lr, weight_decay, warmup_steps, grad_clip, rtg_scale,
+      model.Describe(), batch_size, updates, lr, weight_decay, warmup(), grad_clip, rtg_scale,
       ck, valid_batches, seed, shards);
 }
 
@@ -123,7 +123,7 @@ double AfdtTrainer::Step() {
   Eigen::Map<Arr> g(ps.grads(), ps.size());
   for (const auto& sg : shard_grads_) g += Eigen::Map<const Arr>(sg->params().grads(), ps.size());
   nn::ClipGradNorm(ps.grads(), ps.size(), config_.grad_clip);
-  adam_.Step(&ps, nn::WarmupLr(config_.lr, adam_.step(), config_.warmup_steps));
+  adam_.Step(&ps, nn::WarmupLr(config_.lr, adam_.step(), config_.warmup()));
   double loss = 0;
   for (double l : shard_loss_) loss += l;
   return loss;

@@ -11,6 +11,7 @@
 // gives the same numbers at any thread count.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -31,7 +32,7 @@ struct PretrainConfig {
   int64_t updates = 50000;
   double lr = 1e-4;
   double weight_decay = 1e-4;
-  int64_t warmup_steps = 10000;
+  int64_t warmup_steps = 10000;  // a cap: see warmup()
   double grad_clip = 0.25;
   double rtg_scale = 1.0;  // the task's (facts.md §1.3)
   std::vector<int64_t> checkpoints = {3000, 5000, 10000, 15000, 30000, 50000};
@@ -41,6 +42,11 @@ struct PretrainConfig {
   int threads = 1;  // threads running the shards (not part of the hash)
 
   // Everything that changes the trained weights, for cache keys.
+  // Linear warmup length actually used: min(warmup_steps, updates / 5). The paper warms up over
+  // 10k of its 50k updates; shorter runs (the quick preset's 3k) keep that fifth instead of
+  // ending while the learning rate is still a fraction of its target. In Describe(), so the
+  // cache key follows it.
+  int64_t warmup() const { return std::min(warmup_steps, updates / 5); }
   std::string Describe() const;
 };
 
