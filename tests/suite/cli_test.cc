@@ -160,13 +160,17 @@ TEST(CliTest, DatasetMakeThenValidateAndInfo) {
   r = RunCli("dataset info " + file);
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("afbench/recipe = D4RL maze2d recipe"), std::string::npos) << r.out;
-  // An existing file is not overwritten without --force; other families are not made yet.
+  // An existing file is not overwritten without --force; a locomotion dataset needs its
+  // behaviour policy, and a folder without one is named in one line.
   r = RunCli("dataset make --task maze2d-large --size 3000 --out " + file);
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("--force"), std::string::npos) << r.out;
-  r = RunCli("dataset make --task hopper-medium --out " + (dir / "h.hdf5").string());
+  fs::create_directories(dir / "no-policies");
+  r = RunCli("dataset make --task hopper-medium --behavior-dir " + (dir / "no-policies").string() +
+             " --out " + (dir / "h.hdf5").string());
   EXPECT_EQ(r.code, 1) << r.out;
-  EXPECT_NE(r.out.find("issue 5"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("no such behavior policy"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(dir / "h.hdf5"));
   fs::remove_all(dir);
 }
 
