@@ -169,12 +169,21 @@ void WriteDatasetsReport(const DatasetsReportOptions& options) {
       continue;
     }
     const DatasetSummary s = SummarizeDatasetFile(path);
+    // maze2d "episodes" are segments between navigation targets, not evaluation episodes, so
+    // D4RL's score (made for 1000-step evaluation episodes) says nothing about them.
     const double range = t->ref_max - t->ref_min;
-    const std::string score =
-        range > 0 && s.num_trajectories > 0
-            ? fmt::format("{:.1f} ± {:.1f}", 100.0 * (s.return_mean - t->ref_min) / range,
-                          100.0 * s.return_std / range)
-            : "—";
+    std::string score = "—";
+    if (range > 0 && s.num_trajectories > 0 && t->family != "maze2d") {
+      const double mean = 100.0 * (s.return_mean - t->ref_min) / range;
+      score = fmt::format("{:.1f} ± {:.1f}", mean, 100.0 * s.return_std / range);
+      // The accepted medium ranges (issue 5): say whether the data is inside.
+      const std::map<std::string, std::pair<double, double>> medium = {
+          {"halfcheetah-medium", {35, 50}}, {"hopper-medium", {35, 65}},
+          {"walker2d-medium", {50, 80}}};
+      if (const auto m = medium.find(t->name); m != medium.end())
+        score += mean >= m->second.first && mean <= m->second.second ? " (in range)"
+                                                                     : " (OUT of range)";
+    }
     const std::string secs = Meta(s, "afbench/generate_seconds");
     const std::string threads = Meta(s, "afbench/threads");
     md += fmt::format("| {} | {} | {} | {:.1f} ± {:.1f} | {} | {} | {} | {} | {} |\n", t->name,

@@ -261,6 +261,13 @@ OfflineDataset MakeLocomotionDataset(const LocomotionRecipe& recipe) {
   const std::string root = recipe.behavior_dir.empty() ? DefaultBehaviorDir() : recipe.behavior_dir;
   const std::string dir = root + "/" + task.env;
   const std::string medium = dir + "/medium.policy", expert = dir + "/expert.policy";
+  for (const std::string& p : {medium, expert}) {
+    if (p == expert && task.dataset != "medium-expert") continue;
+    if (!fs::exists(p))
+      Fail("{}: no such behavior policy (issue 5); train it with datasets/behavior/train_all.sh "
+           "or point --behavior-dir at a folder holding {}/{}",
+           p, task.env, fs::path(p).filename().string());
+  }
   OfflineDataset d;
   std::string how;
   if (task.dataset == "medium") {

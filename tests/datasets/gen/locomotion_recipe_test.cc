@@ -268,7 +268,8 @@ TEST(BehaviorTrainTest, MediumReplayAndItsDeterministicRegeneration) {
   // The recipe regenerates it the same way when no file is beside the policies.
   fs::create_directories(dir + "/behavior/hopper");
   for (const char* f : {"medium.policy", "medium.json"})
-    fs::copy_file(c.out + "/" + f, dir + "/behavior/hopper/" + f);
+    fs::copy_file(c.out + "/" + f, dir + "/behavior/hopper/" + f,
+                  fs::copy_options::overwrite_existing);
   LocomotionRecipe recipe;
   recipe.task = "hopper-medium-replay";
   recipe.behavior_dir = dir + "/behavior";
