@@ -69,6 +69,40 @@ AfdtConfig GetConfig(BinaryReader* r) {
   return c;
 }
 
+// The checkpoint list both planner files end with: count, then per checkpoint the update,
+// train and validation loss and the weights in `params`' layout (any net's ParamStore).
+template <typename Params>
+void PutCheckpoints(const std::vector<Checkpoint>& cks, Params& params, const char* what,
+                    BinaryWriter* w) {
+  w->Put<uint64_t>(cks.size());
+  for (const Checkpoint& c : cks) {
+    AFB_CHECK_EQ(int64_t(c.params.size()), params.size(),
+                 "{}: checkpoint {} has the wrong parameter count", what, c.update);
+    w->Put<int64_t>(c.update);
+    w->Put<double>(c.train_loss);
+    w->Put<double>(c.valid_loss);
+    std::copy(c.params.begin(), c.params.end(), params.params());
+    nn::WriteParams(params, w);
+  }
+}
+
+template <typename Params>
+std::vector<Checkpoint> GetCheckpoints(Params& params, const std::string& path, BinaryReader* r) {
+  const uint64_t n = r->Get<uint64_t>();
+  if (n == 0 || n > 1000) Fail("{}: corrupt planner file: {} checkpoints", path, n);
+  std::vector<Checkpoint> cks;
+  for (uint64_t i = 0; i < n; ++i) {
+    Checkpoint c;
+    c.update = r->Get<int64_t>();
+    c.train_loss = r->Get<double>();
+    c.valid_loss = r->Get<double>();
+    nn::ReadParams(r, &params);
+    c.params.assign(params.params(), params.params() + params.size());
+    cks.push_back(std::move(c));
+  }
+  return cks;
+}
+
 }  // namespace
 
 void SavePlannerFile(const std::string& path, const PlannerFile& f) {
@@ -83,17 +117,8 @@ void SavePlannerFile(const std::string& path, const PlannerFile& f) {
     w.PutVector(*v);
   w.Put<double>(f.stats.rtg_target);
   w.Put<double>(f.stats.rtg_scale);
-  w.Put<uint64_t>(f.checkpoints.size());
   AfdtNet<float> net(f.model);  // layout for the weights
-  for (const Checkpoint& c : f.checkpoints) {
-    AFB_CHECK_EQ(int64_t(c.params.size()), net.params().size(),
-                 "SavePlannerFile: checkpoint {} has the wrong parameter count", c.update);
-    w.Put<int64_t>(c.update);
-    w.Put<double>(c.train_loss);
-    w.Put<double>(c.valid_loss);
-    std::copy(c.params.begin(), c.params.end(), net.params().params());
-    nn::WriteParams(net.params(), &w);
-  }
+  PutCheckpoints(f.checkpoints, net.params(), "SavePlannerFile", &w);
   SaveBinaryFile(path, kPlannerFileMagic, kPlannerFileVersion, w.bytes());
 }
 
@@ -116,18 +141,8 @@ PlannerFile LoadPlannerFile(const std::string& path) {
   }
   f.stats.rtg_target = r.Get<double>();
   f.stats.rtg_scale = r.Get<double>();
-  const uint64_t n = r.Get<uint64_t>();
-  if (n == 0 || n > 1000) Fail("{}: corrupt planner file: {} checkpoints", path, n);
   AfdtNet<float> net(f.model);
-  for (uint64_t i = 0; i < n; ++i) {
-    Checkpoint c;
-    c.update = r.Get<int64_t>();
-    c.train_loss = r.Get<double>();
-    c.valid_loss = r.Get<double>();
-    nn::ReadParams(&r, &net.params());
-    c.params.assign(net.params().params(), net.params().params() + net.params().size());
-    f.checkpoints.push_back(std::move(c));
-  }
+  f.checkpoints = GetCheckpoints(net.params(), path, &r);
   return f;
 }
 
@@ -275,17 +290,8 @@ void SaveTtPlannerFile(const std::string& path, const TtPlannerFile& f) {
   w.PutVector(f.disc.lo());
   w.PutVector(f.disc.hi());
   w.PutVector(f.state_std);
-  w.Put<uint64_t>(f.checkpoints.size());
   TtNet<float> net(f.model);  // layout for the weights
-  for (const Checkpoint& c : f.checkpoints) {
-    AFB_CHECK_EQ(int64_t(c.params.size()), net.params().size(),
-                 "SaveTtPlannerFile: checkpoint {} has the wrong parameter count", c.update);
-    w.Put<int64_t>(c.update);
-    w.Put<double>(c.train_loss);
-    w.Put<double>(c.valid_loss);
-    std::copy(c.params.begin(), c.params.end(), net.params().params());
-    nn::WriteParams(net.params(), &w);
-  }
+  PutCheckpoints(f.checkpoints, net.params(), "SaveTtPlannerFile", &w);
   SaveBinaryFile(path, kTtPlannerFileMagic, kTtPlannerFileVersion, w.bytes());
 }
 
@@ -311,18 +317,8 @@ TtPlannerFile LoadTtPlannerFile(const std::string& path) {
   } catch (const Error& e) {
     Fail("{}: corrupt planner file: {}", path, e.what());
   }
-  const uint64_t n = r.Get<uint64_t>();
-  if (n == 0 || n > 1000) Fail("{}: corrupt planner file: {} checkpoints", path, n);
   TtNet<float> net(f.model);
-  for (uint64_t i = 0; i < n; ++i) {
-    Checkpoint c;
-    c.update = r.Get<int64_t>();
-    c.train_loss = r.Get<double>();
-    c.valid_loss = r.Get<double>();
-    nn::ReadParams(&r, &net.params());
-    c.params.assign(net.params().params(), net.params().params() + net.params().size());
-    f.checkpoints.push_back(std::move(c));
-  }
+  f.checkpoints = GetCheckpoints(net.params(), path, &r);
   return f;
 }
 
