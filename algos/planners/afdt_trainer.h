@@ -57,6 +57,42 @@ struct Checkpoint {
   std::vector<float> params;  // the network's flat parameter buffer
 };
 
+// The training schedule both planner trainers share: trainer.Step() until `updates`, a Checkpoint
+// (mean train loss since the previous one, validation loss, weights) at every listed update and
+// at the end; continues from trainer.step() when resumed. progress(update, loss) after each step.
+template <typename Trainer, typename Params>
+std::vector<Checkpoint> TrainWithCheckpoints(Trainer& trainer, const Params& params,
+                                             std::vector<int64_t> checkpoints, int64_t updates,
+                                             const std::function<void(int64_t, double)>& progress) {
+  std::erase_if(checkpoints, [&](int64_t c) { return c > updates; });
+  if (checkpoints.empty() || *std::max_element(checkpoints.begin(), checkpoints.end()) != updates)
+    checkpoints.push_back(updates);
+  std::sort(checkpoints.begin(), checkpoints.end());
+  std::vector<Checkpoint> out;
+  double loss_sum = 0;
+  int64_t loss_n = 0;
+  size_t next = 0;
+  while (next < checkpoints.size() && checkpoints[next] <= trainer.step()) ++next;
+  while (trainer.step() < updates) {
+    const double loss = trainer.Step();
+    loss_sum += loss;
+    ++loss_n;
+    if (progress) progress(trainer.step(), loss);
+    if (next < checkpoints.size() && trainer.step() == checkpoints[next]) {
+      Checkpoint c;
+      c.update = trainer.step();
+      c.train_loss = loss_sum / double(loss_n);
+      c.valid_loss = trainer.ValidationLoss();
+      c.params.assign(params.params(), params.params() + params.size());
+      out.push_back(std::move(c));
+      loss_sum = 0;
+      loss_n = 0;
+      ++next;
+    }
+  }
+  return out;
+}
+
 class AfdtTrainer {
  public:
   // `view` must outlive the trainer.

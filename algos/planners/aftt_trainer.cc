@@ -226,34 +226,8 @@ double TtTrainer::ValidationLoss() {
 }
 
 std::vector<Checkpoint> TtTrainer::Train(const std::function<void(int64_t, double)>& progress) {
-  std::vector<int64_t> at;
-  for (int64_t c : config_.checkpoints)
-    if (c <= config_.updates) at.push_back(c);
-  if (at.empty() || at.back() != config_.updates) at.push_back(config_.updates);
-  std::sort(at.begin(), at.end());
-  std::vector<Checkpoint> out;
-  double loss_sum = 0;
-  int64_t loss_n = 0;
-  size_t next = 0;
-  while (next < at.size() && at[next] <= step()) ++next;
-  while (step() < config_.updates) {
-    const double loss = Step();
-    loss_sum += loss;
-    ++loss_n;
-    if (progress) progress(step(), loss);
-    if (next < at.size() && step() == at[next]) {
-      Checkpoint c;
-      c.update = step();
-      c.train_loss = loss_sum / double(loss_n);
-      c.valid_loss = ValidationLoss();
-      c.params.assign(net_->params().params(), net_->params().params() + net_->params().size());
-      out.push_back(std::move(c));
-      loss_sum = 0;
-      loss_n = 0;
-      ++next;
-    }
-  }
-  return out;
+  return TrainWithCheckpoints(*this, net_->params(), config_.checkpoints, config_.updates,
+                              progress);
 }
 
 }  // namespace afb::planners
