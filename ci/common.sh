@@ -7,7 +7,7 @@ AFB_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 AFB_APT_PACKAGES=(
   build-essential cmake ninja-build pkg-config
   libmujoco-dev libqhull-dev
-  libeigen3-dev
+  libeigen3-dev libdnnl-dev
   libhdf5-dev hdf5-tools
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev libfmt-dev nlohmann-json3-dev

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <string>
 
+#include "algos/nn/gemm.h"
 #include "algos/nn/param_store.h"
 #include "suite/core/error.h"
 #include "suite/core/rng.h"
@@ -46,7 +47,7 @@ class Linear {
 
   // x (in x N) -> y (out x N)
   void Forward(const ParamStore<T>& ps, CMatRef<T> x, MatRef<T> y) const {
-    y.noalias() = ps.Param(w_) * x;
+    Gemm<T>(ps.Param(w_), false, x, false, y, false);
     if (has_bias_) y.colwise() += ps.Param(b_).col(0);
   }
 
@@ -56,17 +57,14 @@ class Linear {
                 ParamStore<T>* grads, bool overwrite_grads = false) const {
     if (grads) {
       auto dw = grads->Grad(w_);
-      if (overwrite_grads)
-        dw.noalias() = dy * x.transpose();
-      else
-        dw.noalias() += dy * x.transpose();
+      Gemm<T>(dy, false, x, true, dw, !overwrite_grads);
       if (has_bias_) {
         auto db = grads->Grad(b_).col(0);
         if (overwrite_grads) db.setZero();
         for (Eigen::Index n = 0; n < dy.cols(); ++n) db += dy.col(n);  // column adds vectorise
       }
     }
-    if (dx.size()) dx.noalias() += ps.Param(w_).transpose() * dy;
+    if (dx.size()) Gemm<T>(ps.Param(w_), true, dy, false, dx, true);
   }
 
   int in() const { return in_; }

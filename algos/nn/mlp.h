@@ -64,7 +64,7 @@ class Mlp {
       } else {
         // h = act(W x + b) with the bias and the activation in one pass
         Mat<T>& h = c->h[l];
-        h.noalias() = ps.Param(layers_[l].weight()) * in;
+        Gemm<T>(ps.Param(layers_[l].weight()), false, in, false, h, false);
         const auto b = ps.Param(layers_[l].bias()).col(0);
         for (Eigen::Index n = 0; n < h.cols(); ++n) {
           if (act_ == Activation::kRelu)
@@ -103,7 +103,7 @@ class Mlp {
       } else {
         // parameter gradients, then the hidden gradient assigned (a workspace, not +=)
         layers_[l].Backward(ps, in, dz, NoInputGrad<T>(), grads, overwrite_grads);
-        c->dh[l - 1].noalias() = ps.Param(layers_[l].weight()).transpose() * dz;
+        Gemm<T>(ps.Param(layers_[l].weight()), true, dz, false, c->dh[l - 1], false);
       }
     }
   }
@@ -127,8 +127,8 @@ class Mlp {
         // dW, db rows of this part
         const Eigen::Index r0 = R * k / parts, r1 = R * (k + 1) / parts;
         if (r1 > r0) {
-          grads->Grad(lin.weight()).middleRows(r0, r1 - r0).noalias() =
-              dz.middleRows(r0, r1 - r0) * in.transpose();
+          Gemm<T>(dz.middleRows(r0, r1 - r0), false, in, true,
+                  grads->Grad(lin.weight()).middleRows(r0, r1 - r0), false);
           auto db = grads->Grad(lin.bias()).col(0).segment(r0, r1 - r0);
           db.setZero();
           for (Eigen::Index n = 0; n < N; ++n) db += dz.col(n).segment(r0, r1 - r0);
@@ -138,7 +138,7 @@ class Mlp {
         const Eigen::Index c0 = N * k / parts, c1 = N * (k + 1) / parts;
         if (c1 <= c0) return;
         auto d = c->dh[l - 1].middleCols(c0, c1 - c0);
-        d.noalias() = ps.Param(lin.weight()).transpose() * dz.middleCols(c0, c1 - c0);
+        Gemm<T>(ps.Param(lin.weight()), true, dz.middleCols(c0, c1 - c0), false, d, false);
         const auto h = c->h[l - 1].middleCols(c0, c1 - c0);
         if (act_ == Activation::kRelu)
           d = (h.array() > T(0)).select(d.array(), T(0));

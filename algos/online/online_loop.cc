@@ -12,6 +12,7 @@
 #include <thread>
 #include <utility>
 
+#include "algos/nn/gemm.h"
 #include "algos/online/methods.h"
 #include "algos/planners/planner_cache.h"
 #include "algos/sac/sac.h"
@@ -71,8 +72,10 @@ bool SameRunConfig(const std::string& old_json, const std::string& new_json,
     Fail("{}: not a config file ({}); pass --overwrite to replace the run folder", path,
          e.what());
   }
-  a.erase("commit");
-  b.erase("commit");
+  for (const char* k : {"commit", "gemm"}) {  // gemm: the folder's own is used (RunGemm)
+    a.erase(k);
+    b.erase(k);
+  }
   return a == b;
 }
 
@@ -219,8 +222,21 @@ std::string OnlineConfig::ToJson() const {
   j["planner_seed"] = planner_seed;
   j["preset"] = preset;
   j["commit"] = commit;
+  j["gemm"] = RunGemm();
   j["afbench_version"] = AFB_VERSION;
   return j.dump(2) + "\n";
+}
+
+std::string OnlineConfig::RunGemm() const {
+  const std::string path = run_dir + "/config.json";
+  if (!overwrite && !run_dir.empty() && fs::exists(path)) {
+    try {
+      return nlohmann::json::parse(ReadFile(path)).value("gemm", std::string("eigen"));
+    } catch (const std::exception&) {
+      // not a config file: RunOnline reports it
+    }
+  }
+  return gemm.empty() ? nn::GemmBackendName(nn::CurrentGemmBackend()) : gemm;
 }
 
 OnlineResult RunOnline(const OnlineConfig& config) {
@@ -255,6 +271,12 @@ OnlineResult RunOnline(const OnlineConfig& config) {
   const std::string& dir = config.run_dir;
   const std::string ckpt_dir = dir + "/checkpoint";
   const std::string config_json = config.ToJson();
+  const std::string gemm_name = config.RunGemm();
+  nn::GemmBackend gemm;
+  if (!nn::ParseGemmBackend(gemm_name, &gemm) || !nn::GemmBackendAvailable(gemm))
+    Fail("run {}: matrix kernel '{}' is not available in this build (it has: {})", dir,
+         gemm_name, nn::GemmBackendsAvailable());
+  const nn::ScopedGemmBackend gemm_scope(gemm);
   if (config.overwrite) fs::remove_all(dir);
   MakeDirs(ckpt_dir);
   if (fs::exists(dir + "/config.json")) {

@@ -111,6 +111,10 @@ struct OnlineConfig {
   std::string preset;
   std::string commit;
   std::string run_dir;
+  // The matrix-product kernel (algos/nn/gemm.h): "eigen" or "onednn"; empty = the build's
+  // default. Recorded in config.json; a resumed run keeps the one it started with (a folder
+  // from before the field existed ran on Eigen), so resuming stays bitwise.
+  std::string gemm;
   bool overwrite = false;  // discard an existing run folder's progress
   ProgressBar::Mode progress = ProgressBar::Mode::kAuto;
   // Test hook: called after every batch of env steps with the env step count.
@@ -122,6 +126,9 @@ struct OnlineConfig {
   void Validate() const;
   double EffectiveBeta() const;  // beta, or the method's default when NaN
   std::string ToJson() const;    // config.json contents (no hooks, no thread counts)
+  // The kernel a run in run_dir uses: the folder's recorded one if it holds a run, else gemm
+  // (or the build's default).
+  std::string RunGemm() const;
 };
 
 struct OnlineResult {

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include "algos/nn/gemm.h"
+
 #include <algorithm>
 
 #include "suite/core/error.h"
@@ -15,7 +17,8 @@ std::string PretrainConfig::Describe() const {
       "{} | B={} updates={} lr={} wd={} warmup={} clip={} rtg_scale={} ckpt={} valid={} "
       "seed={} shards={}",
       model.Describe(), batch_size, updates, lr, weight_decay, warmup(), grad_clip, rtg_scale,
-      ck, valid_batches, seed, shards);
+      ck, valid_batches, seed, shards) +
+         nn::GemmKeySuffix();
 }
 
 AfdtTrainer::AfdtTrainer(const data::ActionFreeView& view, const PretrainConfig& config)

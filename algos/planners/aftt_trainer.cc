@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include "algos/nn/gemm.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -16,7 +18,8 @@ std::string TtPretrainConfig::Describe() const {
       "{} | B={} updates={} lr={} betas={},{} wd={} warmup={} final={} clip={} gamma={} ckpt={} "
       "valid={} seed={} shards={}",
       model.Describe(), batch_size, updates, lr, beta1, beta2, weight_decay, warmup_fraction,
-      final_lr_ratio, grad_clip, discount, ck, valid_batches, seed, shards);
+      final_lr_ratio, grad_clip, discount, ck, valid_batches, seed, shards) +
+         nn::GemmKeySuffix();
 }
 
 double WarmupCosineLr(double base_lr, int64_t update, int64_t warmup, int64_t total,

@@ -127,6 +127,7 @@ BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config) {
   oc.buffer_size = config.buffer_size > 0 ? config.buffer_size : config.total_steps;
   oc.threads = config.threads;
   oc.run_dir = out + "/run";
+  oc.gemm = config.gemm;
   oc.progress = config.progress;
   if (scored) {
     oc.ref_min = lo;
@@ -146,6 +147,7 @@ BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config) {
   training["train_every"] = oc.train_every;
   training["batch_size"] = oc.batch_size;
   training["algorithm"] = "SAC, Stable-Baselines3 v1.3.0 defaults (facts.md §5)";
+  training["gemm"] = oc.RunGemm();  // what a bitwise rerun (medium-replay) must use
 
   // Sampled-action evaluation of a snapshot (the data's policy mode).
   envs::EnvOptions eval_options;

@@ -44,6 +44,7 @@ struct BehaviorTrainConfig {
   double medium_score = -1;    // < 0: DefaultMediumScore(env) (none if that is < 0 too)
   std::string out;
   std::string command;         // recorded in every sidecar
+  std::string gemm;            // matrix kernel for a new run (OnlineConfig::gemm); "" = default
   // Medium-replay regeneration: stop after this step's evaluation and write the buffer there as
   // the medium-replay file, whatever the score (0: off).
   int64_t replay_at = 0;

@@ -86,6 +86,7 @@ OfflineDataset MediumReplay(const LocomotionRecipe& r, const TaskSpec& task,
   c.eval_episodes = t.at("eval_episodes");
   c.checkpoint_every = t.at("checkpoint_every");
   c.buffer_size = t.at("buffer_size");
+  c.gemm = t.value("gemm", std::string("eigen"));  // policies from before the field: Eigen
   AFB_CHECK_EQ(t.at("num_envs").get<int>(), 1, "medium policy's training num_envs");
   c.total_steps = c.replay_at = info.at("env_steps");
   c.threads = r.threads;

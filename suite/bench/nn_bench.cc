@@ -1,10 +1,13 @@
 // nn_bench: the learner's hot paths. SAC update (obs 17, act 6, batch 256, 256-256 networks),
 // with and without the guiding critic, and one Linear layer at 256 x 256 x 256.
-// Counters: GFLOP/s = 2 * multiply-adds / second (GEMM work only).
+// Counters: GFLOP/s = 2 * multiply-adds / second (GEMM work only). The onednn argument picks
+// the matrix kernel (algos/nn/gemm.h: 1 = oneDNN's sgemm, the default; 0 = Eigen's), so both
+// are timed in the same run.
 //
 //   build/<dir>/suite/bench/nn_bench --benchmark_format=json > reports/bench/nn_bench.json
 #include <benchmark/benchmark.h>
 
+#include "algos/nn/gemm.h"
 #include "algos/nn/layers.h"
 #include "algos/sac/random_transitions.h"
 #include "algos/sac/sac.h"
@@ -15,7 +18,16 @@ namespace {
 using afb::nn::Mat;
 
 // One gradient step on a fixed batch (sampling excluded; BM_Sac_TrainStep includes it).
+afb::nn::GemmBackend Backend(int64_t onednn) {
+  return onednn ? afb::nn::GemmBackend::kDnnl : afb::nn::GemmBackend::kEigen;
+}
+
 void RunSacUpdate(benchmark::State& state, afb::sac::GuideMode guide, bool sample) {
+  if (!afb::nn::GemmBackendAvailable(Backend(state.range(1)))) {
+    state.SkipWithError("this build has no oneDNN");
+    return;
+  }
+  const afb::nn::ScopedGemmBackend gemm(Backend(state.range(1)));
   afb::sac::SacConfig cfg;
   cfg.obs_dim = 17;
   cfg.act_dim = 6;
@@ -51,9 +63,21 @@ void BM_Sac_UpdateGuided(benchmark::State& state) {
 void BM_Sac_TrainStep(benchmark::State& state) {
   RunSacUpdate(state, afb::sac::GuideMode::kNone, true);
 }
-BENCHMARK(BM_Sac_Update)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_Sac_UpdateGuided)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_Sac_TrainStep)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Sac_Update)
+    ->ArgNames({"threads", "onednn"})
+    ->ArgsProduct({{1, 2}, {1, 0}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_Sac_UpdateGuided)
+    ->ArgNames({"threads", "onednn"})
+    ->ArgsProduct({{1, 2}, {1, 0}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_Sac_TrainStep)
+    ->ArgNames({"threads", "onednn"})
+    ->Args({1, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // Linear (out 256, in 256) on a batch of 256: forward = 1 GEMM, backward = 2 GEMMs (dW, dx).
 struct LinearFixture {
@@ -73,6 +97,11 @@ struct LinearFixture {
 
 void BM_Linear_Forward(benchmark::State& state) {
   Eigen::setNbThreads(1);
+  if (!afb::nn::GemmBackendAvailable(Backend(state.range(0)))) {
+    state.SkipWithError("this build has no oneDNN");
+    return;
+  }
+  const afb::nn::ScopedGemmBackend gemm(Backend(state.range(0)));
   LinearFixture f;
   for (auto _ : state) {
     f.lin.Forward(f.ps, f.x, f.y);
@@ -83,6 +112,11 @@ void BM_Linear_Forward(benchmark::State& state) {
 }
 void BM_Linear_Backward(benchmark::State& state) {
   Eigen::setNbThreads(1);
+  if (!afb::nn::GemmBackendAvailable(Backend(state.range(0)))) {
+    state.SkipWithError("this build has no oneDNN");
+    return;
+  }
+  const afb::nn::ScopedGemmBackend gemm(Backend(state.range(0)));
   LinearFixture f;
   for (auto _ : state) {
     f.lin.Backward(f.ps, f.x, f.dy, f.dx, &f.ps);
@@ -91,8 +125,8 @@ void BM_Linear_Backward(benchmark::State& state) {
   state.counters["GFLOP/s"] = benchmark::Counter(2.0 * 2 * 256 * 256 * 256 * 1e-9,
                                                  benchmark::Counter::kIsIterationInvariantRate);
 }
-BENCHMARK(BM_Linear_Forward)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Linear_Backward)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Linear_Forward)->ArgName("onednn")->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Linear_Backward)->ArgName("onednn")->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "algos/nn/gemm.h"
 #include "algos/online/methods.h"
 #include "reports/metric_sink.h"
 #include "suite/core/atomic_file.h"
@@ -87,6 +88,36 @@ TEST(OnlineLoopTest, ResumeAfterACrashGivesTheSameMetrics) {
   const OnlineResult r = RunOnline(Small(b));
   EXPECT_TRUE(r.resumed);
   EXPECT_EQ(Values(a), Values(b));
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
+// The matrix kernel is part of the run: a run started on Eigen resumes on Eigen whatever the
+// build's default, and a folder from before the field existed counts as Eigen.
+TEST(OnlineLoopTest, ResumeKeepsTheRunsMatrixKernel) {
+  const std::string a = TempDir("eigen_whole"), b = TempDir("eigen_resumed");
+  const nn::GemmBackend before = nn::CurrentGemmBackend();
+  OnlineConfig whole = Small(a);
+  whole.gemm = "eigen";
+  RunOnline(whole);
+  EXPECT_NE(ReadFile(a + "/config.json").find("\"gemm\": \"eigen\""), std::string::npos);
+  OnlineConfig crash = Small(b);
+  crash.gemm = "eigen";
+  crash.on_step = [](int64_t step) {
+    if (step == 500) throw std::runtime_error("simulated crash");
+  };
+  EXPECT_THROW(RunOnline(crash), std::runtime_error);
+  // Drop the field, as in folders written before it existed; resume without asking for Eigen.
+  std::string cfg = ReadFile(b + "/config.json");
+  const size_t at = cfg.find("  \"gemm\": \"eigen\",\n");
+  ASSERT_NE(at, std::string::npos) << cfg;
+  cfg.erase(at, std::string("  \"gemm\": \"eigen\",\n").size());
+  WriteFileAtomic(b + "/config.json", cfg);
+  const OnlineConfig resume = Small(b);  // gemm empty: the build's default for new runs
+  EXPECT_EQ(resume.RunGemm(), "eigen");
+  EXPECT_TRUE(RunOnline(resume).resumed);
+  EXPECT_EQ(Values(a), Values(b));
+  EXPECT_EQ(nn::CurrentGemmBackend(), before) << "the run's kernel is restored afterwards";
   fs::remove_all(a);
   fs::remove_all(b);
 }
