@@ -74,6 +74,32 @@ IqmInterval StratifiedBootstrapIqm(const std::vector<std::vector<double>>& strat
   return out;
 }
 
+DifferenceInterval MeanDifference(const std::vector<double>& a, const std::vector<double>& b,
+                                  int samples, uint64_t seed) {
+  DifferenceInterval out;
+  if (a.empty() || b.empty()) {
+    out.diff = out.lo = out.hi = NAN;
+    return out;
+  }
+  out.diff = Mean(a) - Mean(b);
+  if (samples <= 0) {
+    out.lo = out.hi = out.diff;
+    return out;
+  }
+  Rng rng(SeedFor(seed, "mean-difference-bootstrap"));
+  std::vector<double> boots(samples);
+  for (int k = 0; k < samples; ++k) {
+    double sa = 0, sb = 0;
+    for (size_t i = 0; i < a.size(); ++i) sa += a[rng.UniformInt(a.size())];
+    for (size_t i = 0; i < b.size(); ++i) sb += b[rng.UniformInt(b.size())];
+    boots[k] = sa / a.size() - sb / b.size();
+  }
+  std::sort(boots.begin(), boots.end());
+  out.lo = boots[static_cast<size_t>(0.025 * (samples - 1))];
+  out.hi = boots[static_cast<size_t>(0.975 * (samples - 1))];
+  return out;
+}
+
 SeedStat Summarize(std::vector<double> per_seed, int bootstrap_samples, uint64_t bootstrap_seed) {
   SeedStat s;
   s.per_seed = std::move(per_seed);

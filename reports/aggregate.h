@@ -53,6 +53,14 @@ struct IqmInterval {
 IqmInterval StratifiedBootstrapIqm(const std::vector<std::vector<double>>& strata, int samples,
                                    uint64_t seed);
 
+// Difference of means a - b with a 95% percentile-bootstrap interval: each group is resampled
+// with replacement on its own, `samples` times. NaN when a group is empty.
+struct DifferenceInterval {
+  double diff = 0, lo = 0, hi = 0;
+};
+DifferenceInterval MeanDifference(const std::vector<double>& a, const std::vector<double>& b,
+                                  int samples, uint64_t seed);
+
 // One per-seed quantity summarised across seeds.
 struct SeedStat {
   std::vector<double> per_seed;  // in seed order

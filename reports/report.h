@@ -7,6 +7,7 @@
 // and planner targets). It writes into one output folder:
 //   summary.md                 final / best-so-far scores, AUC, IQM with CIs, ablation views
 //   timing.md                  wall time, env steps/s, update ms, planner µs, pretraining
+//   claims.md                  the paper's claims, each checked on the runs present
 //   curves-<task>.svg          score (or return) against env steps, mean ± std band per method
 //   trajectories-<task>.svg    maze tasks: the maze, evaluation paths, planner targets
 #pragma once
@@ -86,6 +87,10 @@ struct ReportOptions {
 
 std::string SummaryMarkdown(const ReportData& data, const ReportOptions& options);
 std::string TimingMarkdown(const ReportData& data, const ReportOptions& options);
+// The paper's claims (learning speed against SAC, the ablations, antmaze success), each checked
+// per task on the runs present with a bootstrap interval of the difference; untested claims say
+// so.
+std::string ClaimsMarkdown(const ReportData& data, const ReportOptions& options);
 // Writes every file listed in the header comment; returns their paths.
 std::vector<std::string> WriteReport(const ReportData& data, const ReportOptions& options);
 

@@ -135,8 +135,8 @@ TEST(ReportTest, ReportFromAPartialSetOfRunFolders) {
   o.last_k = 1;
   o.command = "afbench report test";
   const auto written = WriteReport(data, o);
-  EXPECT_EQ(written.size(), 4u);
-  for (const char* f : {"summary.md", "timing.md", "curves-maze2d-umaze.svg",
+  EXPECT_EQ(written.size(), 5u);
+  for (const char* f : {"summary.md", "timing.md", "claims.md", "curves-maze2d-umaze.svg",
                         "trajectories-maze2d-umaze.svg"})
     EXPECT_TRUE(fs::exists(o.out_dir + "/" + f)) << f;
   const std::string md = ReadFile(o.out_dir + "/summary.md");
@@ -156,6 +156,47 @@ TEST(ReportTest, ReportFromAPartialSetOfRunFolders) {
   const std::string svg = ReadFile(o.out_dir + "/curves-maze2d-umaze.svg");
   EXPECT_EQ(Count(svg, "<polyline"), 2u);
   EXPECT_NE(svg.find("AF-Guide"), std::string::npos);
+  fs::remove_all(root);
+}
+
+TEST(ReportTest, MeanDifferenceIntervalBracketsTheDifference) {
+  const DifferenceInterval same = MeanDifference({1, 2, 3}, {1, 2, 3}, 2000, 1);
+  EXPECT_DOUBLE_EQ(same.diff, 0.0);
+  EXPECT_LT(same.lo, 0.0);
+  EXPECT_GT(same.hi, 0.0);
+  const DifferenceInterval apart = MeanDifference({10, 11, 12}, {1, 2, 3}, 2000, 1);
+  EXPECT_DOUBLE_EQ(apart.diff, 9.0);
+  EXPECT_GE(apart.lo, 7.0);  // resampled means stay within [10, 12] - [1, 3]
+  EXPECT_LE(apart.hi, 11.0);
+  EXPECT_TRUE(std::isnan(MeanDifference({}, {1}, 100, 1).diff));
+}
+
+// Claims: a "better" claim is supported only when the interval clears zero, a "similar" one is
+// consistent when it contains zero, and claims on tasks without runs say they were not tested.
+TEST(ReportTest, ClaimsAreCheckedPerTaskWithIntervals) {
+  const std::string root = TempDir("claims");
+  for (int seed = 0; seed < 3; ++seed) {
+    MakeRun(fmt::format("{}/sac/seed-{}", root, seed), "SAC", seed, 3000, 3000, 1.0);
+    MakeRun(fmt::format("{}/af-guide/seed-{}", root, seed), "AF-Guide", seed, 3000, 3000, 5.0);
+  }
+  const ReportData data = LoadRunFolders(FindRunFolders({root}));
+  ReportOptions o;
+  o.last_k = 1;
+  const std::string md = ClaimsMarkdown(data, o);
+  // Claim 1 covers maze2d-*: AF-Guide's AUC (10 + seed) beats SAC's (2 + seed) on every seed.
+  const size_t c1 = md.find("## Claim 1:");
+  const size_t c2 = md.find("## Claim 2:");
+  ASSERT_NE(c1, std::string::npos) << md;
+  ASSERT_NE(c2, std::string::npos) << md;
+  const std::string claim1 = md.substr(c1, c2 - c1);
+  EXPECT_NE(claim1.find("| maze2d-umaze | AUC of score | 11.0 ± 1.0 (3) | 3.0 ± 1.0 (3) | +8.0"),
+            std::string::npos)
+      << claim1;
+  EXPECT_NE(claim1.find("**supported**"), std::string::npos) << claim1;
+  EXPECT_NE(claim1.find("1 of 1 task(s) support it"), std::string::npos) << claim1;
+  // Antmaze and the ablations did not run.
+  EXPECT_NE(md.substr(c2).find("Not tested here"), std::string::npos) << md;
+  EXPECT_EQ(Count(md, "Not tested here"), 7u) << md;
   fs::remove_all(root);
 }
 
