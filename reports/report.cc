@@ -317,7 +317,10 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
       const DifferenceInterval diff = MeanDifference(sa.per_seed, sb.per_seed,
                                                      o.bootstrap_samples, /*seed=*/index);
       std::string verdict;
-      if (c.relation == ClaimRelation::kBetter) {
+      if (a->seeds.size() < 2 || b->seeds.size() < 2) {
+        verdict = "*not resolved* (needs 2 or more seeds of each method)";
+        ++unresolved;
+      } else if (c.relation == ClaimRelation::kBetter) {
         if (diff.lo > 0) {
           verdict = "**supported**";
           ++supported;

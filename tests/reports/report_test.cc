@@ -197,6 +197,9 @@ TEST(ReportTest, ClaimsAreCheckedPerTaskWithIntervals) {
   // Antmaze and the ablations did not run.
   EXPECT_NE(md.substr(c2).find("Not tested here"), std::string::npos) << md;
   EXPECT_EQ(Count(md, "Not tested here"), 7u) << md;
+  // One seed of a method is never enough for a verdict.
+  const ReportData one = LoadRunFolders({root + "/sac/seed-0", root + "/af-guide/seed-0"});
+  EXPECT_NE(ClaimsMarkdown(one, o).find("needs 2 or more seeds"), std::string::npos);
   fs::remove_all(root);
 }
 
