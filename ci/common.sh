@@ -14,13 +14,21 @@ AFB_APT_PACKAGES=(
   python3-h5py python3-numpy
 )
 
+# Debian packages of the one-machine Slurm cluster ci/slurm_smoke.sh starts (platform.md).
+AFB_SLURM_PACKAGES=(slurmctld slurmd slurm-client munge)
+
 afb_log() { printf '[afbench %s] %s\n' "$(date +%H:%M:%S)" "$*" >&2; }
 
 # Installs the missing Debian packages (idempotent: installed ones are skipped).
 afb_install_deps() {
+  afb_install_packages "${AFB_APT_PACKAGES[@]}"
+}
+
+# Installs the given Debian packages that are missing.
+afb_install_packages() {
   local missing=()
   local p
-  for p in "${AFB_APT_PACKAGES[@]}"; do
+  for p in "$@"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
   done
   if [ ${#missing[@]} -eq 0 ]; then

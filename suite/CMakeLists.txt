@@ -2,16 +2,21 @@
 add_library(afb_suite STATIC tasks.cc presets.cc)
 target_link_libraries(afb_suite PUBLIC afb_core)
 
+# One (task, method, seed) cell's code path, shared by `afbench run` and `afbench sweep`.
+add_library(afb_runner STATIC runner.cc)
+target_link_libraries(afb_runner PUBLIC afb_suite afb_datasets afb_online afb_reports)
+
 add_executable(afbench
   cli/main.cc
   cli/cmd_list.cc
   cli/cmd_run.cc
+  cli/cmd_sweep.cc
   cli/cmd_dataset.cc
   cli/cmd_train.cc
   cli/cmd_report.cc
   cli/cmd_pretrain.cc
   cli/cmd_behavior.cc)
-target_link_libraries(afbench PRIVATE afb_suite afb_envs afb_datasets afb_datagen afb_online afb_planners CLI11::CLI11)
+target_link_libraries(afbench PRIVATE afb_runner afb_suite afb_envs afb_datasets afb_datagen afb_online afb_planners CLI11::CLI11)
 
 if(AFB_BUILD_BENCH)
   find_package(benchmark REQUIRED)

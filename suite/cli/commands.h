@@ -7,6 +7,7 @@ namespace afb::cli {
 
 void AddListCommand(CLI::App& app);
 void AddRunCommand(CLI::App& app);
+void AddSweepCommand(CLI::App& app);
 void AddDatasetCommand(CLI::App& app);
 void AddTrainCommand(CLI::App& app);
 void AddReportCommand(CLI::App& app);

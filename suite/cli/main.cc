@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   app.fallthrough(false);
   afb::cli::AddListCommand(app);
   afb::cli::AddRunCommand(app);
+  afb::cli::AddSweepCommand(app);
   afb::cli::AddDatasetCommand(app);
   afb::cli::AddTrainCommand(app);
   afb::cli::AddReportCommand(app);

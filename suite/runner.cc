@@ -1,0 +1,642 @@
+#include "suite/runner.h"
+
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <thread>
+
+#include "datasets/cache.h"
+#include "reports/aggregate.h"
+#include "reports/metric_sink.h"
+#include "reports/report.h"
+#include "suite/core/atomic_file.h"
+#include "suite/core/error.h"
+
+namespace afb::runner {
+
+namespace fs = std::filesystem;
+
+// ---------------------------------------------------------------------------------------------
+// Arguments
+
+std::vector<int> ParseNumberList(const std::string& spec, const std::string& flag,
+                                 const std::string& noun) {
+  auto bad = [&](const std::string& why) -> std::vector<int> {
+    Fail("bad {} '{}': {}; use a range like 0-3 or a list like 0,2", flag, spec, why);
+  };
+  auto number = [&](const std::string& s) {
+    if (s.empty() || s.size() > 6 || s.find_first_not_of("0123456789") != std::string::npos)
+      bad(fmt::format("'{}' is not a {} (0 or more)", s, noun));
+    return std::stoi(s);
+  };
+  if (spec.empty()) bad("empty");
+  std::set<int> numbers;
+  size_t start = 0;
+  while (start <= spec.size()) {
+    const size_t comma = spec.find(',', start);
+    const std::string part =
+        spec.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    const size_t dash = part.find('-');
+    if (dash == std::string::npos) {
+      if (!numbers.insert(number(part)).second) bad(fmt::format("{} {} twice", noun, part));
+    } else {
+      const int lo = number(part.substr(0, dash)), hi = number(part.substr(dash + 1));
+      if (lo > hi) bad(fmt::format("range {} runs backwards", part));
+      for (int s = lo; s <= hi; ++s)
+        if (!numbers.insert(s).second) bad(fmt::format("{} {} twice", noun, s));
+    }
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return {numbers.begin(), numbers.end()};
+}
+
+std::string Unavailable(const online::MethodSpec& m) {
+#if !__has_include("algos/planners/aftt_planner.h")
+  if (m.planner == online::PlannerKind::kTrajectory)
+    return "its AFTT planner (planner kind tt) is not built yet (issue 8)";
+#endif
+  return "";
+}
+
+std::vector<const online::MethodSpec*> ParseMethods(const std::string& spec, const Preset& preset,
+                                                    std::vector<std::string>* skipped) {
+  std::vector<const online::MethodSpec*> out;
+  if (spec.empty() && !preset.default_methods.empty()) {
+    for (const std::string& name : preset.default_methods) {
+      const online::MethodSpec& m = online::FindMethod(name);
+      if (Unavailable(m).empty()) out.push_back(&m);
+    }
+    for (const online::MethodSpec& m : online::AllMethods())
+      if (std::find(out.begin(), out.end(), &m) == out.end())
+        skipped->push_back(
+            fmt::format("{} (not in the {} preset's default set; --methods all or a list with "
+                        "{} runs it)",
+                        m.report_name, preset.name, m.cli_name));
+    return out;
+  }
+  if (spec.empty() || spec == "all") {
+    for (const online::MethodSpec& m : online::AllMethods()) {
+      const std::string why = Unavailable(m);
+      if (why.empty())
+        out.push_back(&m);
+      else
+        skipped->push_back(fmt::format("{} ({})", m.report_name, why));
+    }
+    return out;
+  }
+  size_t start = 0;
+  while (true) {
+    const size_t comma = spec.find(',', start);
+    const std::string name =
+        spec.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    const online::MethodSpec& m = online::FindMethod(name);  // unknown: one line listing them
+    const std::string why = Unavailable(m);
+    if (!why.empty()) Fail("method {} is not available in this build: {}", m.cli_name, why);
+    if (std::find(out.begin(), out.end(), &m) != out.end())
+      Fail("method {} is listed twice in --methods", m.cli_name);
+    out.push_back(&m);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  // Paper order, whatever order they were typed in.
+  std::sort(out.begin(), out.end(), [](const online::MethodSpec* a, const online::MethodSpec* b) {
+    return reports::MethodRank(a->report_name) < reports::MethodRank(b->report_name);
+  });
+  return out;
+}
+
+ProgressBar::Mode ParseProgressMode(const std::string& s) {
+  if (s == "auto") return ProgressBar::Mode::kAuto;
+  if (s == "always") return ProgressBar::Mode::kAlways;
+  if (s == "never") return ProgressBar::Mode::kNever;
+  Fail("--progress must be auto, always or never (got '{}')", s);
+}
+
+std::vector<std::string> PlannerKinds(const std::vector<const online::MethodSpec*>& methods) {
+  std::set<std::string> kinds;
+  for (const auto* m : methods)
+    if (m->planner != online::PlannerKind::kNone) kinds.insert(online::PlannerName(m->planner));
+  return {kinds.begin(), kinds.end()};
+}
+
+// ---------------------------------------------------------------------------------------------
+// Child processes
+
+std::string SelfPath() {
+  std::error_code ec;
+  const fs::path p = fs::read_symlink("/proc/self/exe", ec);
+  if (ec) Fail("cannot find the afbench binary (/proc/self/exe): {}", ec.message());
+  return p.string();
+}
+
+std::string CommandLine(const std::vector<std::string>& argv) {
+  std::string s = "afbench";
+  for (size_t i = 1; i < argv.size(); ++i) s += " " + argv[i];
+  return s;
+}
+
+pid_t Spawn(const std::vector<std::string>& argv, int stdout_fd, int stderr_fd, bool own_group) {
+  std::vector<char*> args;
+  for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  const pid_t parent = ::getpid();
+  const pid_t pid = ::fork();
+  if (pid < 0) Fail("cannot start {}: {}", CommandLine(argv), std::strerror(errno));
+  if (pid == 0) {
+    if (own_group) ::setpgid(0, 0);
+    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (::getppid() != parent) ::_exit(1);  // the parent died before prctl
+    const int null_fd = ::open("/dev/null", O_RDONLY);
+    if (null_fd >= 0) ::dup2(null_fd, STDIN_FILENO);
+    if (stdout_fd >= 0) ::dup2(stdout_fd, STDOUT_FILENO);
+    if (stderr_fd >= 0) ::dup2(stderr_fd, STDERR_FILENO);
+    ::execv(args[0], args.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+int ExitCode(int status) {
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
+  return 1;
+}
+
+int WaitChild(pid_t pid) {
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  return ExitCode(status);
+}
+
+int RunForwarding(const std::vector<std::string>& argv, bool capture_stderr,
+                  std::string* error_line, std::string* output) {
+  int fds[2];
+  if (::pipe(fds) != 0) Fail("pipe: {}", std::strerror(errno));
+  const pid_t pid = Spawn(argv, fds[1], capture_stderr ? fds[1] : -1, /*own_group=*/false);
+  ::close(fds[1]);
+  std::string pending;
+  char buf[4096];
+  ssize_t n;
+  auto line_done = [&](const std::string& line) {
+    if (output) *output += line + "\n";
+    static constexpr std::string_view kError = "afbench: error: ";
+    if (line.rfind(kError, 0) == 0) {
+      *error_line = line.substr(kError.size());
+      return;
+    }
+    fmt::print("  {}\n", line);
+    std::fflush(stdout);
+  };
+  while ((n = ::read(fds[0], buf, sizeof(buf))) != 0) {
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      break;
+    }
+    pending.append(buf, n);
+    for (size_t nl; (nl = pending.find('\n')) != std::string::npos;) {
+      line_done(pending.substr(0, nl));
+      pending.erase(0, nl + 1);
+    }
+  }
+  if (!pending.empty()) line_done(pending);
+  ::close(fds[0]);
+  return WaitChild(pid);
+}
+
+std::string FindOnPath(const std::string& program) {
+  const char* path = std::getenv("PATH");
+  if (!path) return "";
+  const std::string p = path;
+  size_t start = 0;
+  while (start <= p.size()) {
+    const size_t colon = p.find(':', start);
+    const std::string dir =
+        p.substr(start, colon == std::string::npos ? std::string::npos : colon - start);
+    const std::string full = (dir.empty() ? std::string(".") : dir) + "/" + program;
+    if (::access(full.c_str(), X_OK) == 0 && !fs::is_directory(full)) return full;
+    if (colon == std::string::npos) break;
+    start = colon + 1;
+  }
+  return "";
+}
+
+int RunCaptured(const std::vector<std::string>& argv, std::string* out, std::string* err) {
+  std::vector<std::string> args = argv;
+  const std::string full = args[0].find('/') == std::string::npos ? FindOnPath(args[0]) : args[0];
+  if (full.empty()) {
+    if (err) *err = args[0] + ": not found on PATH";
+    return 127;
+  }
+  args[0] = full;
+  // stdout and stderr through two temporary files (no pipe juggling, no deadlock)
+  char out_name[] = "/tmp/afb_out_XXXXXX", err_name[] = "/tmp/afb_err_XXXXXX";
+  const int out_fd = ::mkstemp(out_name), err_fd = ::mkstemp(err_name);
+  if (out_fd < 0 || err_fd < 0) Fail("cannot create a temporary file: {}", std::strerror(errno));
+  ::unlink(out_name);
+  ::unlink(err_name);
+  const pid_t pid = Spawn(args, out_fd, err_fd, /*own_group=*/false);
+  const int code = WaitChild(pid);
+  auto slurp = [](int fd, std::string* s) {
+    if (s) {
+      s->clear();
+      ::lseek(fd, 0, SEEK_SET);
+      char buf[4096];
+      ssize_t n;
+      while ((n = ::read(fd, buf, sizeof(buf))) > 0) s->append(buf, n);
+    }
+    ::close(fd);
+  };
+  slurp(out_fd, out);
+  slurp(err_fd, err);
+  return code;
+}
+
+// ---------------------------------------------------------------------------------------------
+// A cell
+
+int64_t CellSpec::EvalEvery() const { return std::min(preset->eval_every, total_steps); }
+
+CellSpec MakeCell(const TaskSpec& task, const online::MethodSpec& method, int seed,
+                  const Preset& preset, int64_t steps, const std::string& task_dir) {
+  CellSpec c;
+  c.task = &task;
+  c.method = &method;
+  c.seed = seed;
+  c.preset = &preset;
+  c.total_steps = steps > 0 ? steps : PresetSteps(preset, task);
+  c.task_dir = task_dir;
+  c.dir = fmt::format("{}/{}/seed-{}", task_dir, method.cli_name, seed);
+  return c;
+}
+
+FolderCheck InspectRunFolder(const CellSpec& c) {
+  FolderCheck check;
+  if (!fs::exists(c.dir + "/config.json")) return check;
+  const auto j = nlohmann::json::parse(ReadFile(c.dir + "/config.json"), nullptr, false);
+  if (j.is_discarded()) {
+    check.differs = "an unreadable config.json";
+  } else {
+    auto compare = [&](const char* key, const nlohmann::json& want) {
+      if (check.differs.empty() && j.contains(key) && j[key] != want)
+        check.differs = fmt::format("{} {} (this run: {})", key, j[key].dump(), want.dump());
+    };
+    compare("method", c.method->cli_name);
+    compare("seed", c.seed);
+    compare("total_steps", c.total_steps);
+    compare("eval_every", c.EvalEvery());
+    compare("eval_episodes", c.preset->eval_episodes);
+    compare("preset", c.preset->name);
+  }
+  if (!check.differs.empty()) {
+    check.state = FolderCheck::State::kDifferent;
+    return check;
+  }
+  check.checkpoint = LatestCheckpoint(c.dir);
+  check.state = check.checkpoint >= c.total_steps ? FolderCheck::State::kFinished
+                                                  : FolderCheck::State::kPartial;
+  return check;
+}
+
+int64_t LatestCheckpoint(const std::string& dir) {
+  const std::string latest = dir + "/checkpoint/LATEST";
+  if (!fs::exists(latest)) return 0;
+  try {
+    return std::stoll(ReadFile(latest));
+  } catch (const std::exception&) {
+    return 0;
+  }
+}
+
+std::string LastLogLine(const std::string& path) {
+  const std::string name = fs::path(path).filename().string();
+  if (!fs::exists(path)) return "no " + name;
+  std::string text = ReadFile(path), last;
+  size_t end = text.size();
+  while (end > 0) {
+    const size_t begin = text.rfind('\n', end - 1);
+    const size_t b = begin == std::string::npos ? 0 : begin + 1;
+    last = text.substr(b, end - b);
+    if (!last.empty()) break;
+    if (begin == std::string::npos) break;
+    end = begin;
+  }
+  static constexpr std::string_view kError = "afbench: error: ";
+  if (last.rfind(kError, 0) == 0) last = last.substr(kError.size());
+  return last.empty() ? name + " is empty" : last;
+}
+
+std::vector<std::string> TrainArgv(const CellSpec& c, int threads, const std::string& commit,
+                                   const std::string& self) {
+  std::vector<std::string> argv = {self,
+                                   "train",
+                                   "--task",
+                                   c.task->name,
+                                   "--method",
+                                   c.method->cli_name,
+                                   "--seed",
+                                   std::to_string(c.seed),
+                                   "--steps",
+                                   std::to_string(c.total_steps),
+                                   "--eval-every",
+                                   std::to_string(c.EvalEvery()),
+                                   "--eval-episodes",
+                                   std::to_string(c.preset->eval_episodes),
+                                   "--checkpoint-every",
+                                   std::to_string(c.preset->checkpoint_every),
+                                   "--threads",
+                                   std::to_string(threads),
+                                   "--run-dir",
+                                   c.dir,
+                                   "--progress",
+                                   "never",
+                                   "--preset",
+                                   c.preset->name,
+                                   "--commit",
+                                   commit};
+  if (c.method->planner != online::PlannerKind::kNone)
+    argv.insert(argv.end(), {"--planner-updates", std::to_string(c.preset->planner_updates)});
+  return argv;
+}
+
+pid_t StartTrain(const CellSpec& c, int threads, const std::string& commit,
+                 const std::string& self, bool own_group) {
+  MakeDirs(c.dir);
+  const std::string record = fmt::format("{}/pretrain-{}.json", c.task_dir,
+                                         online::PlannerName(c.method->planner));
+  if (c.method->planner != online::PlannerKind::kNone && fs::exists(record))
+    WriteFileAtomic(c.dir + "/pretrain.json", ReadFile(record));
+  const std::vector<std::string> argv = TrainArgv(c, threads, commit, self);
+  const std::string log = c.dir + "/train.log";
+  const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) Fail("cannot write {}: {}", log, std::strerror(errno));
+  const std::string line = "$ " + CommandLine(argv) + "\n";
+  if (::write(fd, line.data(), line.size()) < 0) {
+  }
+  const pid_t pid = Spawn(argv, fd, fd, own_group);
+  ::close(fd);
+  return pid;
+}
+
+// ---------------------------------------------------------------------------------------------
+// A cell's inputs
+
+void EnsureDataset(const TaskSpec& task, const std::string& self) {
+  try {
+    const std::string path = data::FindDatasetFile(task.name, task.d4rl_file);
+    fmt::print("dataset: {}\n", path);
+  } catch (const Error&) {
+    fmt::print("dataset: not found; making it with `afbench dataset make --task {}`\n", task.name);
+    std::fflush(stdout);
+    std::string error;
+    const int code = RunForwarding({self, "dataset", "make", "--task", task.name},
+                                   /*capture_stderr=*/true, &error, nullptr);
+    if (code != 0)
+      Fail("cannot make the {} dataset: {}", task.name,
+           error.empty() ? fmt::format("dataset make exited with {}", code) : error);
+  }
+}
+
+std::string PretrainRecord::ToJson() const {
+  nlohmann::ordered_json j;
+  j["planner"] = planner;
+  j["updates"] = updates;
+  j["wall_s"] = wall_s;
+  j["command"] = command;
+  return j.dump(2) + "\n";
+}
+
+PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind,
+                               const Preset& preset, int threads, const std::string& progress,
+                               const std::string& task_dir, const std::string& self) {
+  const std::vector<std::string> argv = {
+      self,        "pretrain", "--task",    task.name, "--planner",
+      kind,        "--updates", std::to_string(preset.planner_updates),
+      "--seed",    "0",        "--threads", std::to_string(threads),
+      "--progress", progress};
+  fmt::print("planner {}: {} (cached by dataset and config)\n", kind, CommandLine(argv));
+  std::fflush(stdout);
+  std::string error, output;
+  Stopwatch watch;
+  const int code = RunForwarding(argv, /*capture_stderr=*/false, &error, &output);
+  if (code != 0)
+    Fail("pretraining the {} planner for {} failed (exit {}; its error is on the line above)",
+         kind, task.name, code);
+  PretrainRecord rec{kind, preset.planner_updates, watch.Seconds(), CommandLine(argv)};
+  const std::string record_path = fmt::format("{}/pretrain-{}.json", task_dir, kind);
+  if (output.find("already cached") != std::string::npos) {
+    rec.wall_s = -1;  // keep the time of the run that trained it, if it wrote here
+    if (fs::exists(record_path)) {
+      const auto j = nlohmann::json::parse(ReadFile(record_path), nullptr, false);
+      if (!j.is_discarded() && j.value("updates", int64_t{0}) == rec.updates)
+        rec.wall_s = j.value("wall_s", -1.0);
+    }
+  }
+  WriteFileAtomic(record_path, rec.ToJson());
+  return rec;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Many cells
+
+void ReadCellProgress(Cell& c) {
+  const std::string path = c.spec.dir + "/progress.csv";
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0) return;
+  std::vector<reports::MetricRow> rows;
+  try {
+    rows = reports::ReadMetrics(path);
+  } catch (const Error&) {
+    return;  // being rewritten; next time
+  }
+  c.rows_mtime = st.st_mtim.tv_sec + 1e-9 * st.st_mtim.tv_nsec;
+  for (const reports::MetricRow& r : rows) {
+    c.steps = std::max(c.steps, r.env_step);
+    if (r.metric == reports::kReportStepsPerSecond) c.sps = r.value;
+    if (r.metric == reports::kReportEvalScore) c.score = r.value;
+  }
+}
+
+namespace {
+
+// The step count shown between evaluations: the last logged step advanced at the last rate.
+int64_t EstimatedSteps(const Cell& c) {
+  if (c.state != Cell::State::kRunning || c.sps <= 0 || c.rows_mtime <= 0) return c.steps;
+  const double now = std::chrono::duration<double>(
+                         std::chrono::system_clock::now().time_since_epoch())
+                         .count();
+  const int64_t est = c.steps + static_cast<int64_t>(c.sps * std::max(0.0, now - c.rows_mtime));
+  return std::min({est, c.steps + c.spec.EvalEvery(), c.spec.total_steps});
+}
+
+volatile std::sig_atomic_t g_stop = 0;
+void OnStopSignal(int) { g_stop = 1; }
+
+}  // namespace
+
+Display::Display(ProgressBar::Mode mode, std::string label) : label_(std::move(label)) {
+  tty_ = mode == ProgressBar::Mode::kAlways ||
+         (mode == ProgressBar::Mode::kAuto && ::isatty(STDERR_FILENO));
+  quiet_ = mode == ProgressBar::Mode::kNever;
+}
+
+void Display::Event(const std::string& line) {
+  Clear();
+  fmt::print("{}\n", line);
+  std::fflush(stdout);
+}
+
+void Display::Draw(const std::vector<Cell>& cells, bool force) {
+  const double now = clock_.Seconds();
+  if (!force && now - last_draw_ < (tty_ ? 1.0 : 60.0)) return;
+  last_draw_ = now;
+  // overall counts, steps, rate
+  int done = 0, running = 0, waiting = 0, failed = 0;
+  int64_t total = 0, steps = 0, session = 0;
+  double rate = 0;
+  for (const Cell& c : cells) {
+    total += c.spec.total_steps;
+    const int64_t s = c.state == Cell::State::kDone ? c.spec.total_steps : EstimatedSteps(c);
+    steps += s;
+    if (c.state == Cell::State::kDone) ++done;
+    if (c.state == Cell::State::kFailed) ++failed;
+    if (c.state == Cell::State::kWaiting) ++waiting;
+    if (c.state == Cell::State::kRunning) {
+      ++running;
+      rate += c.sps;
+    }
+    if (c.state == Cell::State::kRunning || c.state == Cell::State::kDone)
+      session += std::max<int64_t>(0, s - c.start_steps);
+  }
+  // ETA at the running cells' current rate (the session's average until they report one).
+  const double avg = now > 0 ? session / now : 0;
+  const double eta = rate > 0 ? (total - steps) / rate : avg > 0 ? (total - steps) / avg : NAN;
+  std::vector<std::string> lines;
+  lines.push_back(fmt::format(
+      "{}: {}/{} runs done, {} running, {} waiting{} | {}/{} env steps | {}/s | elapsed {} | "
+      "ETA {}",
+      label_, done, cells.size(), running, waiting,
+      failed ? fmt::format(", {} failed", failed) : "", FormatCount(steps), FormatCount(total),
+      FormatCount(rate > 0 ? rate : avg), FormatDuration(now), FormatDuration(eta)));
+  if (tty_)
+    for (const Cell& c : cells) {
+      if (c.state != Cell::State::kRunning) continue;
+      const int64_t s = EstimatedSteps(c);
+      const double frac = c.spec.total_steps > 0 ? double(s) / c.spec.total_steps : 0;
+      std::string bar(static_cast<int>(frac * 16), '#');
+      bar.resize(16, '.');
+      lines.push_back(fmt::format(
+          "  {:<14} seed {:<3} [{}] {:>6}/{:<6} {:>6}/s  ETA {:>6}  {}", c.label, c.spec.seed,
+          bar, FormatCount(s), FormatCount(c.spec.total_steps),
+          c.sps > 0 ? FormatCount(c.sps) : "-",
+          c.sps > 0 ? FormatDuration((c.spec.total_steps - s) / c.sps) : "?",
+          std::isfinite(c.score) ? fmt::format("score {:.1f}", c.score) : "starting"));
+    }
+  if (quiet_) return;
+  Clear();
+  std::string text;
+  for (const std::string& l : lines) text += l + "\n";
+  std::fputs(text.c_str(), tty_ ? stderr : stdout);
+  std::fflush(tty_ ? stderr : stdout);
+  drawn_ = tty_ ? static_cast<int>(lines.size()) : 0;
+}
+
+void Display::Clear() {
+  if (drawn_ > 0) std::fprintf(stderr, "\033[%dF\033[J", drawn_);
+  drawn_ = 0;
+}
+
+bool RunCellPool(std::vector<Cell>& cells, int jobs, Display& display,
+                 const std::function<pid_t(Cell&)>& launch, int* stopped) {
+  *stopped = 0;
+  struct sigaction stop {}, old_int {}, old_term {};
+  stop.sa_handler = OnStopSignal;
+  sigemptyset(&stop.sa_mask);
+  ::sigaction(SIGINT, &stop, &old_int);
+  ::sigaction(SIGTERM, &stop, &old_term);
+  auto start = [&](Cell& c) {
+    if (c.replace) fs::remove_all(c.spec.dir);
+    c.start_steps = c.steps = LatestCheckpoint(c.spec.dir);
+    c.pid = launch(c);
+    c.clock.Restart();
+    c.state = Cell::State::kRunning;
+    display.Event(fmt::format("started  {} seed {}{}", c.label, c.spec.seed,
+                              c.start_steps > 0
+                                  ? fmt::format(" (resuming at step {})", c.start_steps)
+                                  : ""));
+  };
+
+  size_t next = 0;
+  int running = 0;
+  while (true) {
+    if (g_stop) break;
+    while (running < jobs) {
+      while (next < cells.size() && cells[next].state != Cell::State::kWaiting) ++next;
+      if (next == cells.size()) break;
+      start(cells[next]);
+      ++running;
+    }
+    if (running == 0) break;
+    for (Cell& c : cells) {
+      if (c.state != Cell::State::kRunning) continue;
+      int status = 0;
+      const pid_t r = ::waitpid(c.pid, &status, WNOHANG);
+      ReadCellProgress(c);
+      if (r != c.pid) continue;
+      --running;
+      const int code = ExitCode(status);
+      if (code == 0) {
+        c.state = Cell::State::kDone;
+        display.Event(fmt::format("finished {} seed {}: {} env steps in {}{}", c.label,
+                                  c.spec.seed, c.steps, FormatDuration(c.clock.Seconds()),
+                                  std::isfinite(c.score)
+                                      ? fmt::format(", last eval score {:.1f}", c.score)
+                                      : ""));
+      } else {
+        c.state = Cell::State::kFailed;
+        c.error = LastLogLine(c.log.empty() ? c.spec.dir + "/train.log" : c.log);
+        display.Event(fmt::format("FAILED   {} seed {} (exit {}): {}", c.label, c.spec.seed,
+                                  code, c.error));
+      }
+    }
+    display.Draw(cells);
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+  }
+  if (g_stop) {
+    for (Cell& c : cells)
+      if (c.state == Cell::State::kRunning) {
+        ::kill(-c.pid, SIGTERM);
+        ++*stopped;
+      }
+    for (Cell& c : cells)
+      if (c.state == Cell::State::kRunning) {
+        WaitChild(c.pid);
+        c.state = Cell::State::kWaiting;
+      }
+    display.Clear();
+    return false;
+  }
+  ::sigaction(SIGINT, &old_int, nullptr);
+  ::sigaction(SIGTERM, &old_term, nullptr);
+  display.Draw(cells, /*force=*/true);
+  display.Clear();
+  return true;
+}
+
+}  // namespace afb::runner

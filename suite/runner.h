@@ -1,0 +1,181 @@
+// One (task, method, seed) cell, run the same way by `afbench run` and `afbench sweep`.
+//
+//   arguments   ParseSeeds / ParseMethods / ParseProgressMode: the flags both commands share
+//   children    Spawn / RunForwarding: afbench children that die with their parent
+//   a cell      CellSpec (what to run, where) -> InspectRunFolder (new / partial / finished /
+//               a different run) -> StartTrain (an `afbench train --run-dir` child logging to
+//               the folder's train.log; it resumes from the folder's checkpoint)
+//   its inputs  EnsureDataset (`afbench dataset make` when missing) and PretrainPlanner
+//               (`afbench pretrain`, cached; records <task dir>/pretrain-<kind>.json)
+//   many cells  CellPool: J children at a time with a progress display read from the run
+//               folders' progress.csv; SIGINT / SIGTERM stop them at their last checkpoint
+#pragma once
+
+#include <sys/types.h>
+
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "algos/online/methods.h"
+#include "suite/core/progress.h"
+#include "suite/core/timer.h"
+#include "suite/presets.h"
+#include "suite/tasks.h"
+
+namespace afb::runner {
+
+// ---------------------------------------------------------------------------------------------
+// Arguments
+
+// "0-3" | "0,2" | "1" | "0-2,5" -> sorted distinct numbers; `flag` and `noun` name them in the
+// error ("bad --seeds '3-1': range 3-1 runs backwards; ...").
+std::vector<int> ParseNumberList(const std::string& spec, const std::string& flag,
+                                 const std::string& noun);
+inline std::vector<int> ParseSeeds(const std::string& spec) {
+  return ParseNumberList(spec, "--seeds", "seed");
+}
+// Why this build cannot run a method ("" when it can).
+std::string Unavailable(const online::MethodSpec& m);
+// --methods: "" = the preset's default set, "all" = every method this build has, or a list
+// (sorted into the paper's order). Methods left out are described in `skipped`.
+std::vector<const online::MethodSpec*> ParseMethods(const std::string& spec, const Preset& preset,
+                                                    std::vector<std::string>* skipped);
+ProgressBar::Mode ParseProgressMode(const std::string& s);
+// Planner kinds ("afdt", "imi", "tt") the methods need, sorted.
+std::vector<std::string> PlannerKinds(const std::vector<const online::MethodSpec*>& methods);
+
+// ---------------------------------------------------------------------------------------------
+// Child processes
+
+// This binary (/proc/self/exe), for the children.
+std::string SelfPath();
+// "afbench a b c" for argv = {<path>, a, b, c}.
+std::string CommandLine(const std::vector<std::string>& argv);
+// Forks and execs argv[0]. stdout goes to `stdout_fd` (-1: inherited), stderr to `stderr_fd`
+// (-1: inherited); `own_group` puts the child in its own process group (terminal Ctrl-C then
+// reaches only us). The child gets SIGTERM when this process dies.
+pid_t Spawn(const std::vector<std::string>& argv, int stdout_fd, int stderr_fd, bool own_group);
+// Exit code of a finished child, or 128 + signal.
+int ExitCode(int status);
+// Waits for a child to end (retrying on EINTR); its ExitCode.
+int WaitChild(pid_t pid);
+// Runs a child to completion with its stdout passed through line by line (indented); its
+// one-line error ("afbench: error: ...") is held back in `error_line` instead. With
+// `capture_stderr` false the child's stderr stays ours. `output` (optional) gets every line.
+int RunForwarding(const std::vector<std::string>& argv, bool capture_stderr,
+                  std::string* error_line, std::string* output);
+// Runs a program found on PATH to completion; returns its exit code (127: could not start).
+int RunCaptured(const std::vector<std::string>& argv, std::string* out, std::string* err);
+// The full path of `program` on PATH, "" if it is not there.
+std::string FindOnPath(const std::string& program);
+
+// ---------------------------------------------------------------------------------------------
+// A cell
+
+struct CellSpec {
+  const TaskSpec* task = nullptr;
+  const online::MethodSpec* method = nullptr;
+  int seed = 0;
+  const Preset* preset = nullptr;
+  int64_t total_steps = 0;  // env steps
+  std::string dir;          // run folder: <task dir>/<method>/seed-<k>
+  std::string task_dir;     // holds pretrain-<kind>.json records
+
+  int64_t EvalEvery() const;
+};
+// The cell of (task, method, seed) below `task_dir`; steps 0 = the preset's for the task.
+CellSpec MakeCell(const TaskSpec& task, const online::MethodSpec& method, int seed,
+                  const Preset& preset, int64_t steps, const std::string& task_dir);
+
+// What a run folder holds, compared with the cell planned for it.
+struct FolderCheck {
+  enum class State { kNew, kPartial, kFinished, kDifferent } state = State::kNew;
+  int64_t checkpoint = 0;  // last checkpoint step (kPartial, kFinished)
+  std::string differs;     // kDifferent: "total_steps 1000 (this run: 1500)"
+};
+FolderCheck InspectRunFolder(const CellSpec& c);
+
+// Step of checkpoint/LATEST, 0 without one.
+int64_t LatestCheckpoint(const std::string& dir);
+// The last line of a log (its error message without the "afbench: error: " prefix).
+std::string LastLogLine(const std::string& path);
+
+// The `afbench train` command line of a cell.
+std::vector<std::string> TrainArgv(const CellSpec& c, int threads, const std::string& commit,
+                                   const std::string& self);
+// Creates the run folder, copies <task dir>/pretrain-<kind>.json into it as pretrain.json,
+// appends the command to its train.log and starts the train child writing there.
+pid_t StartTrain(const CellSpec& c, int threads, const std::string& commit,
+                 const std::string& self, bool own_group);
+
+// ---------------------------------------------------------------------------------------------
+// A cell's inputs
+
+// Finds the task's dataset or makes it with an `afbench dataset make` child; prints one line.
+void EnsureDataset(const TaskSpec& task, const std::string& self);
+
+// Pretraining record of one planner kind: <task dir>/pretrain-<kind>.json, copied into each
+// guided cell as pretrain.json (timing.md reads it).
+struct PretrainRecord {
+  std::string planner;
+  int64_t updates = 0;
+  double wall_s = -1;  // -1: found in the cache, not trained by a run into this folder
+  std::string command;
+  std::string ToJson() const;
+};
+// Pretrains (or finds in the cache) the task's `kind` planner with an `afbench pretrain`
+// child and writes its record into `task_dir`. Throws afb::Error when pretraining fails.
+PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind,
+                               const Preset& preset, int threads, const std::string& progress,
+                               const std::string& task_dir, const std::string& self);
+
+// ---------------------------------------------------------------------------------------------
+// Many cells: a pool of children with a progress display
+
+struct Cell {
+  CellSpec spec;
+  std::string label;  // "SAC" (run) or "maze2d-large SAC" (sweep): events and display lines
+  std::string log;    // whose last line explains a failure ("": the run folder's train.log)
+  enum class State { kNew, kPartial, kFinished, kWaiting, kRunning, kDone, kFailed } state;
+  bool replace = false;  // remove the folder before starting
+  // while running (read from progress.csv)
+  pid_t pid = -1;
+  Stopwatch clock;
+  int64_t steps = 0, start_steps = 0;
+  double sps = 0, score = NAN;
+  double rows_mtime = 0;  // progress.csv modification time (s since epoch)
+  std::string error;
+};
+
+// Latest step, env steps/s and eval score of a run folder into the cell.
+void ReadCellProgress(Cell& c);
+
+// One overall line and one line per running cell, redrawn in place on a terminal; on a pipe or
+// file, events plus an overall line every minute.
+class Display {
+ public:
+  Display(ProgressBar::Mode mode, std::string label);
+  // A line that stays (a cell started, finished or failed).
+  void Event(const std::string& line);
+  void Draw(const std::vector<Cell>& cells, bool force = false);
+  void Clear();
+
+ private:
+  std::string label_;
+  bool tty_ = false, quiet_ = false;
+  int drawn_ = 0;
+  Stopwatch clock_;
+  double last_draw_ = -1e9;
+};
+
+// Runs the kWaiting cells `jobs` at a time: `launch` starts one (and returns its pid), the
+// pool reaps it (kDone on exit 0, kFailed with the last line of its train.log otherwise) and
+// prints events. SIGINT / SIGTERM stop it: running cells get SIGTERM to their process group
+// and go back to kWaiting (`stopped` counts them); then it returns false.
+bool RunCellPool(std::vector<Cell>& cells, int jobs, Display& display,
+                 const std::function<pid_t(Cell&)>& launch, int* stopped);
+
+}  // namespace afb::runner
