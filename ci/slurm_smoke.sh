@@ -16,6 +16,8 @@ source "$(dirname "$0")/slurm.sh"
 start_s=$SECONDS
 AFB="${1:-$AFB_ROOT/build/release/suite/afbench}"
 [ -x "$AFB" ] || { afb_log "no afbench binary at $AFB (build first: ci/build.sh)"; exit 1; }
+# slurmctld and slurmd run as root here (SlurmUser=root, platform.md)
+[ "$(id -u)" -eq 0 ] || { afb_log "ci/slurm_smoke.sh runs the Slurm daemons as root; run it as root (or AFB_SKIP_SLURM=1 ci/test.sh)"; exit 1; }
 
 afb_install_packages "${AFB_SLURM_PACKAGES[@]}"
 work="$(mktemp -d /tmp/afb-slurm-smoke.XXXXXX)"

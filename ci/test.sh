@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# The test command: installs dependencies, builds, runs the default tests (label "long" excluded).
+# The test command: installs dependencies, builds, runs the default tests (label "long" excluded),
+# then the Slurm smoke sweep on a one-machine cluster (ci/slurm_smoke.sh; AFB_SKIP_SLURM=1 skips
+# it).
 # Usage: ci/test.sh [release|debug|asan] [extra ctest args]
 set -euo pipefail
 source "$(dirname "$0")/common.sh"
@@ -8,3 +10,8 @@ shift || true
 afb_install_deps
 afb_build "$preset"
 afb_test "$preset" "$@"
+if [ "${AFB_SKIP_SLURM:-0}" != 1 ]; then
+  slurm_start=$SECONDS
+  "$AFB_ROOT/ci/slurm_smoke.sh" "$AFB_ROOT/build/$preset/suite/afbench"
+  afb_log "ci/slurm_smoke.sh took $((SECONDS - slurm_start)) s"
+fi

@@ -809,7 +809,8 @@ void RunCell(const std::string& dir, int index, int threads_flag) {
   ::sigaction(SIGINT, &on, nullptr);
   Stopwatch watch;
   const pid_t pid =
-      runner::StartTrain(spec, threads, m.commit, runner::SelfPath(), /*own_group=*/false);
+      runner::StartTrain(spec, threads, reports::SourceCommit(), runner::SelfPath(),
+                         /*own_group=*/false);
   int status = 0;
   bool forwarded = false;
   while (::waitpid(pid, &status, 0) < 0) {

@@ -1,0 +1,261 @@
+// `afbench sweep` as a user runs it: the local backend end to end (report over both cells,
+// --cells, status, resubmit, finished cells kept), the Slurm scripts of a --dry-run (no sbatch
+// needed), and bad input (one error line, non-zero exit, nothing finished lost).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "suite/core/atomic_file.h"
+#include "tests/run_command.h"
+#include "tests/suite/run_sandbox.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using Result = afb::testing_util::CommandResult;
+using afb::testing_util::Sandbox;
+
+bool Has(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+int Count(const std::string& text, const std::string& part) {
+  int n = 0;
+  for (size_t at = text.find(part); at != std::string::npos; at = text.find(part, at + 1)) ++n;
+  return n;
+}
+
+bool OneLine(const std::string& s) { return !s.empty() && s.find('\n') == s.size() - 1; }
+
+void WriteExecutable(const fs::path& path, const std::string& text) {
+  fs::create_directories(path.parent_path());
+  std::ofstream(path) << text;
+  fs::permissions(path, fs::perms::owner_all | fs::perms::group_read | fs::perms::others_read);
+}
+
+// Two SAC cells (maze2d-umaze needs no dataset for SAC) of 1000 steps.
+constexpr const char* kSweep =
+    "sweep --backend local --tasks maze2d-umaze --methods sac --seeds 0-1 --preset smoke "
+    "--steps 1000 --progress never --out ";
+
+TEST(SweepTest, LocalBackendRunsCellsKeepsFinishedOnesAndReports) {
+  const Sandbox box("sweep_local");
+  const std::string dir = box.Out() + "/sweep";
+
+  // --cells 0: only the first cell runs
+  Result r = box.Cli(kSweep + dir + " --cells 0");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(Has(r.out, "2 cells (1 tasks x 1 methods x 2 seeds)")) << r.out;
+  EXPECT_TRUE(Has(r.out, "finished maze2d-umaze SAC seed 0")) << r.out;
+  EXPECT_FALSE(Has(r.out, "seed 1")) << r.out;
+  const nlohmann::json manifest = nlohmann::json::parse(afb::ReadFile(dir + "/sweep.json"));
+  EXPECT_EQ(manifest["afbench_version"], AFB_VERSION);
+  EXPECT_EQ(manifest["preset"], "smoke");
+  ASSERT_EQ(manifest["cells"].size(), 2u);
+  EXPECT_EQ(manifest["cells"][1]["dir"], "maze2d-umaze/sac/seed-1");
+  EXPECT_EQ(manifest["cells"][1]["pretrain"], -1);
+  EXPECT_TRUE(manifest["pretrain"].empty());
+  EXPECT_EQ(nlohmann::json::parse(afb::ReadFile(dir + "/state/cell-0.json"))["state"], "done");
+
+  // status: one done, one pending; a running state whose process is gone is interrupted
+  r = box.Cli("sweep status " + dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(Has(r.out, "2 cells: 1 done, 0 running, 0 interrupted, 0 failed, 1 pending")) << r.out;
+  nlohmann::json gone = {{"state", "running"}, {"host", ""}, {"pid", 1 << 30}, {"job_id", ""}};
+  char host[256] = {};
+  gethostname(host, sizeof(host) - 1);
+  gone["host"] = std::string(host).substr(0, std::string(host).find('.'));
+  afb::WriteFileAtomic(dir + "/state/cell-1.json", gone.dump());
+  r = box.Cli("sweep status " + dir);
+  EXPECT_TRUE(Has(r.out, "1 interrupted")) << r.out;
+  EXPECT_TRUE(Has(r.out, "gone")) << r.out;
+
+  // resubmit: cell 0 kept, cell 1 runs; the report covers both
+  const auto before = fs::last_write_time(dir + "/maze2d-umaze/sac/seed-0/progress.csv");
+  r = box.Cli("sweep resubmit " + dir + " --progress never");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(Has(r.out, "1 done (kept), 0 running, 1 to run")) << r.out;
+  EXPECT_TRUE(Has(r.out, "finished maze2d-umaze SAC seed 1")) << r.out;
+  EXPECT_FALSE(Has(r.out, "seed 0")) << r.out;
+  EXPECT_EQ(fs::last_write_time(dir + "/maze2d-umaze/sac/seed-0/progress.csv"), before);
+  const std::string md = afb::ReadFile(dir + "/report/summary.md");
+  EXPECT_TRUE(Has(md, "| SAC | 2 (0, 1) | 1000 |")) << md;
+  EXPECT_EQ(Count(md, "| maze2d-umaze | SAC | "), 2) << md;
+  r = box.Cli("sweep status " + dir);
+  EXPECT_TRUE(Has(r.out, "2 cells: 2 done")) << r.out;
+  EXPECT_TRUE(Has(r.out, "1000/1000")) << r.out;
+
+  // the same command again runs nothing; a cell run alone is skipped when complete
+  r = box.Cli(kSweep + dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(Has(r.out, "2 done (kept), 0 running, 0 to run")) << r.out;
+  EXPECT_FALSE(Has(r.out, "started")) << r.out;
+  r = box.Cli("sweep cell " + dir + " --index 1");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(Has(r.out, "already complete (1000 env steps), skipped")) << r.out;
+  EXPECT_EQ(fs::last_write_time(dir + "/maze2d-umaze/sac/seed-0/progress.csv"), before);
+
+  // a dry run prints the local plan and runs nothing
+  r = box.Cli(kSweep + box.Out() + "/plan --dry-run");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(Has(r.out, "local plan (--dry-run")) << r.out;
+  EXPECT_TRUE(Has(r.out, "sweep cell " + box.Out() + "/plan --index <i>")) << r.out;
+  EXPECT_FALSE(fs::exists(box.Out() + "/plan/maze2d-umaze")) << r.out;
+}
+
+TEST(SweepTest, SlurmDryRunWritesTheArrayScriptsWithoutSbatch) {
+  const Sandbox box("sweep_dry");
+  const std::string dir = box.Out() + "/slurm";
+  const Result r = box.Cli(
+      "sweep --backend slurm --dry-run --tasks maze2d-medium,maze2d-large --methods sac,af-guide "
+      "--seeds 0-1 --preset smoke --cpus-per-task 2 --time 00:10:00 --partition p1 --mem 2G "
+      "--name ci --out " + dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(Has(r.out, "8 cells (2 tasks x 2 methods x 2 seeds)")) << r.out;
+  EXPECT_TRUE(Has(r.out, "8 to run after 2 pretraining job(s)")) << r.out;
+  // the dependencies: cells after the pretraining (afterok), the report after the cells
+  EXPECT_TRUE(Has(r.out, "sbatch --parsable " + dir + "/slurm/pretrain.sbatch")) << r.out;
+  EXPECT_TRUE(Has(r.out, "sbatch --parsable --dependency=afterok:<pretrain job> "
+                         "--kill-on-invalid-dep=yes " + dir + "/slurm/cells.sbatch"))
+      << r.out;
+  EXPECT_TRUE(Has(r.out, "sbatch --parsable --dependency=afterany:<cells job> " + dir +
+                             "/slurm/report.sbatch"))
+      << r.out;
+  const std::string cells = afb::ReadFile(dir + "/slurm/cells.sbatch");
+  for (const std::string& s :
+       {std::string("#SBATCH --array=0-7\n"), std::string("#SBATCH --job-name=afb-cells-ci\n"),
+        std::string("#SBATCH --cpus-per-task=2\n"), std::string("#SBATCH --time=00:10:00\n"),
+        std::string("#SBATCH --partition=p1\n"), std::string("#SBATCH --mem=2G\n"),
+        std::string("#SBATCH --requeue\n"),
+        "#SBATCH --output=" + dir + "/logs/cell-%a.out\n",
+        "sweep cell " + dir + " --index \"$SLURM_ARRAY_TASK_ID\"\n"})
+    EXPECT_TRUE(Has(cells, s)) << s << "\n" << cells;
+  const std::string pretrain = afb::ReadFile(dir + "/slurm/pretrain.sbatch");
+  EXPECT_TRUE(Has(pretrain, "#SBATCH --array=0-1\n")) << pretrain;
+  EXPECT_TRUE(Has(pretrain, "sweep pretrain " + dir + " --index \"$SLURM_ARRAY_TASK_ID\"\n"))
+      << pretrain;
+  const std::string report = afb::ReadFile(dir + "/slurm/report.sbatch");
+  EXPECT_TRUE(Has(report, " report " + dir + " --out " + dir + "/report")) << report;
+  EXPECT_FALSE(Has(report, "--array")) << report;
+  EXPECT_FALSE(fs::exists(dir + "/slurm/jobs.json")) << "a dry run submits nothing";
+  // the manifest: AF-Guide cells need their task's AFDT job, SAC cells none
+  const nlohmann::json m = nlohmann::json::parse(afb::ReadFile(dir + "/sweep.json"));
+  ASSERT_EQ(m["cells"].size(), 8u);
+  ASSERT_EQ(m["pretrain"].size(), 2u);
+  EXPECT_EQ(m["pretrain"][1]["task"], "maze2d-large");
+  EXPECT_EQ(m["pretrain"][1]["planner"], "afdt");
+  EXPECT_EQ(m["cells"][0]["method"], "sac");
+  EXPECT_EQ(m["cells"][0]["pretrain"], -1);
+  EXPECT_EQ(m["cells"][5]["dir"], "maze2d-large/af-guide/seed-0");
+  EXPECT_EQ(m["cells"][5]["pretrain"], 1);
+  EXPECT_EQ(m["cells"][5]["total_steps"], 2000);
+
+  // a failed cell rerun alone: --cells 5 -> an array of one
+  const Result one = box.Cli("sweep resubmit " + dir + " --dry-run --cells 5");
+  ASSERT_EQ(one.code, 0) << one.out;
+  EXPECT_TRUE(Has(afb::ReadFile(dir + "/slurm/cells.sbatch"), "#SBATCH --array=5\n"));
+  EXPECT_TRUE(Has(afb::ReadFile(dir + "/slurm/pretrain.sbatch"), "#SBATCH --array=1\n"));
+}
+
+TEST(SweepTest, BadInputIsOneLineAndKeepsFinishedCells) {
+  const Sandbox box("sweep_bad");
+  const std::string dir = box.Out() + "/sweep";
+  Result r = box.Cli(kSweep + dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto before = fs::last_write_time(dir + "/maze2d-umaze/sac/seed-1/progress.csv");
+
+  // flags: one line, nothing written
+  const std::string other = " --out " + box.Out() + "/other";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"sweep --tasks maze2d-huge --methods sac", "unknown task 'maze2d-huge'; known tasks: "},
+      {"sweep --tasks maze2d-umaze,maze2d-umaze", "listed twice"},
+      {"sweep --tasks maze2d-umaze --methods sac,ppo", "unknown method 'ppo'"},
+      {"sweep --tasks maze2d-umaze --seeds 2-1", "bad --seeds '2-1'"},
+      {"sweep --tasks maze2d-umaze --seeds 0,x", "bad --seeds '0,x'"},
+      {"sweep --methods sac", "sweep needs --tasks"},
+      {"sweep --tasks maze2d-umaze --backend cloud", "--backend must be local or slurm"},
+      {"sweep --tasks maze2d-umaze --preset huge", "unknown preset 'huge'"},
+  };
+  for (const auto& [args, expect] : cases) {
+    r = box.Cli(args + " --steps 100" + other);
+    EXPECT_EQ(r.code, 1) << args << "\n" << r.out;
+    EXPECT_TRUE(Has(r.out, expect)) << args << "\n" << r.out;
+    EXPECT_TRUE(OneLine(r.out)) << args << ": expected one line:\n" << r.out;
+  }
+  EXPECT_TRUE(Has(box.Cli("sweep --tasks x --methods sac" + other).out, "maze2d-umaze, "))
+      << "the known tasks are listed";
+  EXPECT_TRUE(Has(box.Cli("sweep --tasks maze2d-umaze --methods ppo" + other).out, "af-guide"))
+      << "the known methods are listed";
+
+  // --backend slurm without sbatch on PATH
+  r = afb::testing_util::RunCommand("PATH=/nonexistent " + box.Env() + AFB_BINARY +
+                                    " sweep --backend slurm --tasks maze2d-umaze --methods sac" +
+                                    other);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(Has(r.out, "--backend slurm needs sbatch on PATH")) << r.out;
+  EXPECT_TRUE(OneLine(r.out)) << r.out;
+  EXPECT_FALSE(fs::exists(box.Out() + "/other"));
+
+  // an unreachable controller: sbatch's error line is shown, nothing is recorded as submitted
+  const fs::path bin = box.root / "bin";
+  WriteExecutable(bin / "sbatch",
+                  "#!/bin/sh\necho 'sbatch: error: Batch job submission failed: Unable to "
+                  "contact slurm controller (connect failure)' >&2\nexit 1\n");
+  WriteExecutable(bin / "squeue", "#!/bin/sh\nexit 0\n");
+  WriteExecutable(bin / "scancel", "#!/bin/sh\nexit 0\n");
+  const std::string path = "PATH=" + bin.string() + ":/usr/bin:/bin ";
+  r = afb::testing_util::RunCommand(path + box.Env() + AFB_BINARY +
+                                    " sweep --backend slurm --tasks maze2d-umaze --methods sac "
+                                    "--seeds 0 --preset smoke" + other);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(Has(r.out, "failed (exit 1): sbatch: error: Batch job submission failed: Unable to "
+                         "contact slurm controller (connect failure)"))
+      << r.out;
+  EXPECT_EQ(Count(r.out, "afbench: error:"), 1) << r.out;
+  EXPECT_FALSE(fs::exists(box.Out() + "/other/slurm/jobs.json"));
+
+  // the existing sweep folder: other cells, another version, not a sweep
+  const std::string same = "sweep --backend local --tasks maze2d-umaze --methods sac --preset smoke "
+                           "--progress never --out " + dir;
+  r = box.Cli(same + " --steps 1000 --seeds 0-2");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(Has(r.out, "holds a sweep of other cells (2 cells there, 3 asked for")) << r.out;
+  EXPECT_TRUE(OneLine(r.out)) << r.out;
+  r = box.Cli(same + " --steps 1500 --seeds 0-1");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(Has(r.out, "(1000 steps) there")) << r.out;
+  r = box.Cli("sweep resubmit " + box.root.string());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(Has(r.out, "is not a sweep folder (no sweep.json)")) << r.out;
+  r = box.Cli("sweep resubmit " + dir + " --cells 9");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(Has(r.out, "no cell 9 (the sweep has cells 0-1)")) << r.out;
+  r = box.Cli("sweep cell " + dir + " --index 7");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(Has(r.out, "no cell 7")) << r.out;
+
+  std::string manifest = afb::ReadFile(dir + "/sweep.json");
+  const std::string version = std::string("\"afbench_version\": \"") + AFB_VERSION + "\"";
+  ASSERT_TRUE(Has(manifest, version)) << manifest;
+  manifest.replace(manifest.find(version), version.size(), "\"afbench_version\": \"0.0.1\"");
+  afb::WriteFileAtomic(dir + "/sweep.json", manifest);
+  for (const std::string& args : {kSweep + dir, "sweep resubmit " + dir, "sweep status " + dir,
+                                  "sweep cell " + dir + " --index 0"}) {
+    r = box.Cli(args);
+    EXPECT_EQ(r.code, 1) << args << "\n" << r.out;
+    EXPECT_TRUE(Has(r.out, "was written by afbench 0.0.1 (sweep format 1); this is afbench"))
+        << args << "\n" << r.out;
+    EXPECT_TRUE(OneLine(r.out)) << args << "\n" << r.out;
+  }
+  // nothing finished was touched
+  EXPECT_EQ(fs::last_write_time(dir + "/maze2d-umaze/sac/seed-1/progress.csv"), before);
+  EXPECT_EQ(afb::ReadFile(dir + "/maze2d-umaze/sac/seed-1/checkpoint/LATEST"), "1000");
+}
+
+}  // namespace
