@@ -300,26 +300,39 @@ json StateBase(const std::string& state) {
 }
 
 // Slurm jobs in the queue (pending, running, completing) by squeue's %i: "12" or "12_7" for
-// array task 7 (pending tasks of an array show as one "12_[3-7]" entry).
-struct Queue {
-  bool known = false;  // squeue answered
-  std::set<std::string> jobs;
-};
-Queue ReadQueue() {
-  Queue q;
-  if (runner::FindOnPath("squeue").empty()) return q;
-  std::string out, err;
-  if (runner::RunCaptured({"squeue", "-h", "-o", "%i"}, &out, &err) != 0) return q;
-  q.known = true;
-  size_t start = 0;
-  while (start < out.size()) {
-    size_t nl = out.find('\n', start);
-    if (nl == std::string::npos) nl = out.size();
-    if (nl > start) q.jobs.insert(out.substr(start, nl - start));
-    start = nl + 1;
+// array task 7 (pending tasks of an array show as one "12_[3-7]" entry). squeue is asked once,
+// and only when a cell has a job id to look up.
+class Queue {
+ public:
+  // Whether squeue answered; then `Has` tells.
+  bool Known() {
+    Load();
+    return known_;
   }
-  return q;
-}
+  bool Has(const std::string& job) {
+    Load();
+    return jobs_.count(job) > 0;
+  }
+
+ private:
+  void Load() {
+    if (loaded_) return;
+    loaded_ = true;
+    if (runner::FindOnPath("squeue").empty()) return;
+    std::string out, err;
+    if (runner::RunCaptured({"squeue", "-h", "-o", "%i"}, &out, &err) != 0) return;
+    known_ = true;
+    size_t start = 0;
+    while (start < out.size()) {
+      size_t nl = out.find('\n', start);
+      if (nl == std::string::npos) nl = out.size();
+      if (nl > start) jobs_.insert(out.substr(start, nl - start));
+      start = nl + 1;
+    }
+  }
+  bool loaded_ = false, known_ = false;
+  std::set<std::string> jobs_;
+};
 
 // Whether a `sweep cell` process with that pid runs on this machine.
 bool CellProcessAlive(int64_t pid) {
@@ -340,7 +353,7 @@ struct CellStatus {
   std::string note;
 };
 
-CellStatus StatusOf(const Manifest& m, const std::string& dir, int i, const Queue& queue) {
+CellStatus StatusOf(const Manifest& m, const std::string& dir, int i, Queue& queue) {
   CellStatus s;
   const runner::CellSpec spec = Spec(m, dir, i);
   runner::Cell progress;
@@ -364,8 +377,8 @@ CellStatus StatusOf(const Manifest& m, const std::string& dir, int i, const Queu
   const std::string host = st.is_object() ? st.value("host", std::string()) : "";
   if (state == "running") {
     bool alive;
-    if (!job.empty() && queue.known) {
-      alive = queue.jobs.count(job) > 0;
+    if (!job.empty() && queue.Known()) {
+      alive = queue.Has(job);
     } else if (host == ShortHostname()) {
       alive = CellProcessAlive(st.value("pid", int64_t{0}));
     } else {
@@ -455,8 +468,9 @@ void RunLocal(const Manifest& m, const std::string& dir, const std::vector<int>&
   }
 
   // pretraining first, one job at a time over every core
-  for (int j : pretrain) {
-    fmt::print("{}\n", plan[&j - pretrain.data()]);
+  for (size_t k = 0; k < pretrain.size(); ++k) {
+    const int j = pretrain[k];
+    fmt::print("{}\n", plan[k]);
     std::fflush(stdout);
     std::string error;
     const int code = runner::RunForwarding(
@@ -666,7 +680,7 @@ void PrintStatusTable(const Manifest& m, const std::string& dir, std::map<std::s
 
 void Submit(Manifest m, const std::string& dir, const SubmitOptions& o) {
   // which cells: selected, not complete, not running now
-  const Queue queue = ReadQueue();
+  Queue queue;
   std::vector<int> selected = o.only;
   if (selected.empty())
     for (size_t i = 0; i < m.cells.size(); ++i) selected.push_back(static_cast<int>(i));
@@ -723,7 +737,7 @@ void Submit(Manifest m, const std::string& dir, const SubmitOptions& o) {
 // afbench sweep status DIR
 
 void PrintStatusTable(const Manifest& m, const std::string& dir, std::map<std::string, int>* counts) {
-  const Queue queue = ReadQueue();
+  Queue queue;
   fmt::print("sweep {}: {} cells ({} tasks x {} methods x {} seeds), preset {}, backend {}\n", dir,
              m.cells.size(), m.tasks.size(), m.methods.size(), m.seeds.size(), m.preset,
              m.backend);

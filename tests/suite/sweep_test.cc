@@ -109,6 +109,30 @@ TEST(SweepTest, LocalBackendRunsCellsKeepsFinishedOnesAndReports) {
   EXPECT_FALSE(fs::exists(box.Out() + "/plan/maze2d-umaze")) << r.out;
 }
 
+// Guided methods: one pretraining job per (task, planner kind) runs before the cells, its
+// record reaches each cell's folder (timing.md reads it).
+TEST(SweepTest, LocalBackendPretrainsOncePerTaskAndPlannerKind) {
+  const Sandbox box("sweep_pretrain");
+  Result r = box.Cli("dataset make --task maze2d-umaze --size 20000 --num-envs 4");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string dir = box.Out() + "/guided";
+  r = box.Cli("sweep --backend local --tasks maze2d-umaze --methods af-guide,af-guide-sac "
+              "--seeds 0 --preset smoke --steps 1000 --progress never --out " + dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(Has(r.out, "2 to run after 1 pretraining job(s)")) << r.out;
+  EXPECT_EQ(Count(r.out, "pretrain maze2d-umaze afdt: afbench sweep pretrain"), 1) << r.out;
+  EXPECT_TRUE(Has(r.out, "finished maze2d-umaze AF-Guide[SAC] seed 0")) << r.out;
+  const nlohmann::json m = nlohmann::json::parse(afb::ReadFile(dir + "/sweep.json"));
+  ASSERT_EQ(m["pretrain"].size(), 1u);
+  EXPECT_EQ(m["cells"][0]["pretrain"], 0);
+  EXPECT_EQ(m["cells"][1]["pretrain"], 0);
+  EXPECT_TRUE(fs::exists(dir + "/maze2d-umaze/pretrain-afdt.json"));
+  EXPECT_TRUE(fs::exists(dir + "/maze2d-umaze/af-guide/seed-0/pretrain.json"));
+  EXPECT_EQ(nlohmann::json::parse(afb::ReadFile(dir + "/state/pretrain-0.json"))["state"], "done");
+  const std::string timing = afb::ReadFile(dir + "/report/timing.md");
+  EXPECT_TRUE(Has(timing, "afdt 200 updates")) << timing;
+}
+
 TEST(SweepTest, SlurmDryRunWritesTheArrayScriptsWithoutSbatch) {
   const Sandbox box("sweep_dry");
   const std::string dir = box.Out() + "/slurm";
