@@ -375,11 +375,11 @@ std::vector<std::string> TrainArgv(const CellSpec& c, int threads, const std::st
   return argv;
 }
 
-pid_t StartTrain(const CellSpec& c, int threads, const std::string& commit,
-                 const std::string& self, bool own_group) {
+pid_t StartTrain(const CellSpec& c, int threads, const std::string& commit, const std::string& self,
+                 bool own_group) {
   MakeDirs(c.dir);
-  const std::string record = fmt::format("{}/pretrain-{}.json", c.task_dir,
-                                         online::PlannerName(c.method->planner));
+  const std::string record =
+      fmt::format("{}/pretrain-{}.json", c.task_dir, online::PlannerName(c.method->planner));
   if (c.method->planner != online::PlannerKind::kNone && fs::exists(record))
     WriteFileAtomic(c.dir + "/pretrain.json", ReadFile(record));
   const std::vector<std::string> argv = TrainArgv(c, threads, commit, self);
@@ -422,13 +422,13 @@ std::string PretrainRecord::ToJson() const {
   return j.dump(2) + "\n";
 }
 
-PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind,
-                               const Preset& preset, int threads, const std::string& progress,
+PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, const Preset& preset,
+                               int threads, const std::string& progress,
                                const std::string& task_dir, const std::string& self) {
   const std::vector<std::string> argv = {
-      self,        "pretrain", "--task",    task.name, "--planner",
-      kind,        "--updates", std::to_string(preset.planner_updates),
-      "--seed",    "0",        "--threads", std::to_string(threads),
+      self,         "pretrain", "--task",    task.name,
+      "--planner",  kind,       "--updates", std::to_string(preset.planner_updates),
+      "--seed",     "0",        "--threads", std::to_string(threads),
       "--progress", progress};
   fmt::print("planner {}: {} (cached by dataset and config)\n", kind, CommandLine(argv));
   std::fflush(stdout);
@@ -436,8 +436,8 @@ PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind,
   Stopwatch watch;
   const int code = RunForwarding(argv, /*capture_stderr=*/false, &error, &output);
   if (code != 0)
-    Fail("pretraining the {} planner for {} failed (exit {}; its error is on the line above)",
-         kind, task.name, code);
+    Fail("pretraining the {} planner for {} failed (exit {}; its error is on the line above)", kind,
+         task.name, code);
   PretrainRecord rec{kind, preset.planner_updates, watch.Seconds(), CommandLine(argv)};
   const std::string record_path = fmt::format("{}/pretrain-{}.json", task_dir, kind);
   if (output.find("already cached") != std::string::npos) {
@@ -478,9 +478,8 @@ namespace {
 // The step count shown between evaluations: the last logged step advanced at the last rate.
 int64_t EstimatedSteps(const Cell& c) {
   if (c.state != Cell::State::kRunning || c.sps <= 0 || c.rows_mtime <= 0) return c.steps;
-  const double now = std::chrono::duration<double>(
-                         std::chrono::system_clock::now().time_since_epoch())
-                         .count();
+  const double now =
+      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
   const int64_t est = c.steps + static_cast<int64_t>(c.sps * std::max(0.0, now - c.rows_mtime));
   return std::min({est, c.steps + c.spec.EvalEvery(), c.spec.total_steps});
 }
@@ -542,9 +541,8 @@ void Display::Draw(const std::vector<Cell>& cells, bool force) {
       std::string bar(static_cast<int>(frac * 16), '#');
       bar.resize(16, '.');
       lines.push_back(fmt::format(
-          "  {:<14} seed {:<3} [{}] {:>6}/{:<6} {:>6}/s  ETA {:>6}  {}", c.label, c.spec.seed,
-          bar, FormatCount(s), FormatCount(c.spec.total_steps),
-          c.sps > 0 ? FormatCount(c.sps) : "-",
+          "  {:<14} seed {:<3} [{}] {:>6}/{:<6} {:>6}/s  ETA {:>6}  {}", c.label, c.spec.seed, bar,
+          FormatCount(s), FormatCount(c.spec.total_steps), c.sps > 0 ? FormatCount(c.sps) : "-",
           c.sps > 0 ? FormatDuration((c.spec.total_steps - s) / c.sps) : "?",
           std::isfinite(c.score) ? fmt::format("score {:.1f}", c.score) : "starting"));
     }
@@ -565,7 +563,8 @@ void Display::Clear() {
 bool RunCellPool(std::vector<Cell>& cells, int jobs, Display& display,
                  const std::function<pid_t(Cell&)>& launch, int* stopped) {
   *stopped = 0;
-  struct sigaction stop {}, old_int {}, old_term {};
+  struct sigaction stop {
+  }, old_int{}, old_term{};
   stop.sa_handler = OnStopSignal;
   sigemptyset(&stop.sa_mask);
   ::sigaction(SIGINT, &stop, &old_int);
@@ -576,10 +575,9 @@ bool RunCellPool(std::vector<Cell>& cells, int jobs, Display& display,
     c.pid = launch(c);
     c.clock.Restart();
     c.state = Cell::State::kRunning;
-    display.Event(fmt::format("started  {} seed {}{}", c.label, c.spec.seed,
-                              c.start_steps > 0
-                                  ? fmt::format(" (resuming at step {})", c.start_steps)
-                                  : ""));
+    display.Event(
+        fmt::format("started  {} seed {}{}", c.label, c.spec.seed,
+                    c.start_steps > 0 ? fmt::format(" (resuming at step {})", c.start_steps) : ""));
   };
 
   size_t next = 0;
@@ -603,16 +601,15 @@ bool RunCellPool(std::vector<Cell>& cells, int jobs, Display& display,
       const int code = ExitCode(status);
       if (code == 0) {
         c.state = Cell::State::kDone;
-        display.Event(fmt::format("finished {} seed {}: {} env steps in {}{}", c.label,
-                                  c.spec.seed, c.steps, FormatDuration(c.clock.Seconds()),
-                                  std::isfinite(c.score)
-                                      ? fmt::format(", last eval score {:.1f}", c.score)
-                                      : ""));
+        display.Event(fmt::format(
+            "finished {} seed {}: {} env steps in {}{}", c.label, c.spec.seed, c.steps,
+            FormatDuration(c.clock.Seconds()),
+            std::isfinite(c.score) ? fmt::format(", last eval score {:.1f}", c.score) : ""));
       } else {
         c.state = Cell::State::kFailed;
         c.error = LastLogLine(c.log.empty() ? c.spec.dir + "/train.log" : c.log);
-        display.Event(fmt::format("FAILED   {} seed {} (exit {}): {}", c.label, c.spec.seed,
-                                  code, c.error));
+        display.Event(
+            fmt::format("FAILED   {} seed {} (exit {}): {}", c.label, c.spec.seed, code, c.error));
       }
     }
     display.Draw(cells);

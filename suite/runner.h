@@ -108,8 +108,8 @@ std::vector<std::string> TrainArgv(const CellSpec& c, int threads, const std::st
                                    const std::string& self);
 // Creates the run folder, copies <task dir>/pretrain-<kind>.json into it as pretrain.json,
 // appends the command to its train.log and starts the train child writing there.
-pid_t StartTrain(const CellSpec& c, int threads, const std::string& commit,
-                 const std::string& self, bool own_group);
+pid_t StartTrain(const CellSpec& c, int threads, const std::string& commit, const std::string& self,
+                 bool own_group);
 
 // ---------------------------------------------------------------------------------------------
 // A cell's inputs
@@ -128,8 +128,8 @@ struct PretrainRecord {
 };
 // Pretrains (or finds in the cache) the task's `kind` planner with an `afbench pretrain`
 // child and writes its record into `task_dir`. Throws afb::Error when pretraining fails.
-PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind,
-                               const Preset& preset, int threads, const std::string& progress,
+PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, const Preset& preset,
+                               int threads, const std::string& progress,
                                const std::string& task_dir, const std::string& self);
 
 // ---------------------------------------------------------------------------------------------

@@ -6,10 +6,10 @@
 //                                  task, method, seed, run folder) and the pretraining jobs
 //   <task>/<method>/seed-<k>/      run folders, laid out as by `afbench run --out`
 //   <task>/pretrain-<kind>.json    planner pretraining records
-//   state/cell-<i>.json            per-cell state: running (host, pid, job), done, failed, interrupted
-//   logs/                          the output of each cell / pretraining job
-//   slurm/                         the sbatch scripts and jobs.json (slurm backend)
-//   report/                        `afbench report` over the run folders
+//   state/cell-<i>.json            per-cell state: running (host, pid, job), done, failed,
+//   interrupted logs/                          the output of each cell / pretraining job slurm/ the
+//   sbatch scripts and jobs.json (slurm backend) report/                        `afbench report`
+//   over the run folders
 //
 // Every cell runs as `afbench sweep cell DIR --index i`, which reads the manifest and runs the
 // cell through suite/runner.h like `afbench run` does: a complete run folder is skipped, a
@@ -77,7 +77,7 @@ struct SweepCell {
   std::string task, method;  // task and method CLI names
   int seed = 0;
   int64_t total_steps = 0;
-  std::string dir;   // run folder, relative to the sweep folder
+  std::string dir;    // run folder, relative to the sweep folder
   int pretrain = -1;  // index of the pretraining job it needs, -1: none
 };
 
@@ -144,9 +144,10 @@ Manifest LoadManifest(const std::string& dir) {
   const int format = j.value("format", -1);
   const std::string version = j.value("afbench_version", std::string("?"));
   if (format != kManifestFormat || version != AFB_VERSION)
-    Fail("{} was written by afbench {} (sweep format {}); this is afbench {} (format {}): "
-         "continue it with that version, or start a new sweep with another --out",
-         path, version, format, AFB_VERSION, kManifestFormat);
+    Fail(
+        "{} was written by afbench {} (sweep format {}); this is afbench {} (format {}): "
+        "continue it with that version, or start a new sweep with another --out",
+        path, version, format, AFB_VERSION, kManifestFormat);
   try {
     m.commit = j.at("commit");
     m.name = j.at("name");
@@ -174,9 +175,9 @@ Manifest LoadManifest(const std::string& dir) {
 runner::CellSpec Spec(const Manifest& m, const std::string& dir, int i) {
   const SweepCell& c = m.cells.at(i);
   const TaskSpec& task = FindTask(c.task);
-  runner::CellSpec spec = runner::MakeCell(task, online::FindMethod(c.method), c.seed,
-                                           FindPreset(m.preset), c.total_steps,
-                                           dir + "/" + task.name);
+  runner::CellSpec spec =
+      runner::MakeCell(task, online::FindMethod(c.method), c.seed, FindPreset(m.preset),
+                       c.total_steps, dir + "/" + task.name);
   spec.dir = dir + "/" + c.dir;
   return spec;
 }
@@ -425,8 +426,9 @@ void WriteSweepReport(const Manifest& m, const std::string& dir) {
 
 std::vector<std::string> ReportArgv(const Manifest& m, const std::string& dir,
                                     const std::string& self) {
-  return {self,    "report", dir, "--out", dir + "/report", "--title", "afbench sweep " + m.name,
-          "--command", m.command};
+  return {
+      self,        "report", dir, "--out", dir + "/report", "--title", "afbench sweep " + m.name,
+      "--command", m.command};
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -445,18 +447,19 @@ void RunLocal(const Manifest& m, const std::string& dir, const std::vector<int>&
               const std::vector<int>& pretrain, const SubmitOptions& o) {
   const std::string self = runner::SelfPath();
   const int cores = Cores();
-  const int jobs = std::max(
-      1, o.jobs > 0 ? o.jobs : std::min(cores, static_cast<int>(cells.size())));
+  const int jobs =
+      std::max(1, o.jobs > 0 ? o.jobs : std::min(cores, static_cast<int>(cells.size())));
   const int threads = std::max(1, cores / jobs);
   std::vector<std::string> plan;
   for (int j : pretrain)
-    plan.push_back(fmt::format("pretrain {} {}: {}", m.pretrain[j].task, m.pretrain[j].planner,
-                               runner::CommandLine({self, "sweep", "pretrain", dir, "--index",
-                                                    std::to_string(j), "--threads",
-                                                    std::to_string(cores)})));
-  plan.push_back(fmt::format("cells {}, {} at a time x {} thread(s): afbench sweep cell {} "
-                             "--index <i> --threads {}",
-                             Ranges(cells), jobs, threads, dir, threads));
+    plan.push_back(
+        fmt::format("pretrain {} {}: {}", m.pretrain[j].task, m.pretrain[j].planner,
+                    runner::CommandLine({self, "sweep", "pretrain", dir, "--index",
+                                         std::to_string(j), "--threads", std::to_string(cores)})));
+  plan.push_back(
+      fmt::format("cells {}, {} at a time x {} thread(s): afbench sweep cell {} "
+                  "--index <i> --threads {}",
+                  Ranges(cells), jobs, threads, dir, threads));
   plan.push_back("report: " + runner::CommandLine(ReportArgv(m, dir, self)));
   if (o.dry_run) {
     std::string text;
@@ -473,15 +476,15 @@ void RunLocal(const Manifest& m, const std::string& dir, const std::vector<int>&
     fmt::print("{}\n", plan[k]);
     std::fflush(stdout);
     std::string error;
-    const int code = runner::RunForwarding(
-        {self, "sweep", "pretrain", dir, "--index", std::to_string(j), "--threads",
-         std::to_string(cores)},
-        /*capture_stderr=*/true, &error, nullptr);
+    const int code = runner::RunForwarding({self, "sweep", "pretrain", dir, "--index",
+                                            std::to_string(j), "--threads", std::to_string(cores)},
+                                           /*capture_stderr=*/true, &error, nullptr);
     if (code != 0)
-      Fail("pretraining job {} ({} {}) failed: {}; no cell ran (`afbench sweep resubmit {}` "
-           "tries again)",
-           j, m.pretrain[j].task, m.pretrain[j].planner,
-           error.empty() ? fmt::format("exit {}", code) : error, dir);
+      Fail(
+          "pretraining job {} ({} {}) failed: {}; no cell ran (`afbench sweep resubmit {}` "
+          "tries again)",
+          j, m.pretrain[j].task, m.pretrain[j].planner,
+          error.empty() ? fmt::format("exit {}", code) : error, dir);
   }
 
   // the cells, `jobs` at a time; each an `afbench sweep cell` child logging to logs/
@@ -508,9 +511,10 @@ void RunLocal(const Manifest& m, const std::string& dir, const std::vector<int>&
   };
   int stopped = 0;
   if (!runner::RunCellPool(pool, jobs, display, launch, &stopped)) {
-    fmt::print("stopped: {} running cell(s) stopped at their last checkpoint; `afbench sweep "
-               "resubmit {}` continues where they left off\n",
-               stopped, dir);
+    fmt::print(
+        "stopped: {} running cell(s) stopped at their last checkpoint; `afbench sweep "
+        "resubmit {}` continues where they left off\n",
+        stopped, dir);
     std::fflush(stdout);
     std::exit(130);
   }
@@ -519,10 +523,8 @@ void RunLocal(const Manifest& m, const std::string& dir, const std::vector<int>&
     if (pool[k].state == runner::Cell::State::kFailed) {
       int failed = 0;
       for (const runner::Cell& c : pool) failed += c.state == runner::Cell::State::kFailed;
-      Fail("{} of {} cells failed; first: cell {} ({}): {} (log: {}; rerun it alone: afbench "
-           "sweep cell {} --index {})",
-           failed, pool.size(), cells[k], CellName(m.cells[cells[k]]), pool[k].error,
-           pool[k].log, dir, cells[k]);
+      Fail("{} of {} cells failed; first: {} (rerun it alone: afbench sweep cell {} --index {})",
+           failed, pool.size(), pool[k].error, dir, cells[k]);
     }
 }
 
@@ -549,7 +551,8 @@ std::string SbatchScript(const std::string& job_name, const std::string& array,
 }
 
 // sbatch --parsable: the job id, or afb::Error with sbatch's own error line.
-std::string Sbatch(const std::vector<std::string>& args, const std::vector<std::string>& submitted) {
+std::string Sbatch(const std::vector<std::string>& args,
+                   const std::vector<std::string>& submitted) {
   std::vector<std::string> argv = {"sbatch", "--parsable"};
   argv.insert(argv.end(), args.begin(), args.end());
   std::string out, err;
@@ -564,8 +567,7 @@ std::string Sbatch(const std::vector<std::string>& args, const std::vector<std::
       runner::RunCaptured(cancel, &o2, &e2);
     }
     const std::string why = LastLine(err).empty() ? LastLine(out) : LastLine(err);
-    Fail("sbatch {} failed (exit {}): {}", args.back(), code,
-         why.empty() ? "no output" : why);
+    Fail("sbatch {} failed (exit {}): {}", args.back(), code, why.empty() ? "no output" : why);
   }
   return id;
 }
@@ -599,12 +601,11 @@ void SubmitSlurm(const Manifest& m, const std::string& dir, const std::vector<in
                    {self, "sweep", "cell", dir, "--index", "$SLURM_ARRAY_TASK_ID"}));
   SlurmOptions report_opts = s;
   report_opts.cpus_per_task = 1;
-  scripts.emplace_back(report_path,
-                       SbatchScript("afb-report-" + tag, "", logs + "/report.out", report_opts,
-                                    false,
-                                    "# afbench sweep: the report over whatever run folders "
-                                    "exist (runs after the cells, finished or not)\n",
-                                    ReportArgv(m, dir, self)));
+  scripts.emplace_back(
+      report_path, SbatchScript("afb-report-" + tag, "", logs + "/report.out", report_opts, false,
+                                "# afbench sweep: the report over whatever run folders "
+                                "exist (runs after the cells, finished or not)\n",
+                                ReportArgv(m, dir, self)));
   for (const auto& [path, text] : scripts) WriteFileAtomic(path, text);
   const std::string dep_cells = pretrain.empty() ? "" : "--dependency=afterok:<pretrain job>";
   std::vector<std::string> commands;
@@ -614,9 +615,10 @@ void SubmitSlurm(const Manifest& m, const std::string& dir, const std::vector<in
                      cells_path);
   commands.push_back("sbatch --parsable --dependency=afterany:<cells job> " + report_path);
   if (cells.back() > 1000)
-    fmt::print("note: cell index {} is above Slurm's default MaxArraySize (1001); the cluster "
-               "must allow it\n",
-               cells.back());
+    fmt::print(
+        "note: cell index {} is above Slurm's default MaxArraySize (1001); the cluster "
+        "must allow it\n",
+        cells.back());
   if (o.dry_run) {
     fmt::print("slurm scripts (--dry-run: nothing submitted):\n");
     for (const auto& [path, text] : scripts) fmt::print("--- {}\n{}", path, text);
@@ -652,9 +654,9 @@ void SubmitSlurm(const Manifest& m, const std::string& dir, const std::vector<in
                   {"report_job", report_job}});
   WriteFileAtomic(jobs_path, jobs.dump(2) + "\n");
   fmt::print("submitted: {}cells job {} (array {}), report job {} (afterany)\n",
-             pre_job.empty() ? ""
-                             : fmt::format("pretraining job {} (array {}), ", pre_job,
-                                           Ranges(pretrain)),
+             pre_job.empty()
+                 ? ""
+                 : fmt::format("pretraining job {} (array {}), ", pre_job, Ranges(pretrain)),
              cells_job, Ranges(cells), report_job);
   fmt::print("  follow it: afbench sweep status {}\n", dir);
   std::fflush(stdout);
@@ -665,7 +667,8 @@ void SubmitSlurm(const Manifest& m, const std::string& dir, const std::vector<in
   int errors = 0;
   while (true) {
     std::string out, err;
-    const int code = runner::RunCaptured({"squeue", "-h", "-j", report_job, "-o", "%A"}, &out, &err);
+    const int code =
+        runner::RunCaptured({"squeue", "-h", "-j", report_job, "-o", "%A"}, &out, &err);
     if (code == 0 && LastLine(out).empty()) break;
     if (code != 0) {
       if (err.find("Invalid job id") != std::string::npos) break;  // finished and purged
@@ -676,7 +679,8 @@ void SubmitSlurm(const Manifest& m, const std::string& dir, const std::vector<in
   fmt::print("sweep jobs finished after {}\n", FormatDuration(watch.Seconds()));
 }
 
-void PrintStatusTable(const Manifest& m, const std::string& dir, std::map<std::string, int>* counts);
+void PrintStatusTable(const Manifest& m, const std::string& dir,
+                      std::map<std::string, int>* counts);
 
 void Submit(Manifest m, const std::string& dir, const SubmitOptions& o) {
   // which cells: selected, not complete, not running now
@@ -708,11 +712,12 @@ void Submit(Manifest m, const std::string& dir, const SubmitOptions& o) {
   for (int i : to_run)
     if (m.cells[i].pretrain >= 0) needed.insert(m.cells[i].pretrain);
   const std::vector<int> pretrain(needed.begin(), needed.end());
-  fmt::print("afbench sweep {}: {} cells ({} tasks x {} methods x {} seeds), preset {}, backend "
-             "{}; {} done (kept), {} running, {} to run{}\n",
-             dir, m.cells.size(), m.tasks.size(), m.methods.size(), m.seeds.size(), m.preset,
-             o.backend, done, running, to_run.size(),
-             pretrain.empty() ? "" : fmt::format(" after {} pretraining job(s)", pretrain.size()));
+  fmt::print(
+      "afbench sweep {}: {} cells ({} tasks x {} methods x {} seeds), preset {}, backend "
+      "{}; {} done (kept), {} running, {} to run{}\n",
+      dir, m.cells.size(), m.tasks.size(), m.methods.size(), m.seeds.size(), m.preset, o.backend,
+      done, running, to_run.size(),
+      pretrain.empty() ? "" : fmt::format(" after {} pretraining job(s)", pretrain.size()));
   std::fflush(stdout);
   if (to_run.empty()) {
     if (!o.dry_run && running == 0) WriteSweepReport(m, dir);
@@ -736,11 +741,11 @@ void Submit(Manifest m, const std::string& dir, const SubmitOptions& o) {
 // ---------------------------------------------------------------------------------------------
 // afbench sweep status DIR
 
-void PrintStatusTable(const Manifest& m, const std::string& dir, std::map<std::string, int>* counts) {
+void PrintStatusTable(const Manifest& m, const std::string& dir,
+                      std::map<std::string, int>* counts) {
   Queue queue;
   fmt::print("sweep {}: {} cells ({} tasks x {} methods x {} seeds), preset {}, backend {}\n", dir,
-             m.cells.size(), m.tasks.size(), m.methods.size(), m.seeds.size(), m.preset,
-             m.backend);
+             m.cells.size(), m.tasks.size(), m.methods.size(), m.seeds.size(), m.preset, m.backend);
   fmt::print("  {:>4}  {:<22} {:<14} {:>4}  {:<11} {:>15}  {:>7}  {}\n", "cell", "task", "method",
              "seed", "state", "steps", "score", "note");
   for (size_t i = 0; i < m.cells.size(); ++i) {
@@ -822,9 +827,8 @@ void RunCell(const std::string& dir, int index, int threads_flag) {
   ::sigaction(SIGTERM, &on, nullptr);
   ::sigaction(SIGINT, &on, nullptr);
   Stopwatch watch;
-  const pid_t pid =
-      runner::StartTrain(spec, threads, reports::SourceCommit(), runner::SelfPath(),
-                         /*own_group=*/false);
+  const pid_t pid = runner::StartTrain(spec, threads, reports::SourceCommit(), runner::SelfPath(),
+                                       /*own_group=*/false);
   int status = 0;
   bool forwarded = false;
   while (::waitpid(pid, &status, 0) < 0) {
@@ -884,8 +888,8 @@ void RunPretrainJob(const std::string& dir, int index, int threads_flag) {
       TryLock(fmt::format("{}/state/dataset-{}.lock", dir, task.name), /*wait=*/true);
       runner::EnsureDataset(task, self);
     }
-    runner::PretrainPlanner(task, job.planner, FindPreset(m.preset), DefaultThreads(m, threads_flag),
-                            "never", dir + "/" + task.name, self);
+    runner::PretrainPlanner(task, job.planner, FindPreset(m.preset),
+                            DefaultThreads(m, threads_flag), "never", dir + "/" + task.name, self);
   } catch (const Error& e) {
     json failed = StateBase("failed");
     failed["error"] = e.what();
@@ -911,9 +915,10 @@ void CheckBackend(const std::string& backend, bool dry_run) {
   if (backend != "local" && backend != "slurm")
     Fail("--backend must be local or slurm (got '{}')", backend);
   if (backend == "slurm" && !dry_run && runner::FindOnPath("sbatch").empty())
-    Fail("--backend slurm needs sbatch on PATH (Slurm's client, Debian package slurm-client); "
-         "PATH is {}",
-         Env("PATH"));
+    Fail(
+        "--backend slurm needs sbatch on PATH (Slurm's client, Debian package slurm-client); "
+        "PATH is {}",
+        Env("PATH"));
 }
 
 // The first difference between the cells a folder's manifest holds and the ones asked for.
@@ -1009,9 +1014,10 @@ void RunSweep(const SweepArgs& a, const std::string& command) {
     const Manifest have = LoadManifest(dir);  // another version: refused
     const std::string differs = CellsDiffer(have, m);
     if (!differs.empty())
-      Fail("{} holds a sweep of other cells ({}); `afbench sweep resubmit {}` continues that "
-           "one, or pass another --out",
-           dir, differs, dir);
+      Fail(
+          "{} holds a sweep of other cells ({}); `afbench sweep resubmit {}` continues that "
+          "one, or pass another --out",
+          dir, differs, dir);
     // the same cells: keep its history, take this command's backend and resources
     Manifest keep = have;
     keep.backend = m.backend;
@@ -1058,8 +1064,7 @@ void AddSweepCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--dry-run", a->dry_run, "Write and print the scripts (or plan), run nothing");
   cmd->add_flag("--wait", a->wait, "slurm: wait until the report job is done, then show status");
-  cmd->add_option("--progress", a->progress, "local: auto | always | never")
-      ->capture_default_str();
+  cmd->add_option("--progress", a->progress, "local: auto | always | never")->capture_default_str();
 
   CLI::App* status = cmd->add_subcommand("status", "Cells done, running, interrupted, failed");
   auto status_dir = std::make_shared<std::string>();

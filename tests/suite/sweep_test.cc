@@ -66,7 +66,8 @@ TEST(SweepTest, LocalBackendRunsCellsKeepsFinishedOnesAndReports) {
   // status: one done, one pending; a running state whose process is gone is interrupted
   r = box.Cli("sweep status " + dir);
   ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_TRUE(Has(r.out, "2 cells: 1 done, 0 running, 0 interrupted, 0 failed, 1 pending")) << r.out;
+  EXPECT_TRUE(Has(r.out, "2 cells: 1 done, 0 running, 0 interrupted, 0 failed, 1 pending"))
+      << r.out;
   nlohmann::json gone = {{"state", "running"}, {"host", ""}, {"pid", 1 << 30}, {"job_id", ""}};
   char host[256] = {};
   gethostname(host, sizeof(host) - 1);
@@ -116,8 +117,10 @@ TEST(SweepTest, LocalBackendPretrainsOncePerTaskAndPlannerKind) {
   Result r = box.Cli("dataset make --task maze2d-umaze --size 20000 --num-envs 4");
   ASSERT_EQ(r.code, 0) << r.out;
   const std::string dir = box.Out() + "/guided";
-  r = box.Cli("sweep --backend local --tasks maze2d-umaze --methods af-guide,af-guide-sac "
-              "--seeds 0 --preset smoke --steps 1000 --progress never --out " + dir);
+  r = box.Cli(
+      "sweep --backend local --tasks maze2d-umaze --methods af-guide,af-guide-sac "
+      "--seeds 0 --preset smoke --steps 1000 --progress never --out " +
+      dir);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(Has(r.out, "2 to run after 1 pretraining job(s)")) << r.out;
   EXPECT_EQ(Count(r.out, "pretrain maze2d-umaze afdt: afbench sweep pretrain"), 1) << r.out;
@@ -139,25 +142,27 @@ TEST(SweepTest, SlurmDryRunWritesTheArrayScriptsWithoutSbatch) {
   const Result r = box.Cli(
       "sweep --backend slurm --dry-run --tasks maze2d-medium,maze2d-large --methods sac,af-guide "
       "--seeds 0-1 --preset smoke --cpus-per-task 2 --time 00:10:00 --partition p1 --mem 2G "
-      "--name ci --out " + dir);
+      "--name ci --out " +
+      dir);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(Has(r.out, "8 cells (2 tasks x 2 methods x 2 seeds)")) << r.out;
   EXPECT_TRUE(Has(r.out, "8 to run after 2 pretraining job(s)")) << r.out;
   // the dependencies: cells after the pretraining (afterok), the report after the cells
   EXPECT_TRUE(Has(r.out, "sbatch --parsable " + dir + "/slurm/pretrain.sbatch")) << r.out;
-  EXPECT_TRUE(Has(r.out, "sbatch --parsable --dependency=afterok:<pretrain job> "
-                         "--kill-on-invalid-dep=yes " + dir + "/slurm/cells.sbatch"))
+  EXPECT_TRUE(Has(r.out,
+                  "sbatch --parsable --dependency=afterok:<pretrain job> "
+                  "--kill-on-invalid-dep=yes " +
+                      dir + "/slurm/cells.sbatch"))
       << r.out;
-  EXPECT_TRUE(Has(r.out, "sbatch --parsable --dependency=afterany:<cells job> " + dir +
-                             "/slurm/report.sbatch"))
+  EXPECT_TRUE(Has(
+      r.out, "sbatch --parsable --dependency=afterany:<cells job> " + dir + "/slurm/report.sbatch"))
       << r.out;
   const std::string cells = afb::ReadFile(dir + "/slurm/cells.sbatch");
   for (const std::string& s :
        {std::string("#SBATCH --array=0-7\n"), std::string("#SBATCH --job-name=afb-cells-ci\n"),
         std::string("#SBATCH --cpus-per-task=2\n"), std::string("#SBATCH --time=00:10:00\n"),
         std::string("#SBATCH --partition=p1\n"), std::string("#SBATCH --mem=2G\n"),
-        std::string("#SBATCH --requeue\n"),
-        "#SBATCH --output=" + dir + "/logs/cell-%a.out\n",
+        std::string("#SBATCH --requeue\n"), "#SBATCH --output=" + dir + "/logs/cell-%a.out\n",
         "sweep cell " + dir + " --index \"$SLURM_ARRAY_TASK_ID\"\n"})
     EXPECT_TRUE(Has(cells, s)) << s << "\n" << cells;
   const std::string pretrain = afb::ReadFile(dir + "/slurm/pretrain.sbatch");
@@ -236,17 +241,21 @@ TEST(SweepTest, BadInputIsOneLineAndKeepsFinishedCells) {
   const std::string path = "PATH=" + bin.string() + ":/usr/bin:/bin ";
   r = afb::testing_util::RunCommand(path + box.Env() + AFB_BINARY +
                                     " sweep --backend slurm --tasks maze2d-umaze --methods sac "
-                                    "--seeds 0 --preset smoke" + other);
+                                    "--seeds 0 --preset smoke" +
+                                    other);
   EXPECT_EQ(r.code, 1) << r.out;
-  EXPECT_TRUE(Has(r.out, "failed (exit 1): sbatch: error: Batch job submission failed: Unable to "
-                         "contact slurm controller (connect failure)"))
+  EXPECT_TRUE(Has(r.out,
+                  "failed (exit 1): sbatch: error: Batch job submission failed: Unable to "
+                  "contact slurm controller (connect failure)"))
       << r.out;
   EXPECT_EQ(Count(r.out, "afbench: error:"), 1) << r.out;
   EXPECT_FALSE(fs::exists(box.Out() + "/other/slurm/jobs.json"));
 
   // the existing sweep folder: other cells, another version, not a sweep
-  const std::string same = "sweep --backend local --tasks maze2d-umaze --methods sac --preset smoke "
-                           "--progress never --out " + dir;
+  const std::string same =
+      "sweep --backend local --tasks maze2d-umaze --methods sac --preset smoke "
+      "--progress never --out " +
+      dir;
   r = box.Cli(same + " --steps 1000 --seeds 0-2");
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_TRUE(Has(r.out, "holds a sweep of other cells (2 cells there, 3 asked for")) << r.out;
@@ -274,7 +283,8 @@ TEST(SweepTest, BadInputIsOneLineAndKeepsFinishedCells) {
     r = box.Cli(args);
     EXPECT_EQ(r.code, 1) << args << "\n" << r.out;
     EXPECT_TRUE(Has(r.out, "was written by afbench 0.0.1 (sweep format 1); this is afbench"))
-        << args << "\n" << r.out;
+        << args << "\n"
+        << r.out;
     EXPECT_TRUE(OneLine(r.out)) << args << "\n" << r.out;
   }
   // nothing finished was touched
