@@ -57,6 +57,10 @@ sweep="$work/sweep"
 "$AFB" sweep --backend slurm --tasks maze2d-medium,maze2d-large --methods sac,af-guide \
   --seeds 0-1 --preset smoke --out "$sweep" --name smoke
 
+# submitted cells that wait in the queue are not submitted twice
+out="$("$AFB" sweep resubmit "$sweep")"
+echo "$out" | grep -q ", 0 to run" || { echo "$out"; fail "a resubmit while queued submitted again"; }
+
 # --- 4. cancel cell 7 (maze2d-large AF-Guide seed 1) once it has a checkpoint, before its end ---
 victim=7
 latest="$sweep/maze2d-large/af-guide/seed-1/checkpoint/LATEST"

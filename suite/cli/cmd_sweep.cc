@@ -314,6 +314,23 @@ class Queue {
     Load();
     return jobs_.count(job) > 0;
   }
+  // Whether array task `task` of array job `job` waits or runs ("12_7", or in "12_[3-7,9%2]").
+  bool HasTask(const std::string& job, int task) {
+    Load();
+    if (jobs_.count(job) || jobs_.count(fmt::format("{}_{}", job, task))) return true;
+    const std::string pending = job + "_[";
+    for (auto it = jobs_.lower_bound(pending); it != jobs_.end() && it->rfind(pending, 0) == 0;
+         ++it) {
+      std::string list = it->substr(pending.size());
+      list = list.substr(0, list.find_first_of("]%"));
+      try {
+        for (int i : runner::ParseNumberList(list, "squeue", "task"))
+          if (i == task) return true;
+      } catch (const Error&) {
+      }
+    }
+    return false;
+  }
 
  private:
   void Load() {
@@ -402,6 +419,22 @@ CellStatus StatusOf(const Manifest& m, const std::string& dir, int i, Queue& que
     s.state = "pending";
     if (check.state == runner::FolderCheck::State::kPartial)
       s.note = fmt::format("checkpoint at step {}", check.checkpoint);
+  }
+  // not running, but submitted and still in the queue (waiting, or requeued)
+  if (s.state != "running") {
+    const std::string jobs_path = dir + "/slurm/jobs.json";
+    const json jobs =
+        fs::exists(jobs_path) ? json::parse(ReadFile(jobs_path), nullptr, false) : json();
+    if (jobs.is_array())
+      for (const json& sub : jobs) {
+        const std::vector<int> cells = sub.value("cells", std::vector<int>());
+        const std::string job = sub.value("cells_job", std::string());
+        if (std::find(cells.begin(), cells.end(), i) != cells.end() && !job.empty() &&
+            queue.HasTask(job, i)) {
+          s.state = "pending";
+          s.note = fmt::format("queued as job {}_{}", job, i);
+        }
+      }
   }
   return s;
 }
@@ -701,9 +734,10 @@ void Submit(Manifest m, const std::string& dir, const SubmitOptions& o) {
     const CellStatus s = StatusOf(m, dir, i, queue);
     if (s.state == "done") {
       ++done;
-    } else if (s.state == "running") {
+    } else if (s.state == "running" || s.note.rfind("queued", 0) == 0) {
       ++running;
-      fmt::print("  cell {} ({}) is running ({}); left alone\n", i, CellName(m.cells[i]), s.note);
+      fmt::print("  cell {} ({}) is {} ({}); left alone\n", i, CellName(m.cells[i]), s.state,
+                 s.note);
     } else {
       to_run.push_back(i);
     }
