@@ -10,8 +10,10 @@ add_executable(afbench
   cli/cmd_train.cc
   cli/cmd_report.cc
   cli/cmd_pretrain.cc
-  cli/cmd_behavior.cc)
-target_link_libraries(afbench PRIVATE afb_suite afb_envs afb_datasets afb_datagen afb_online afb_planners CLI11::CLI11)
+  cli/cmd_behavior.cc
+  cli/cmd_bench.cc)
+target_link_libraries(afbench PRIVATE afb_suite afb_envs afb_datasets afb_datagen afb_online afb_planners
+                                      afb_reports CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 if(AFB_BUILD_BENCH)
   find_package(benchmark REQUIRED)

@@ -20,3 +20,8 @@ target_link_libraries(planner_bench PRIVATE afb_planners benchmark::benchmark)
 # tt_bench: AF-Guide[TT]'s planner (AFTT) training step and planning latency beside AFDT's.
 add_executable(tt_bench tt_bench.cc)
 target_link_libraries(tt_bench PRIVATE afb_planners benchmark::benchmark)
+
+# benches: every bench binary, for `afbench bench` (the ./afbench launcher builds it with afbench
+# when the first argument is "bench"; afbench finds the binaries in <its folder>/bench/).
+add_custom_target(benches)
+add_dependencies(benches nn_bench env_bench datagen_bench planner_bench tt_bench)

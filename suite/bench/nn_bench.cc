@@ -1,9 +1,13 @@
 // nn_bench: the learner's hot paths. SAC update (obs 17, act 6, batch 256, 256-256 networks),
 // with and without the guiding critic, and one Linear layer at 256 x 256 x 256.
 // Counters: GFLOP/s = 2 * multiply-adds / second (GEMM work only).
+// BM_Fp32Peak/threads:T: the machine's fp32 peak, the reference for "% of peak" (afbench bench).
 //
 //   build/<dir>/suite/bench/nn_bench --benchmark_format=json > reports/bench/nn_bench.json
 #include <benchmark/benchmark.h>
+#include <immintrin.h>
+
+#include <cmath>
 
 #include "algos/nn/layers.h"
 #include "algos/sac/random_transitions.h"
@@ -51,9 +55,14 @@ void BM_Sac_UpdateGuided(benchmark::State& state) {
 void BM_Sac_TrainStep(benchmark::State& state) {
   RunSacUpdate(state, afb::sac::GuideMode::kNone, true);
 }
-BENCHMARK(BM_Sac_Update)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_Sac_UpdateGuided)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_Sac_TrainStep)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Sac_Update)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Sac_UpdateGuided)
+    ->ArgName("threads")
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_Sac_TrainStep)->ArgName("threads")->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // Linear (out 256, in 256) on a batch of 256: forward = 1 GEMM, backward = 2 GEMMs (dW, dx).
 struct LinearFixture {
@@ -93,6 +102,62 @@ void BM_Linear_Backward(benchmark::State& state) {
 }
 BENCHMARK(BM_Linear_Forward)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Linear_Backward)->Unit(benchmark::kMicrosecond);
+
+// fp32 peak: kChains independent FMA chains, one vector register each, no loads or stores, so
+// the loop is bound by the FMA units alone. Run on T threads at once (one per core), the
+// counters of the threads add up: GFLOP/s is the machine's total at T threads.
+#if defined(__AVX512F__)
+using PeakVec = __m512;
+constexpr int kPeakLanes = 16;
+inline PeakVec PeakSet(float x) { return _mm512_set1_ps(x); }
+inline PeakVec PeakFma(PeakVec a, PeakVec b, PeakVec c) { return _mm512_fmadd_ps(a, b, c); }
+inline float PeakSum(PeakVec a) {
+  alignas(64) float v[16];
+  _mm512_store_ps(v, a);
+  float s = 0;
+  for (float x : v) s += x;
+  return s;
+}
+#elif defined(__AVX2__) && defined(__FMA__)
+using PeakVec = __m256;
+constexpr int kPeakLanes = 8;
+inline PeakVec PeakSet(float x) { return _mm256_set1_ps(x); }
+inline PeakVec PeakFma(PeakVec a, PeakVec b, PeakVec c) { return _mm256_fmadd_ps(a, b, c); }
+inline float PeakSum(PeakVec a) {
+  alignas(32) float v[8];
+  _mm256_store_ps(v, a);
+  return v[0] + v[1] + v[2] + v[3] + v[4] + v[5] + v[6] + v[7];
+}
+#else
+using PeakVec = float;
+constexpr int kPeakLanes = 1;
+inline PeakVec PeakSet(float x) { return x; }
+inline PeakVec PeakFma(PeakVec a, PeakVec b, PeakVec c) { return std::fma(a, b, c); }
+inline float PeakSum(PeakVec a) { return a; }
+#endif
+
+void BM_Fp32Peak(benchmark::State& state) {
+  // 16 chains cover the FMA latency (4 cycles) on 2 FMA ports with room to spare and, with the
+  // 2 constants, fit in the 32 zmm registers (AVX2: 12 chains + 2 in the 16 ymm registers).
+  constexpr int kChains = kPeakLanes == 16 ? 16 : 12;
+  constexpr int64_t kInner = 1 << 16;
+  const PeakVec mul = PeakSet(0.9999999f), add = PeakSet(1e-7f);
+  PeakVec acc[kChains];
+  for (int k = 0; k < kChains; ++k) acc[k] = PeakSet(1.0f + 1e-3f * float(k));
+  for (auto _ : state) {
+    for (int64_t i = 0; i < kInner; ++i)
+      for (int k = 0; k < kChains; ++k) acc[k] = PeakFma(acc[k], mul, add);
+    for (int k = 0; k < kChains; ++k) benchmark::DoNotOptimize(acc[k]);
+  }
+  float sum = 0;
+  for (int k = 0; k < kChains; ++k) sum += PeakSum(acc[k]);
+  benchmark::DoNotOptimize(sum);
+  // This thread's FLOPs; the threads' counters are summed, then divided by the wall time.
+  const double flops = 2.0 * kPeakLanes * kChains * double(kInner) * double(state.iterations());
+  state.counters["GFLOP/s"] = benchmark::Counter(flops * 1e-9, benchmark::Counter::kIsRate);
+  state.counters["lanes"] = benchmark::Counter(kPeakLanes, benchmark::Counter::kAvgThreads);
+}
+BENCHMARK(BM_Fp32Peak)->Threads(1)->Threads(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -12,5 +12,6 @@ void AddTrainCommand(CLI::App& app);
 void AddReportCommand(CLI::App& app);
 void AddPretrainCommand(CLI::App& app);
 void AddBehaviorCommand(CLI::App& app);
+void AddBenchCommand(CLI::App& app);
 
 }  // namespace afb::cli

@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   afb::cli::AddReportCommand(app);
   afb::cli::AddPretrainCommand(app);
   afb::cli::AddBehaviorCommand(app);
+  afb::cli::AddBenchCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
