@@ -206,6 +206,13 @@ class Renderer {
       const json j = ParseJson(in.sac_torch_lines[i], "PyTorch SAC peer output line");
       sac_torch_[{j.value("name", ""), j.value("threads", 0)}].values.push_back(
           j.value("ms_per_update", kNaN) * 1e-3);
+      if (blas_.empty() && j.contains("blas") && j["blas"].is_array())
+        for (const json& lib : j["blas"])
+          if (lib.is_string()) {  // the library file names the process mapped
+            const std::string path = lib.get<std::string>();
+            const std::string name = path.substr(path.find_last_of('/') + 1);
+            if (name.find("openblas") != std::string::npos || blas_.empty()) blas_ = name;
+          }
     }
     for (const auto& [t, text] : in.planner_torch_json)
       planner_torch_[t] = ParseJson(text, fmt::format("PyTorch AFDT peer JSON ({} threads)", t));
@@ -314,9 +321,14 @@ class Renderer {
                      c_.measurement));
     Line(fmt::format("- Every benchmark process (C++ and PyTorch) ran with `{}`.", c_.child_env));
     if (c_.torch_note.empty())
-      Line(fmt::format("- PyTorch peers: torch {} from /usr/bin/python3, `OMP_NUM_THREADS` = "
-                       "the row's thread count.",
-                       c_.torch_version));
+      Line(fmt::format("- PyTorch peers: torch {} from /usr/bin/python3{}, `OMP_NUM_THREADS` = "
+                       "the row's thread count{}.",
+                       c_.torch_version, blas_.empty() ? "" : ", BLAS " + blas_,
+                       c_.torch_env.empty()
+                           ? ""
+                           : ", `" + c_.torch_env +
+                                 "` (OpenMP waits spin briefly, then sleep, as afbench's own "
+                                 "thread team does)"));
     else
       Line(fmt::format("- PyTorch peers: not run ({}).", c_.torch_note));
     Line(fmt::format("- Raw data: the Google Benchmark JSON and the peers' output in [`{0}/`]({0}/).",
@@ -609,6 +621,7 @@ class Renderer {
   std::map<int, const Case*> peak_case_;
   std::map<std::pair<std::string, int>, Stat> sac_torch_;
   std::map<int, json> planner_torch_;
+  std::string blas_;  // from the SAC peer's report of its mapped libraries
   std::string out_;
 };
 

@@ -45,6 +45,7 @@ struct BenchContext {
   std::string torch_note;   // empty when the PyTorch peers ran, else why they did not
   std::string torch_version;
   std::string child_env;  // environment every benchmark process ran with
+  std::string torch_env;  // and the PyTorch peers in addition (besides OMP_NUM_THREADS)
   std::string json_dir;   // raw files, relative to the Markdown file
 };
 

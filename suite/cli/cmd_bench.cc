@@ -38,6 +38,10 @@ namespace fs = std::filesystem;
 constexpr const char* kPython = "/usr/bin/python3";
 // The malloc settings afb::ConfigureMalloc() sets, as environment for every child (the PyTorch
 // peers too, so the comparison is fair: platform.md, measured performance traps).
+// The PyTorch peers' OpenMP (libgomp) waits like afbench's nn::TaskTeam: spin briefly (2,000
+// pauses), then sleep. With libgomp's default spin-wait a 2-thread SAC update took 1.2 s instead
+// of 20 ms on a loaded machine; on a quiet one the workers never get to sleeping anyway.
+const std::pair<std::string, std::string> kTorchSpin = {"GOMP_SPINCOUNT", "2000"};
 const std::vector<std::pair<std::string, std::string>> kChildEnv = {
     {"MALLOC_MMAP_THRESHOLD_", "33554432"},
     {"MALLOC_TRIM_THRESHOLD_", "17179869184"},
@@ -214,7 +218,9 @@ class BenchRun {
                                "the SAC peer {} runs of 300 updates, the AFDT peer 3 s per "
                                "measurement",
                                reps_, min_time_, reps_);
-    for (const auto& [k, v] : kChildEnv) ctx_.child_env += (ctx_.child_env.empty() ? "" : " ") + k + "=" + v;
+    for (const auto& [k, v] : kChildEnv)
+      ctx_.child_env += (ctx_.child_env.empty() ? "" : " ") + k + "=" + v;
+    ctx_.torch_env = kTorchSpin.first + "=" + kTorchSpin.second;
     CheckTorch();
 
     MakeDirs(fs::path(json_dir_).parent_path().string().empty()
@@ -400,7 +406,7 @@ class BenchRun {
           fs::remove(out);
           Step(fmt::format("sac: PyTorch peer, {} thread{}{} (run {}/{})", t, t > 1 ? "s" : "",
                            guided ? ", guided" : "", rep + 1, reps_),
-               argv, {{"OMP_NUM_THREADS", std::to_string(t)}}, out, log);
+               argv, {{"OMP_NUM_THREADS", std::to_string(t)}, kTorchSpin}, out, log);
           const std::string line = LastLine(out);
           fs::remove(out);
           if (line.empty()) Fail("sac_update_torch.py printed nothing (log: {})", log);
@@ -418,7 +424,7 @@ class BenchRun {
       Step(fmt::format("planner: PyTorch peer, {} thread{}", t, t > 1 ? "s" : ""),
            {kPython, Script("afdt_torch.py"), "--threads", std::to_string(t), "--seconds",
             a_.quick ? "0.6" : "3", "--json", stage_ + "/" + json},
-           {{"OMP_NUM_THREADS", std::to_string(t)}}, log, log);
+           {{"OMP_NUM_THREADS", std::to_string(t)}, kTorchSpin}, log, log);
       in_.planner_torch_json[t] = ReadFile(stage_ + "/" + json);
       in_.files[fmt::format("planner_torch_t{}", t)] = json;
     }
@@ -441,6 +447,7 @@ class BenchRun {
     j["quick"] = a_.quick;
     j["torch"] = ctx_.torch_note.empty() ? ctx_.torch_version : "not run: " + ctx_.torch_note;
     j["child_env"] = ctx_.child_env;
+    j["torch_env"] = ctx_.torch_env + " OMP_NUM_THREADS=<threads>";
     j["gbench_commands"] = gbench_args_;
     j["files"] = in_.files;
     WriteFileAtomic(stage_ + "/run.json", j.dump(1) + "\n");

@@ -40,6 +40,7 @@ BenchContext Context() {
   c.measurement = "full";
   c.torch_version = "1.13.0";
   c.child_env = "MALLOC_TOP_PAD_=1";
+  c.torch_env = "GOMP_SPINCOUNT=2000";
   c.json_dir = "bench/timing";
   return c;
 }
@@ -66,7 +67,9 @@ BenchInputs Inputs() {
   in.gbench_json["sac"] = Doc({Entry("BM_Sac_Update/threads:1/real_time", 0, 5, "ms",
                                      "\"GFLOP/s\": 100.0, \"updates/s\": 200.0")});
   in.sac_torch_lines = {
-      "{\"name\": \"torch_sac_update\", \"threads\": 1, \"ms_per_update\": 10.0}",
+      "{\"name\": \"torch_sac_update\", \"threads\": 1, \"ms_per_update\": 10.0, \"blas\": "
+      "[\"/usr/lib/x86_64-linux-gnu/openblas-openmp/libblas.so.3\", "
+      "\"/usr/lib/x86_64-linux-gnu/openblas-openmp/libopenblasp-r0.3.21.so\"]}",
       "{\"name\": \"torch_sac_update\", \"threads\": 1, \"ms_per_update\": 12.0}",
       "{\"name\": \"torch_sac_update\", \"threads\": 1, \"ms_per_update\": 8.0}"};
   return in;
@@ -95,6 +98,10 @@ TEST(BenchTableTest, PeakAndPyTorchReferencesGiveRatioAndPercentOfPeak) {
   EXPECT_NE(md.find("| 1 | 200.0 | — | 200.0 | — |"), std::string::npos) << md;
   EXPECT_NE(md.find("| 2 | 400.0 | — | 200.0 | **2.00×** |"), std::string::npos) << md;
   EXPECT_NE(md.find("AVX-512 (16 floats per FMA)"), std::string::npos) << md;
+  EXPECT_NE(md.find("torch 1.13.0 from /usr/bin/python3, BLAS libopenblasp-r0.3.21.so, "
+                    "`OMP_NUM_THREADS` = the row's thread count, `GOMP_SPINCOUNT=2000`"),
+            std::string::npos)
+      << md;
   // PyTorch median 10 ms over afbench 5 ms
   EXPECT_NE(md.find("| SAC update | 1 | 5.00 ms | — | 10.0 ms | **2.00×** | 100.0 | 50% |"),
             std::string::npos)
