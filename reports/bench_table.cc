@@ -7,6 +7,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <regex>
 #include <set>
 
 #include "suite/core/error.h"
@@ -72,8 +73,15 @@ struct Case {
   }
 };
 
+// Google Benchmark writes non-finite counters as bare NaN / inf (e.g. the cv of a counter that
+// is 0 in every repetition), which is not JSON: read them as null.
+std::string NonFiniteToNull(const std::string& text) {
+  static const std::regex kNonFinite(R"((:\s*)-?(NaN|nan|inf|Infinity)(\s*[,}\]]))");
+  return std::regex_replace(text, kNonFinite, "$1null$3");
+}
+
 json ParseJson(const std::string& text, const std::string& what) {
-  json j = json::parse(text, nullptr, false);
+  json j = json::parse(NonFiniteToNull(text), nullptr, false);
   if (j.is_discarded()) Fail("{}: not valid JSON", what);
   return j;
 }

@@ -125,6 +125,20 @@ TEST(BenchTableTest, LoadedMachineIsFlagged) {
   EXPECT_NE(RenderBenchTable(c, Inputs()).find("**The machine was not idle**"), std::string::npos);
 }
 
+TEST(BenchTableTest, NonFiniteCountersOfGoogleBenchmarkAreRead) {
+  BenchInputs in = Inputs();
+  // GB's aggregates of an all-zero counter: "cv": NaN, not JSON
+  const std::string agg =
+      "{\"name\": \"BM_Env_Step/hopper/num_envs:8/threads:1/real_time_cv\", \"run_name\": "
+      "\"BM_Env_Step/hopper/num_envs:8/threads:1/real_time\", \"run_type\": \"aggregate\", "
+      "\"aggregate_name\": \"cv\", \"real_time\": 0.1, \"diverged\": NaN, \"x\": -inf}";
+  in.gbench_json["env"].insert(in.gbench_json["env"].size() - 2, ", " + agg);
+  const std::string md = RenderBenchTable(Context(), in);
+  EXPECT_NE(md.find("| hopper, N = 8 | 1 | 9,000 | 22% | 10,000 | **0.90×** |"),
+            std::string::npos)
+      << md;
+}
+
 TEST(BenchTableTest, BadJsonNamesTheSuite) {
   BenchInputs in = Inputs();
   in.gbench_json["env"] = "{not json";
