@@ -456,6 +456,9 @@ class BenchRun {
   // Replaces json_dir with the staging folder (the previous raw files go only once the new
   // ones are complete).
   void Publish() {
+    // The children's console logs only matter when a step fails (then the folder is kept).
+    for (const auto& e : fs::directory_iterator(stage_))
+      if (e.path().extension() == ".log") fs::remove(e.path());
     const std::string old = json_dir_ + ".old." + std::to_string(getpid());
     if (fs::exists(json_dir_)) fs::rename(json_dir_, old);
     fs::rename(stage_, json_dir_);

@@ -59,6 +59,7 @@ TEST(BenchCliTest, QuickEnvTableHasRowsMachineLoadAndBareLoopRatio) {
   EXPECT_TRUE(fs::exists(dir / "bench/timing/env.json"));
   EXPECT_TRUE(fs::exists(dir / "bench/timing/peak.json"));
   EXPECT_TRUE(fs::exists(dir / "bench/timing/run.json"));
+  EXPECT_FALSE(fs::exists(dir / "bench/timing/env.log"));
   for (const auto& e : fs::directory_iterator(dir / "bench"))
     EXPECT_EQ(e.path().filename(), "timing") << e.path();
   fs::remove_all(dir);
