@@ -43,8 +43,14 @@ if(AFB_SANITIZE)
   target_link_options(afb_options INTERFACE -fsanitize=address,undefined)
 endif()
 # Eigen: no silent allocation in hot paths is checked in tests; keep asserts in debug only.
+# EIGEN_DONT_PARALLELIZE: Eigen must never start OpenMP teams of its own inside a product.
+# afbench spreads work over threads itself (whole networks, shards, env groups); with -fopenmp
+# in the flags (the envs and algos/nn link OpenMP) Eigen would otherwise split every large GEMM
+# over all cores from inside those threads, oversubscribing the machine (AFDT training at 2
+# threads fell from 12.8 to 0.5 steps/s).
 target_compile_definitions(afb_options INTERFACE AFB_VERSION="${PROJECT_VERSION}"
-                                                 AFB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+                                                 AFB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                 EIGEN_DONT_PARALLELIZE)
 
 add_subdirectory(suite/core)
 add_subdirectory(envs)

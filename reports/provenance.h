@@ -9,9 +9,8 @@ namespace afb::reports {
 // core count.
 std::string MachineDescription();
 
-// The source tree's commit at run time: `git rev-parse --short=12 HEAD` in AFB_SOURCE_DIR, with
-// "-dirty" when tracked files differ from it; "unknown" when the binary runs outside a checkout
-// (or git is missing).
+// The commit this binary was built from (suite/core/build_info.h): 12 hex digits, "-dirty"
+// when it was built from uncommitted changes, "unknown" outside a git checkout.
 std::string SourceCommit();
 
 }  // namespace afb::reports

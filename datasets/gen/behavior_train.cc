@@ -13,6 +13,7 @@
 #include "datasets/gen/policy_rollout.h"
 #include "envs/env.h"
 #include "suite/core/atomic_file.h"
+#include "suite/core/build_info.h"
 #include "suite/core/error.h"
 #include "suite/core/rng.h"
 #include "suite/core/timer.h"
@@ -23,21 +24,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using Json = nlohmann::ordered_json;
-
-// Output of a shell command (first line), or "" if it failed.
-std::string RunLine(const std::string& cmd) {
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return "";
-  char buf[256];
-  std::string out;
-  if (fgets(buf, sizeof buf, p)) out = buf;
-  const int rc = pclose(p);
-  while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
-  return rc == 0 ? out : "";
-}
-
-// The source tree this binary was built from.
-std::string SourceDir() { return AFB_SOURCE_DIR; }
 
 // D4RL score references of the env's first task (the locomotion tasks share them).
 bool ScoreRefs(const std::string& env, double* lo, double* hi) {
@@ -79,17 +65,6 @@ std::string MediumReplayPath(const std::string& out, const std::string& env) {
   return fmt::format("{}/{}-medium-replay.hdf5", out, env);
 }
 
-std::string SourceGitCommit() {
-  const std::string dir = SourceDir();
-  const std::string head = RunLine(fmt::format("git -C '{}' rev-parse HEAD 2>/dev/null", dir));
-  if (head.empty()) return "unknown";
-  const std::string dirty =
-      RunLine(fmt::format("git -C '{}' status --porcelain --untracked-files=no 2>/dev/null | "
-                          "head -c 1 | wc -c",
-                          dir));
-  return dirty == "0" || dirty.empty() ? head : head + "+dirty";
-}
-
 BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config) {
   AFB_CHECK(!config.out.empty(), "behavior train needs an output folder");
   AFB_CHECK_GT(config.eval_every, int64_t{0}, "--eval-every");
@@ -108,7 +83,7 @@ BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config) {
             config.env);
   const std::string out = config.out;
   MakeDirs(out + "/snapshots");
-  const std::string git = SourceGitCommit();
+  const std::string git = BuildCommit();
   Stopwatch wall;
 
   // --- the online run: SB3 defaults, one gradient step per env step ---

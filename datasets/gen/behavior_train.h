@@ -69,7 +69,5 @@ BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config);
 
 // Paths inside a behavior folder.
 std::string MediumReplayPath(const std::string& out, const std::string& env);
-// Exact git commit of the source tree (HEAD, "+dirty" if it has changes), or "unknown".
-std::string SourceGitCommit();
 
 }  // namespace afb::data
