@@ -41,6 +41,16 @@ std::vector<Key> KeysInOrder(const std::vector<MetricRow>& rows, std::string_vie
   return keys;
 }
 
+// One (task, method)'s values of `metric`: seed -> env step -> value (a later row wins).
+std::map<int, std::map<int64_t, double>> SeriesBySeed(const std::vector<MetricRow>& rows,
+                                                       std::string_view metric, const Key& k) {
+  std::map<int, std::map<int64_t, double>> by_seed;
+  for (const MetricRow& r : rows)
+    if (r.metric == metric && r.task == k.first && r.method == k.second)
+      by_seed[r.seed][r.env_step] = r.value;
+  return by_seed;
+}
+
 }  // namespace
 
 double InterquartileMean(std::vector<double> v) {
@@ -127,10 +137,7 @@ std::vector<MethodSummary> Summaries(const std::vector<MetricRow>& rows, std::st
                                      int last_k, int bootstrap_samples, uint64_t bootstrap_seed) {
   std::vector<MethodSummary> out;
   for (const Key& k : KeysInOrder(rows, metric)) {
-    std::map<int, std::map<int64_t, double>> by_seed;  // seed -> step -> value (last wins)
-    for (const MetricRow& r : rows)
-      if (r.metric == metric && r.task == k.first && r.method == k.second)
-        by_seed[r.seed][r.env_step] = r.value;
+    const auto by_seed = SeriesBySeed(rows, metric, k);
     MethodSummary m;
     m.task = k.first;
     m.method = k.second;
@@ -180,10 +187,7 @@ std::vector<FinalScore> FinalScores(const std::vector<MetricRow>& rows, std::str
                                     int last_k, int bootstrap_samples, uint64_t bootstrap_seed) {
   std::vector<FinalScore> out;
   for (const Key& k : KeysInOrder(rows, metric)) {
-    std::map<int, std::map<int64_t, double>> by_seed;
-    for (const MetricRow& r : rows)
-      if (r.metric == metric && r.task == k.first && r.method == k.second)
-        by_seed[r.seed][r.env_step] = r.value;
+    const auto by_seed = SeriesBySeed(rows, metric, k);
     FinalScore f;
     f.task = k.first;
     f.method = k.second;
