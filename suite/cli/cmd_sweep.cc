@@ -712,6 +712,15 @@ void SubmitSlurm(const Manifest& m, const std::string& dir, const std::vector<in
   fmt::print("sweep jobs finished after {}\n", FormatDuration(watch.Seconds()));
 }
 
+// "8 cells (2 tasks x 2 methods x 2 seeds)", singular where a count is 1.
+std::string CellShape(const Manifest& m) {
+  auto n = [](size_t k, const char* what) {
+    return fmt::format("{} {}{}", k, what, k == 1 ? "" : "s");
+  };
+  return fmt::format("{} ({} x {} x {})", n(m.cells.size(), "cell"), n(m.tasks.size(), "task"),
+                     n(m.methods.size(), "method"), n(m.seeds.size(), "seed"));
+}
+
 void PrintStatusTable(const Manifest& m, const std::string& dir,
                       std::map<std::string, int>* counts);
 
@@ -747,10 +756,8 @@ void Submit(Manifest m, const std::string& dir, const SubmitOptions& o) {
     if (m.cells[i].pretrain >= 0) needed.insert(m.cells[i].pretrain);
   const std::vector<int> pretrain(needed.begin(), needed.end());
   fmt::print(
-      "afbench sweep {}: {} cells ({} tasks x {} methods x {} seeds), preset {}, backend "
-      "{}; {} done (kept), {} running, {} to run{}\n",
-      dir, m.cells.size(), m.tasks.size(), m.methods.size(), m.seeds.size(), m.preset, o.backend,
-      done, running, to_run.size(),
+      "afbench sweep {}: {}, preset {}, backend {}; {} done (kept), {} running, {} to run{}\n",
+      dir, CellShape(m), m.preset, o.backend, done, running, to_run.size(),
       pretrain.empty() ? "" : fmt::format(" after {} pretraining job(s)", pretrain.size()));
   std::fflush(stdout);
   if (to_run.empty()) {
@@ -778,8 +785,7 @@ void Submit(Manifest m, const std::string& dir, const SubmitOptions& o) {
 void PrintStatusTable(const Manifest& m, const std::string& dir,
                       std::map<std::string, int>* counts) {
   Queue queue;
-  fmt::print("sweep {}: {} cells ({} tasks x {} methods x {} seeds), preset {}, backend {}\n", dir,
-             m.cells.size(), m.tasks.size(), m.methods.size(), m.seeds.size(), m.preset, m.backend);
+  fmt::print("sweep {}: {}, preset {}, backend {}\n", dir, CellShape(m), m.preset, m.backend);
   fmt::print("  {:>4}  {:<22} {:<14} {:>4}  {:<11} {:>15}  {:>7}  {}\n", "cell", "task", "method",
              "seed", "state", "steps", "score", "note");
   for (size_t i = 0; i < m.cells.size(); ++i) {

@@ -51,7 +51,7 @@ TEST(SweepTest, LocalBackendRunsCellsKeepsFinishedOnesAndReports) {
   // --cells 0: only the first cell runs
   Result r = box.Cli(kSweep + dir + " --cells 0");
   ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_TRUE(Has(r.out, "2 cells (1 tasks x 1 methods x 2 seeds)")) << r.out;
+  EXPECT_TRUE(Has(r.out, "2 cells (1 task x 1 method x 2 seeds)")) << r.out;
   EXPECT_TRUE(Has(r.out, "finished maze2d-umaze SAC seed 0")) << r.out;
   EXPECT_FALSE(Has(r.out, "seed 1")) << r.out;
   const nlohmann::json manifest = nlohmann::json::parse(afb::ReadFile(dir + "/sweep.json"));
