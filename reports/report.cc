@@ -306,8 +306,8 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
     for (const std::string& task : tasks) {
       if (!CoversTask(c, task)) continue;
       const std::vector<MetricRow> task_rows = RowsOf(d, task);
-      const char* metric = c.metric == ClaimMetric::kSuccess ? kReportEvalSuccess : nullptr;
-      const std::string m = metric ? std::string(metric) : TaskMetric(d, task);
+      const std::string m =
+          c.metric == ClaimMetric::kSuccess ? kReportEvalSuccess : TaskMetric(d, task);
       const std::vector<MethodSummary> sums = Summaries(task_rows, m, o.last_k, 0);
       const MethodSummary* a = FindSummary(sums, c.first);
       const MethodSummary* b = FindSummary(sums, c.second);
@@ -340,12 +340,11 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
                               diff.diff > 0 ? "better" : "worse");
         ++contradicted;
       }
-      const char* unit = c.metric == ClaimMetric::kSuccess ? "success rate"
-                         : c.metric == ClaimMetric::kAuc   ? "AUC of "
-                                                           : "final ";
-      const std::string what = c.metric == ClaimMetric::kSuccess
-                                   ? std::string(unit)
-                                   : std::string(unit) + (m == kReportEvalScore ? "score" : "return");
+      const char* quantity = m == kReportEvalScore ? "score" : "return";
+      const std::string what = c.metric == ClaimMetric::kSuccess ? "success rate"
+                               : c.metric == ClaimMetric::kAuc
+                                   ? fmt::format("AUC of {}", quantity)
+                                   : fmt::format("final {}", quantity);
       const int digits = c.metric == ClaimMetric::kSuccess ? 2 : 1;
       rows += fmt::format("| {} | {} | {:.{}f} ± {:.{}f} ({}) | {:.{}f} ± {:.{}f} ({}) | {:+.{}f} "
                           "[{:+.{}f}, {:+.{}f}] | {} | {} |\n",

@@ -1,9 +1,10 @@
 // One matrix-product entry point for the layers: C = op(A) op(B), or C += op(A) op(B).
 //
-// float products go to oneDNN's sgemm (Debian's libdnnl, JIT AVX-512/AVX2 kernels), which runs
-// the shapes of these networks (256 x 256 x 256, 128 x 40 x 512, ...) 1.3-1.6x faster than
-// Eigen's own kernel on this machine (suite/bench/nn_bench, BM_Gemm); double products (the
-// finite-difference checks) stay on Eigen. Every call is single-threaded: afbench spreads work
+// float products go to oneDNN's sgemm (Debian's libdnnl, JIT AVX-512/AVX2 kernels): AF-Guide's
+// online loop runs 1.27-1.55x faster with it than with Eigen's kernel, AFDT training 1.24x
+// (reports/bench/online-speed.md, suite/bench/online_gemm_ab.sh; nn_bench's onednn:0/1 rows
+// time single layers and SAC updates on both). double products (the finite-difference checks)
+// stay on Eigen. Every call is single-threaded: afbench spreads work
 // over threads by whole networks or fixed tasks, so results never depend on the thread count.
 //
 // The backend is a process-wide switch (SetGemmBackend), so a benchmark can time both in one
