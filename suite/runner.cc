@@ -145,6 +145,15 @@ std::string SelfPath() {
   return p.string();
 }
 
+void AppendSelectionFlags(std::vector<std::string>* argv, const std::string& methods,
+                          const std::string& seeds, bool seeds_given, const std::string& preset,
+                          int64_t steps) {
+  if (!methods.empty()) argv->insert(argv->end(), {"--methods", methods});
+  if (seeds_given) argv->insert(argv->end(), {"--seeds", seeds});
+  if (preset != "quick") argv->insert(argv->end(), {"--preset", preset});
+  if (steps > 0) argv->insert(argv->end(), {"--steps", std::to_string(steps)});
+}
+
 std::string CommandLine(const std::vector<std::string>& argv) {
   std::string s = "afbench";
   for (size_t i = 1; i < argv.size(); ++i) s += " " + argv[i];

@@ -54,6 +54,11 @@ std::vector<std::string> PlannerKinds(const std::vector<const online::MethodSpec
 std::string SelfPath();
 // "afbench a b c" for argv = {<path>, a, b, c}.
 std::string CommandLine(const std::vector<std::string>& argv);
+// Appends the cell-selection flags `run` and `sweep` share, as typed (defaults left out):
+// --methods, --seeds (when given), --preset (when not quick), --steps (when set).
+void AppendSelectionFlags(std::vector<std::string>* argv, const std::string& methods,
+                          const std::string& seeds, bool seeds_given, const std::string& preset,
+                          int64_t steps);
 // Forks and execs argv[0]. stdout goes to `stdout_fd` (-1: inherited), stderr to `stderr_fd`
 // (-1: inherited); `own_group` puts the child in its own process group (terminal Ctrl-C then
 // reaches only us). The child gets SIGTERM when this process dies.

@@ -237,10 +237,7 @@ void AddRunCommand(CLI::App& app) {
     a->seeds_given = cmd->count("--seeds") > 0;
     // The command as typed (defaults left out), for the report and the resume hint.
     std::vector<std::string> argv = {"afbench", "run", "--task", a->task};
-    if (!a->methods.empty()) argv.insert(argv.end(), {"--methods", a->methods});
-    if (a->seeds_given) argv.insert(argv.end(), {"--seeds", a->seeds});
-    if (a->preset != "quick") argv.insert(argv.end(), {"--preset", a->preset});
-    if (a->steps > 0) argv.insert(argv.end(), {"--steps", std::to_string(a->steps)});
+    runner::AppendSelectionFlags(&argv, a->methods, a->seeds, a->seeds_given, a->preset, a->steps);
     if (a->out != "runs") argv.insert(argv.end(), {"--out", a->out});
     if (a->jobs > 0) argv.insert(argv.end(), {"--jobs", std::to_string(a->jobs)});
     if (a->progress != "auto") argv.insert(argv.end(), {"--progress", a->progress});

@@ -1163,10 +1163,7 @@ void AddSweepCommand(CLI::App& app) {
     a->seeds_given = cmd->count("--seeds") > 0;
     // The command as typed (defaults left out), for the manifest and the report.
     std::vector<std::string> argv = {"afbench", "sweep", "--tasks", a->tasks};
-    if (!a->methods.empty()) argv.insert(argv.end(), {"--methods", a->methods});
-    if (a->seeds_given) argv.insert(argv.end(), {"--seeds", a->seeds});
-    if (a->preset != "quick") argv.insert(argv.end(), {"--preset", a->preset});
-    if (a->steps > 0) argv.insert(argv.end(), {"--steps", std::to_string(a->steps)});
+    runner::AppendSelectionFlags(&argv, a->methods, a->seeds, a->seeds_given, a->preset, a->steps);
     argv.insert(argv.end(), {"--backend", a->backend});
     if (!a->out.empty()) argv.insert(argv.end(), {"--out", a->out});
     if (!a->name.empty()) argv.insert(argv.end(), {"--name", a->name});
