@@ -557,7 +557,11 @@ class Renderer {
         for (int t : c_.threads)
           for (int n : {1, 8, 64}) {
             const Case* c = Find("planner", "BM_Planner_Plan",
-                                 {{"N", n}, {"blocks", blocks}, {"incremental", mode}, {"threads", t}});
+                                 {{"N", n}, {"blocks", blocks}, {"incremental", mode}, {"threads", t},
+                                  {"parts", 1}});
+            if (c == nullptr)  // JSON from before the parts argument
+              c = Find("planner", "BM_Planner_Plan",
+                       {{"N", n}, {"blocks", blocks}, {"incremental", mode}, {"threads", t}});
             if (c == nullptr) continue;
             Row r;
             const char* how = mode == 1   ? "exact KV cache"
@@ -579,6 +583,22 @@ class Renderer {
             }
             rows.push_back(r);
           }
+    for (int t : c_.threads) {
+      const Case* c = Find("planner", "BM_Planner_Plan",
+                           {{"N", 1}, {"blocks", 3}, {"incremental", 1}, {"threads", t},
+                            {"parts", 2}});
+      if (c == nullptr) continue;
+      Row r;
+      r.label = "AFDT plan, 3 blocks, exact KV cache, N = 1, columns in 2 parts";
+      r.threads = t;
+      const double us = c->counter("us_per_env");
+      r.value = Sig3(us) + " µs/env";
+      r.spread = Spread(c->stat("us_per_env"));
+      const double ref = PlannerTorch(t, "plan_N1_us_per_env");
+      r.reference = c_.torch_note.empty() ? Sig3(ref) + " µs/env" : "not run";
+      r.ratio = c_.torch_note.empty() ? Ratio(ref / us) : "—";
+      rows.push_back(r);
+    }
     Table({"benchmark", "threads", "afbench", "spread", "PyTorch", "ratio", "GFLOP/s",
            "% of fp32 peak"},
           rows);

@@ -28,8 +28,12 @@ struct AfdtPlanner::Group {
   // packed block workspace (C x M) / (4C x M)
   Mat<float> in, out, q, kk, vv, xq, yh, a, r1, h1, m, r2;
   Mat<float> fz, fh;
-  nn::LayerNormCache<float> ln1, ln2;
-  Mat<float> att;   // (TK x TK) one head's probabilities
+  std::vector<nn::LayerNormCache<float>> ln1, ln2;  // per column part
+  std::vector<Mat<float>> att;                      // per part: (TK x TK) one head's weights
+  // packed column layouts (Prepare): block input column j is env in_env[j]'s token in_pos[j];
+  // env i's inputs start at in_off[i]; the last block's queries are one per env
+  int min = 0, mq_last = 0;
+  std::vector<int> in_env, in_pos, in_off, last_env, last_pos;
   Mat<float> pred;  // (D x ne)
   // full recompute (options.incremental = false): one cache per window length
   std::vector<AfdtCache<float>> full;
@@ -51,6 +55,7 @@ AfdtPlanner::AfdtPlanner(std::shared_ptr<const AfdtNet<float>> net, PlannerStats
   AFB_CHECK(stats_.rtg_scale != 0, "AfdtPlanner: rtg_scale is 0");
   AFB_CHECK_GE(options_.threads, 1, "AfdtPlanner threads");
   AFB_CHECK_GE(options_.env_groups, 1, "AfdtPlanner env groups");
+  AFB_CHECK_GE(options_.token_parts, 0, "AfdtPlanner token parts");
   TK_ = net_->config().tokens_per_step() * net_->config().context_len;
 }
 
@@ -76,6 +81,7 @@ void AfdtPlanner::Allocate(int num_envs) {
   pred_.setZero(D, N);
   // contiguous env groups, fixed by env_groups (not by threads)
   const int G = std::min(options_.env_groups, N);
+  parts_ = options_.token_parts > 0 ? options_.token_parts : (G == 1 ? 2 : 1);
   groups_.clear();
   for (int g = 0; g < G; ++g) {
     auto w = std::make_unique<Group>();
@@ -96,9 +102,17 @@ void AfdtPlanner::Allocate(int num_envs) {
       x->setZero(C, M);
     w->fz.setZero(4 * C, M);
     w->fh.setZero(4 * C, M);
-    w->ln1.Allocate(C, M);
-    w->ln2.Allocate(C, M);
-    w->att.setZero(TK, TK);
+    const int P = parts_;
+    w->ln1.resize(P);
+    w->ln2.resize(P);
+    w->att.resize(P);
+    for (int p = 0; p < P; ++p) {
+      w->ln1[p].Allocate(C, M);
+      w->ln2[p].Allocate(C, M);
+      w->att[p].setZero(TK, TK);
+    }
+    for (std::vector<int>* v : {&w->in_env, &w->in_pos}) v->assign(M, 0);
+    for (std::vector<int>* v : {&w->in_off, &w->last_env, &w->last_pos}) v->assign(ne, 0);
     w->pred.setZero(D, ne);
     if (!options_.incremental) {
       w->full.resize(K);
@@ -109,7 +123,7 @@ void AfdtPlanner::Allocate(int num_envs) {
     }
     groups_.push_back(std::move(w));
   }
-  const int threads = std::min(options_.threads, G);
+  const int threads = std::min(options_.threads, options_.incremental ? G * parts_ : G);
   team_ = threads > 1 ? std::make_unique<nn::TaskTeam>(threads) : nullptr;
   std::vector<uint8_t> all(N, 1);
   Reset(all);
@@ -203,16 +217,15 @@ void AfdtPlanner::Observe(const float* /*obs_next*/, const float* reward) {
 
 void AfdtPlanner::Plan(const float* obs, float* goal) {
   AFB_CHECK(num_envs_ > 0, "AfdtPlanner::Plan before Allocate");
-  auto run = [&](int g) {
-    if (options_.incremental)
-      PlanGroup(groups_[g].get(), obs);
+  if (options_.incremental) {
+    PlanIncremental(obs);
+  } else {
+    auto run = [&](int g) { PlanGroupFull(groups_[g].get(), obs); };
+    if (team_)
+      team_->Run(int(groups_.size()), run);
     else
-      PlanGroupFull(groups_[g].get(), obs);
-  };
-  if (team_)
-    team_->Run(int(groups_.size()), run);
-  else
-    for (int g = 0; g < int(groups_.size()); ++g) run(g);
+      for (int g = 0; g < int(groups_.size()); ++g) run(g);
+  }
   // goal = obs + pred * delta_std + delta_mean
   const int D = obs_dim();
   for (int e = 0; e < num_envs_; ++e)
@@ -234,14 +247,13 @@ void Gelu(const Eigen::Ref<const Mat<float>>& in, Eigen::Ref<Mat<float>> out) {
 
 }  // namespace
 
-void AfdtPlanner::PlanGroup(Group* g, const float* obs) {
+void AfdtPlanner::Prepare(Group* g, const float* obs) {
   const AfdtNet<float>& net = *net_;
   const AfdtConfig& c = net.config();
   const nn::ParamStore<float>& ps = net.params();
-  const int C = c.hidden, D = c.state_dim, K = c.context_len, TK = TK_, L = c.blocks;
-  const int tps = c.tokens_per_step(), NH = c.heads, hs = C / NH;
+  const int D = c.state_dim, K = c.context_len, TK = TK_, L = c.blocks;
+  const int tps = c.tokens_per_step();
   const int ne = g->e1 - g->e0;
-  const float scale = 1.0f / std::sqrt(float(hs));
 
   // --- window bookkeeping: slide the context-free caches when the window moves ---
   for (int i = 0; i < ne; ++i) {
@@ -290,82 +302,149 @@ void AfdtPlanner::PlanGroup(Group* g, const float* obs) {
     v_[0].middleCols(at, tps) = g->nv.middleCols(i * tps, tps);
   }
 
-  // --- blocks: tokens [from, len) of every env, the last block only at the last token ---
-  // g->in holds block l's input for tokens [from, len) of each env, packed env after env.
-  for (int l = 0; l < L; ++l) {
-    const nn::GptBlock<float>& blk = net.blocks()[l];
-    const auto& at = blk.attention();
-    const bool last = l == L - 1;
-    // queries: tokens [qfrom, len) of each env; xq = their inputs, q = their queries
-    int Mq = 0, Min = 0;
-    for (int i = 0; i < ne; ++i) {
-      const int e = g->e0 + i, len = g->len[i], from = g->from[i];
-      const int qfrom = last ? len - 1 : from;
-      const int nq = len - qfrom;
-      if (l == 0) {
-        g->xq.middleCols(Mq, nq) = x0_.middleCols(e * TK + qfrom, nq);
-        g->q.middleCols(Mq, nq) = q0_.middleCols(e * TK + qfrom, nq);
-      } else {
-        g->xq.middleCols(Mq, nq) = g->in.middleCols(Min + (qfrom - from), nq);
-      }
-      Mq += nq;
-      Min += len - from;
+  // --- packed column layouts: block inputs are tokens [from, len) of each env, env after
+  // env; the queries of a block are the same tokens, or the last token only in the last block
+  g->min = 0;
+  for (int i = 0; i < ne; ++i) {
+    g->in_off[i] = g->min;
+    for (int pos = g->from[i]; pos < g->len[i]; ++pos) {
+      g->in_env[g->min] = i;
+      g->in_pos[g->min++] = pos;
     }
-    if (l > 0) {
-      // keys/values of this block for tokens [from, len), written into the cache
-      at.k_net().Forward(ps, g->in.leftCols(Min), g->kk.leftCols(Min));
-      at.v_net().Forward(ps, g->in.leftCols(Min), g->vv.leftCols(Min));
-      at.q_net().Forward(ps, g->xq.leftCols(Mq), g->q.leftCols(Mq));
-      for (int i = 0, off = 0; i < ne; ++i) {
-        const int n = g->len[i] - g->from[i], base = (g->e0 + i) * TK + g->from[i];
-        k_[l].middleCols(base, n) = g->kk.middleCols(off, n);
-        v_[l].middleCols(base, n) = g->vv.middleCols(off, n);
-        off += n;
-      }
-    }
-    // causal attention of each query over the env's window keys 0..its own position
-    for (int i = 0, off = 0; i < ne; ++i) {
-      const int e = g->e0 + i, len = g->len[i];
-      const int qfrom = last ? len - 1 : g->from[i];
-      const int nq = len - qfrom;
-      for (int h = 0; h < NH; ++h) {
-        const auto Kw = k_[l].block(h * hs, e * TK, hs, len);  // (hs x len)
-        const auto Vw = v_[l].block(h * hs, e * TK, hs, len);
-        auto P = g->att.topLeftCorner(len, nq);  // (len x nq)
-        P.noalias() = Kw.transpose() * g->q.block(h * hs, off, hs, nq);
-        for (int j = 0; j < nq; ++j) {
-          const int pos = qfrom + j;  // keys 0..pos
-          float mx = -std::numeric_limits<float>::infinity();
-          for (int k = 0; k <= pos; ++k) mx = std::max(mx, P(k, j) * scale);
-          float sum = 0;
-          for (int k = 0; k <= pos; ++k) {
-            P(k, j) = std::exp(P(k, j) * scale - mx);
-            sum += P(k, j);
-          }
-          const float inv = 1.0f / sum;
-          for (int k = 0; k <= pos; ++k) P(k, j) *= inv;
-          for (int k = pos + 1; k < len; ++k) P(k, j) = 0;
-        }
-        g->yh.block(h * hs, off, hs, nq).noalias() = Vw * P;
-      }
-      off += nq;
-    }
-    // x1 = LN1(x + proj(yh));  y = LN2(x1 + MLP(x1))
-    auto xq = g->xq.leftCols(Mq);
-    at.proj_net().Forward(ps, g->yh.leftCols(Mq), g->a.leftCols(Mq));
-    g->r1.leftCols(Mq) = xq + g->a.leftCols(Mq);
-    blk.ln1().Forward(ps, g->r1.leftCols(Mq), &g->ln1, g->h1.leftCols(Mq));
-    blk.fc().Forward(ps, g->h1.leftCols(Mq), g->fz.leftCols(Mq));
-    Gelu(g->fz.leftCols(Mq), g->fh.leftCols(Mq));
-    blk.mlp_proj().Forward(ps, g->fh.leftCols(Mq), g->m.leftCols(Mq));
-    g->r2.leftCols(Mq) = g->h1.leftCols(Mq) + g->m.leftCols(Mq);
-    blk.ln2().Forward(ps, g->r2.leftCols(Mq), &g->ln2, g->out.leftCols(Mq));
-    std::swap(g->in, g->out);  // next block's input: tokens [from, len), as packed
   }
+  g->mq_last = ne;
+  for (int i = 0; i < ne; ++i) {
+    g->last_env[i] = i;
+    g->last_pos[i] = g->len[i] - 1;
+  }
+}
 
-  // --- head at the last token of every env (the last block's packed output) ---
-  net.predict_state().Forward(ps, g->in.leftCols(ne), g->pred);
-  pred_.middleCols(g->e0, ne) = g->pred;
+// Part p of P of [0, n): [n*p/P, n*(p+1)/P).
+static inline std::pair<int, int> PartRange(int n, int p, int P) {
+  return {int(int64_t{n} * p / P), int(int64_t{n} * (p + 1) / P)};
+}
+
+void AfdtPlanner::BlockKeys(Group* g, int l, int p) {
+  const AfdtNet<float>& net = *net_;
+  const nn::ParamStore<float>& ps = net.params();
+  const int TK = TK_, L = net.config().blocks, P = parts_;
+  const bool last = l == L - 1;
+  const int mq = last ? g->mq_last : g->min;
+  const int* qenv = last ? g->last_env.data() : g->in_env.data();
+  const int* qpos = last ? g->last_pos.data() : g->in_pos.data();
+  const auto& at = net.blocks()[l].attention();
+  const auto [qa, qb] = PartRange(mq, p, P);
+  if (l == 0) {
+    // block 0: inputs and queries are cached per token
+    for (int j = qa; j < qb; ++j) {
+      const int col = (g->e0 + qenv[j]) * TK + qpos[j];
+      g->xq.col(j) = x0_.col(col);
+      g->q.col(j) = q0_.col(col);
+    }
+    return;
+  }
+  // keys/values of this block for this part's input columns, written into the cache
+  const auto [ia, ib] = PartRange(g->min, p, P);
+  if (ib > ia) {
+    at.k_net().Forward(ps, g->in.middleCols(ia, ib - ia), g->kk.middleCols(ia, ib - ia));
+    at.v_net().Forward(ps, g->in.middleCols(ia, ib - ia), g->vv.middleCols(ia, ib - ia));
+    for (int j = ia; j < ib; ++j) {
+      const int col = (g->e0 + g->in_env[j]) * TK + g->in_pos[j];
+      k_[l].col(col) = g->kk.col(j);
+      v_[l].col(col) = g->vv.col(j);
+    }
+  }
+  if (qb > qa) {
+    for (int j = qa; j < qb; ++j) {
+      const int i = qenv[j];
+      g->xq.col(j) = g->in.col(g->in_off[i] + qpos[j] - g->from[i]);
+    }
+    at.q_net().Forward(ps, g->xq.middleCols(qa, qb - qa), g->q.middleCols(qa, qb - qa));
+  }
+}
+
+void AfdtPlanner::BlockRest(Group* g, int l, int p) {
+  const AfdtNet<float>& net = *net_;
+  const AfdtConfig& c = net.config();
+  const nn::ParamStore<float>& ps = net.params();
+  const int C = c.hidden, TK = TK_, L = c.blocks, P = parts_;
+  const int NH = c.heads, hs = C / NH;
+  const float scale = 1.0f / std::sqrt(float(hs));
+  const bool last = l == L - 1;
+  const int mq = last ? g->mq_last : g->min;
+  const int* qenv = last ? g->last_env.data() : g->in_env.data();
+  const int* qpos = last ? g->last_pos.data() : g->in_pos.data();
+  const auto [qa, qb] = PartRange(mq, p, P);
+  if (qb <= qa) return;
+  const nn::GptBlock<float>& blk = net.blocks()[l];
+  Mat<float>& att = g->att[p];
+
+  // causal attention of each query over its env's window keys 0..its own position, a run of
+  // consecutive queries of one env at a time
+  for (int j0 = qa; j0 < qb;) {
+    const int i = qenv[j0];
+    int j1 = j0 + 1;
+    while (j1 < qb && qenv[j1] == i) ++j1;
+    const int e = g->e0 + i, nq = j1 - j0;
+    const int len = qpos[j1 - 1] + 1;  // keys the run needs
+    for (int h = 0; h < NH; ++h) {
+      const auto Kw = k_[l].block(h * hs, e * TK, hs, len);  // (hs x len)
+      const auto Vw = v_[l].block(h * hs, e * TK, hs, len);
+      auto Pm = att.topLeftCorner(len, nq);  // (len x nq)
+      Pm.noalias() = Kw.transpose() * g->q.block(h * hs, j0, hs, nq);
+      for (int j = 0; j < nq; ++j) {
+        const int pos = qpos[j0 + j];  // keys 0..pos
+        float mx = -std::numeric_limits<float>::infinity();
+        for (int k = 0; k <= pos; ++k) mx = std::max(mx, Pm(k, j) * scale);
+        float sum = 0;
+        for (int k = 0; k <= pos; ++k) {
+          Pm(k, j) = std::exp(Pm(k, j) * scale - mx);
+          sum += Pm(k, j);
+        }
+        const float inv = 1.0f / sum;
+        for (int k = 0; k <= pos; ++k) Pm(k, j) *= inv;
+        for (int k = pos + 1; k < len; ++k) Pm(k, j) = 0;
+      }
+      g->yh.block(h * hs, j0, hs, nq).noalias() = Vw * Pm;
+    }
+    j0 = j1;
+  }
+  // x1 = LN1(x + proj(yh));  y = LN2(x1 + MLP(x1)), on this part's query columns
+  const int n = qb - qa;
+  const auto& at = blk.attention();
+  at.proj_net().Forward(ps, g->yh.middleCols(qa, n), g->a.middleCols(qa, n));
+  g->r1.middleCols(qa, n) = g->xq.middleCols(qa, n) + g->a.middleCols(qa, n);
+  blk.ln1().Forward(ps, g->r1.middleCols(qa, n), &g->ln1[p], g->h1.middleCols(qa, n));
+  blk.fc().Forward(ps, g->h1.middleCols(qa, n), g->fz.middleCols(qa, n));
+  Gelu(g->fz.middleCols(qa, n), g->fh.middleCols(qa, n));
+  blk.mlp_proj().Forward(ps, g->fh.middleCols(qa, n), g->m.middleCols(qa, n));
+  g->r2.middleCols(qa, n) = g->h1.middleCols(qa, n) + g->m.middleCols(qa, n);
+  blk.ln2().Forward(ps, g->r2.middleCols(qa, n), &g->ln2[p], g->out.middleCols(qa, n));
+}
+
+void AfdtPlanner::PlanIncremental(const float* obs) {
+  const int G = int(groups_.size()), P = parts_, L = net_->config().blocks;
+  auto run = [&](int n, auto&& f) {
+    if (team_)
+      team_->Run(n, f);
+    else
+      for (int i = 0; i < n; ++i) f(i);
+  };
+  run(G, [&](int g) { Prepare(groups_[g].get(), obs); });
+  // block by block; within a block the env groups and the parts of their columns in parallel
+  for (int l = 0; l < L; ++l) {
+    run(G * P, [&](int t) { BlockKeys(groups_[t / P].get(), l, t % P); });
+    run(G * P, [&](int t) { BlockRest(groups_[t / P].get(), l, t % P); });
+    for (auto& g : groups_) std::swap(g->in, g->out);  // next block's input, as packed
+  }
+  // head at the last token of every env (the last block's packed output)
+  const nn::ParamStore<float>& ps = net_->params();
+  for (auto& gp : groups_) {
+    Group* g = gp.get();
+    const int ne = g->e1 - g->e0;
+    net_->predict_state().Forward(ps, g->in.leftCols(ne), g->pred);
+    pred_.middleCols(g->e0, ne) = g->pred;
+  }
 }
 
 void AfdtPlanner::PlanGroupFull(Group* g, const float* obs) {

@@ -46,8 +46,17 @@ struct AfdtPlannerOptions {
   // Envs are split into min(env_groups, N) contiguous groups, each planned as one batch (its
   // own GEMMs); `threads` threads run the groups. The split does not depend on `threads`, so
   // neither do the results (a GEMM's summation order can depend on its column count: Eigen
-  // even switches to a matrix-vector kernel for one column). Threads beyond env_groups idle.
+  // even switches to a matrix-vector kernel for one column). Threads beyond env_groups x
+  // token_parts idle.
   int env_groups = 2;
+  // Within a group, each block's token columns are cut into token_parts contiguous parts that
+  // threads also share. Fixed like env_groups, so results do not depend on `threads`; 0 = 2
+  // when there is a single group (N = 1), else 1. Measured (planner_bench, 3 blocks, N = 1,
+  // full window): 2 parts take 228 us on 2 threads against 322 us unsplit, and 339 us on one
+  // thread (smaller GEMMs). The online loop keeps 1: its planner overlaps the agent's work,
+  // and a second planner thread there competed with the learner's threads (AF-Guide fell
+  // from 803 to 599 env steps/s on halfcheetah).
+  int token_parts = 1;
   int threads = 1;
 };
 
@@ -77,14 +86,22 @@ class AfdtPlanner : public Planner {
 
  private:
   struct Group;  // per-thread workspace over a contiguous range of envs
-  void PlanGroup(Group* g, const float* obs);
+  // Incremental planning in stages: Prepare (per group: window bookkeeping, the new tokens'
+  // embeddings and block-0 caches, column layouts), then per block BlockKeys (this block's
+  // keys/values and queries) and BlockRest (attention and the rest of the block), each for one
+  // part of a group's columns.
+  void PlanIncremental(const float* obs);
+  void Prepare(Group* g, const float* obs);
+  void BlockKeys(Group* g, int l, int part);
+  void BlockRest(Group* g, int l, int part);
   void PlanGroupFull(Group* g, const float* obs);
 
   std::shared_ptr<const AfdtNet<float>> net_;
   PlannerStats stats_;
   AfdtPlannerOptions options_;
   int num_envs_ = 0;
-  int TK_ = 0;  // tokens in a full window
+  int TK_ = 0;    // tokens in a full window
+  int parts_ = 1;  // token parts per group (Allocate)
 
   // --- per env context ---
   std::vector<int64_t> step_;     // (N) steps committed this episode (t of the next Plan)

@@ -86,6 +86,7 @@ void BM_Planner_Plan(benchmark::State& state) {
   o.incremental = state.range(2) != 0;
   o.sliding_cache = state.range(2) == 2;
   o.threads = int(state.range(3));
+  o.token_parts = int(state.range(4));
   AfdtPlanner planner(net, s, o);
   planner.Allocate(N);
   Rng rng(5);
@@ -106,10 +107,11 @@ void BM_Planner_Plan(benchmark::State& state) {
                          benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_Planner_Plan)
-    ->ArgNames({"N", "blocks", "incremental", "threads"})
-    ->ArgsProduct({{1, 8, 64}, {1, 3}, {1}, {1, 2}})
-    ->ArgsProduct({{1, 8}, {1, 3}, {0}, {1}})
-    ->ArgsProduct({{1, 8, 64}, {3}, {2}, {1}})
+    ->ArgNames({"N", "blocks", "incremental", "threads", "parts"})
+    ->ArgsProduct({{1, 8, 64}, {1, 3}, {1}, {1, 2}, {1}})
+    ->ArgsProduct({{1, 8}, {1, 3}, {0}, {1}, {1}})
+    ->ArgsProduct({{1, 8, 64}, {3}, {2}, {1}, {1}})
+    ->ArgsProduct({{1}, {3}, {1}, {1, 2}, {2}})  // one env's columns in two parts
     ->Unit(benchmark::kMicrosecond)
     ->UseRealTime();
 

@@ -26,6 +26,8 @@ struct Case {
   bool use_rtg;
   int blocks;
   int threads;
+  int envs = 3;
+  int token_parts = 0;  // 0: auto (2 parts for a single env)
 };
 
 class IncrementalTest : public ::testing::TestWithParam<Case> {};
@@ -42,9 +44,10 @@ TEST_P(IncrementalTest, MatchesFullRecomputeThroughSlidesAndResets) {
   c.use_rtg = p.use_rtg;
   auto net = std::make_shared<AfdtNet<float>>(c);
   net->Init(9);
-  const int N = 3, D = c.state_dim;
+  const int N = p.envs, D = c.state_dim;
   AfdtPlannerOptions inc_opt, full_opt;
   inc_opt.threads = p.threads;
+  inc_opt.token_parts = p.token_parts;
   full_opt.incremental = false;
   AfdtPlanner inc(net, Stats(D), inc_opt), full(net, Stats(D), full_opt);
   inc.Allocate(N);
@@ -64,10 +67,10 @@ TEST_P(IncrementalTest, MatchesFullRecomputeThroughSlidesAndResets) {
     for (float& r : reward) r = float(rng.Uniform(0, 2));
     inc.Observe(obs.data(), reward.data());
     full.Observe(obs.data(), reward.data());
-    // env 1 restarts at step 6, env 2 at step 9
+    // env 1 restarts at step 6, env 2 at step 9 (env 0 at step 9 when it is the only one)
     if (step == 6 || step == 9) {
       std::vector<uint8_t> mask(N, 0);
-      mask[step == 6 ? 1 : 2] = 1;
+      mask[std::min(step == 6 ? 1 : 2, N - 1)] = 1;
       inc.Reset(mask);
       full.Reset(mask);
     }
@@ -77,7 +80,42 @@ TEST_P(IncrementalTest, MatchesFullRecomputeThroughSlidesAndResets) {
 
 INSTANTIATE_TEST_SUITE_P(Variants, IncrementalTest,
                          ::testing::Values(Case{true, 1, 1}, Case{true, 3, 1}, Case{false, 3, 1},
-                                           Case{false, 1, 1}, Case{true, 3, 2}));
+                                           Case{false, 1, 1}, Case{true, 3, 2},
+                                           // one env: its columns in two parts
+                                           Case{true, 3, 1, 1}, Case{true, 3, 2, 1},
+                                           Case{true, 1, 2, 1}, Case{false, 3, 2, 3, 3}));
+
+// Token parts are fixed by the env count, not the threads: the same goals bit for bit at 1 and
+// 2 threads, for one env (two parts) and for three (groups).
+TEST(AfdtPlannerTest, ThreadsDoNotChangeTheGoals) {
+  AfdtConfig c;
+  c.state_dim = 4;
+  c.hidden = 32;
+  c.blocks = 3;
+  c.heads = 2;
+  c.context_len = 5;
+  c.max_timestep = 64;
+  auto net = std::make_shared<AfdtNet<float>>(c);
+  net->Init(5);
+  for (int N : {1, 3}) {
+    AfdtPlannerOptions one, two;
+    one.token_parts = two.token_parts = 0;  // auto: two parts for one env
+    two.threads = 2;
+    AfdtPlanner a(net, Stats(4), one), b(net, Stats(4), two);
+    a.Allocate(N);
+    b.Allocate(N);
+    Rng rng(6);
+    std::vector<float> obs(4 * N), ga(4 * N), gb(4 * N), r(N, 0.5f);
+    for (int step = 0; step < 12; ++step) {
+      for (float& o : obs) o = float(rng.Normal());
+      a.Plan(obs.data(), ga.data());
+      b.Plan(obs.data(), gb.data());
+      ASSERT_EQ(ga, gb) << "N " << N << " step " << step;
+      a.Observe(obs.data(), r.data());
+      b.Observe(obs.data(), r.data());
+    }
+  }
+}
 
 // The approximate sliding cache is exact until the window first slides, and stays finite after.
 TEST(AfdtPlannerTest, SlidingCacheIsExactUntilTheWindowSlides) {
