@@ -11,20 +11,25 @@ namespace afb {
 // from the benchmarked update cost (5.6 ms per SAC step, one every 5 env steps) an unloaded core
 // needs about 3. antmaze gets twice the steps as the paper needs more there. Its 3000
 // pretraining updates are the paper's first planner checkpoint. smoke and quick
-// run AF-Guide[TT] only when asked for (presets.h).
+// run AF-Guide[TT] only when asked for, and then with the cheap search (presets.h).
 const std::vector<Preset>& AllPresets() {
   static const std::vector<std::string> kWithoutTt = {"sac", "af-guide", "af-guide-sac",
                                                       "af-guide-imi"};
+  static const TtSearch kCheapTt = {
+      .beam_width = 4, .expansion = 1, .horizon = 2, .context_transitions = 2, .replan_every = 2};
+  static const TtSearch kPaperTt = {};  // beam 32 x 2, horizon 5, context max, every step
+  // clang-format off
   static const std::vector<Preset> presets = {
       // name, purpose, steps: locomotion, maze2d, antmaze; eval every, episodes; checkpoint every;
-      // seeds; planner updates
+      // seeds; planner updates; default methods; AF-Guide[TT] search
       {"smoke", "CI and tests: seconds per method; the numbers mean nothing", 2000, 2000, 2000,
-       500, 2, 500, 2, 200, kWithoutTt},
+       500, 2, 500, 2, 200, kWithoutTt, kCheapTt},
       {"quick", "minutes per method on 2 cores; shows the trend", 100000, 100000, 200000,
-       5000, 5, 25000, 3, 3000, kWithoutTt},
+       5000, 5, 25000, 3, 3000, kWithoutTt, kCheapTt},
       {"paper", "the paper's protocol (facts.md Part A)", 1000000, 1000000, 1000000, 10000, 10,
-       50000, 4, 50000, {}},
+       50000, 4, 50000, {}, kPaperTt},
   };
+  // clang-format on
   return presets;
 }
 
@@ -57,7 +62,34 @@ std::string PresetTable() {
     s += fmt::format("  {:<7} methods without --methods: {}\n", p.name,
                      methods.empty() ? "all" : methods);
   }
+  for (const Preset& p : AllPresets())
+    s += fmt::format("  {:<7} AF-Guide[TT] search (--tt-*): {}\n", p.name, p.tt_search.Describe());
   return s;
+}
+
+void TtSearch::Validate() const {
+  for (const TtSearchField& f : kTtSearchFields) {
+    const int v = this->*f.member;
+    if (f.member == &TtSearch::context_transitions) {
+      if (v < -1)
+        Fail("{} must be 0 or more, or -1 for as many as the planner's window allows (got {})",
+             f.flag, v);
+    } else if (v < 1) {
+      Fail("{} must be 1 or more (got {})", f.flag, v);
+    }
+  }
+  if (replan_every > horizon)
+    Fail(
+        "--tt-replan-every ({}) must be at most --tt-horizon ({}): between searches the goals "
+        "are the last plan's states, and a plan holds horizon of them",
+        replan_every, horizon);
+}
+
+std::string TtSearch::Describe() const {
+  return fmt::format(
+      "beam {} x {}, horizon {}, context {}, replan every {}, top-k {}", beam_width, expansion,
+      horizon, context_transitions < 0 ? std::string("max") : std::to_string(context_transitions),
+      replan_every, top_k_state);
 }
 
 }  // namespace afb

@@ -5,9 +5,10 @@
 //   smoke  CI and tests: seconds per method, numbers mean nothing
 //   quick  the default: minutes per method on two cores, curves show a trend
 //   paper  the paper's protocol: 1M env steps, eval every 10k with 10 episodes, 4 seeds,
-//          50k planner pretraining updates
+//          50k planner pretraining updates, the paper's beam search for AF-Guide[TT]
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -15,6 +16,48 @@
 #include "suite/tasks.h"
 
 namespace afb {
+
+// AF-Guide[TT]'s beam-search settings: the part of planners::TtPlannerOptions a preset and the
+// --tt-* flags of `train`, `run` and `sweep` set. The online loop forwards them to the planner
+// and records them in an af-guide-tt run's config.json ("tt_search"); the defaults are the
+// paper's (Faster-TT's beam_plan). Planning cost grows with beam x expansion x horizon and
+// falls with replan_every (reports/bench/aftt.md).
+struct TtSearch {
+  int beam_width = 32;  // beams kept per imagined step
+  int expansion = 2;    // candidates per beam and step
+  int horizon = 5;      // imagined transitions
+  // Past transitions in the prefix; -1: as many as the planner model's window allows.
+  // context_transitions + horizon + 1 must fit the window (checked where the planner loads).
+  int context_transitions = -1;
+  int replan_every = 1;  // search every k-th env step; between searches follow the last plan
+  int top_k_state = 10;  // state tokens sampled from the k most likely bins
+
+  bool operator==(const TtSearch&) const = default;
+  // Throws afb::Error naming the flag: every value 1 or more (context: 0 or more, or -1),
+  // replan_every at most horizon (a plan holds horizon states to follow).
+  void Validate() const;
+  // "beam 4 x 1, horizon 2, context 2, replan every 2, top-k 10" (context "max" for -1).
+  std::string Describe() const;
+};
+
+// The settings by name: config.json / sweep.json key, CLI flag, member, help text.
+struct TtSearchField {
+  const char* key;
+  const char* flag;
+  int TtSearch::*member;
+  const char* help;
+};
+inline constexpr std::array<TtSearchField, 6> kTtSearchFields = {{
+    {"beam_width", "--tt-beam", &TtSearch::beam_width, "beams kept per imagined step"},
+    {"expansion", "--tt-expansion", &TtSearch::expansion, "candidates per beam and step"},
+    {"horizon", "--tt-horizon", &TtSearch::horizon, "imagined transitions per search"},
+    {"context_transitions", "--tt-context", &TtSearch::context_transitions,
+     "past transitions in the prefix (-1: as many as the model's window allows)"},
+    {"replan_every", "--tt-replan-every", &TtSearch::replan_every,
+     "search every k-th env step, following the last plan in between (at most the horizon)"},
+    {"top_k_state", "--tt-top-k", &TtSearch::top_k_state,
+     "state tokens sampled from the k most likely bins"},
+}};
 
 struct Preset {
   std::string name;     // "smoke" | "quick" | "paper"
@@ -27,9 +70,14 @@ struct Preset {
   int seeds = 0;                 // default seeds 0 .. seeds-1
   int64_t planner_updates = 0;   // AFDT / AF-Imitation pretraining updates
   // Methods `run` runs without --methods (CLI names; empty = every method this build has).
-  // smoke and quick leave AF-Guide[TT] out: its beam-search planner costs ~0.3 s per env step
-  // on two cores, hours for a quick run (`--methods all` includes it).
+  // smoke and quick leave AF-Guide[TT] out: even their cheap beam search makes a run about 4x
+  // AF-Guide's (the paper's costs ~0.25 s per env step on two cores, 134x); `--methods all`
+  // includes it.
   std::vector<std::string> default_methods;
+  // AF-Guide[TT]'s beam search (the --tt-* flags override it): paper = the paper's; smoke and
+  // quick = the cheapest measured setting (beam 4 x 1, horizon 2, 2 past transitions, a search
+  // every 2nd step: 6.1 ms per env step against 251 ms, reports/bench/aftt.md).
+  TtSearch tt_search;
 };
 
 // smoke, quick, paper.

@@ -59,6 +59,14 @@ TEST(RunCommandTest, ListShowsThePresetTable) {
   EXPECT_NE(r.out.find("  paper      1000000  1000000  1000000      10000       10"),
             std::string::npos)
       << r.out;
+  EXPECT_NE(r.out.find("  quick   AF-Guide[TT] search (--tt-*): beam 4 x 1, horizon 2, context "
+                       "2, replan every 2, top-k 10\n"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("  paper   AF-Guide[TT] search (--tt-*): beam 32 x 2, horizon 5, context "
+                       "max, replan every 1, top-k 10\n"),
+            std::string::npos)
+      << r.out;
 }
 
 // Smoke preset on maze2d-umaze with every AFDT-family method: dataset found, planners
