@@ -185,6 +185,7 @@ void OnlineConfig::Validate() const {
   AFB_CHECK(eval_every % num_envs == 0, "--eval-every ({}) must be a multiple of --num-envs ({})",
             eval_every, num_envs);
   const MethodSpec& m = FindMethod(method);
+  if (m.planner == PlannerKind::kTrajectory) tt_search.Validate();
   if (!std::isnan(beta)) {
     AFB_CHECK(m.guide != sac::GuideMode::kNone, "--beta: method {} has no guidance to weight",
               m.report_name);
@@ -220,6 +221,11 @@ std::string OnlineConfig::ToJson() const {
   j["planner_updates"] = planner_updates;
   j["planner_checkpoint"] = planner_checkpoint;
   j["planner_seed"] = planner_seed;
+  if (m.planner == PlannerKind::kTrajectory) {  // only here: the other methods' files unchanged
+    nlohmann::ordered_json tt;
+    for (const TtSearchField& f : kTtSearchFields) tt[f.key] = tt_search.*f.member;
+    j["tt_search"] = tt;
+  }
   j["preset"] = preset;
   j["commit"] = commit;
   j["gemm"] = RunGemm();
@@ -260,6 +266,16 @@ OnlineResult RunOnline(const OnlineConfig& config) {
     po.seed = config.planner_seed;
     po.checkpoint = config.planner_checkpoint;
     po.planner.threads = config.planner_threads;
+    if (method.planner == PlannerKind::kTrajectory) {
+      const TtSearch& s = config.tt_search;
+      po.tt.beam_width = s.beam_width;
+      po.tt.expansion = s.expansion;
+      po.tt.horizon = s.horizon;
+      po.tt.context_transitions = s.context_transitions;
+      po.tt.replan_every = s.replan_every;
+      po.tt.top_k_state = s.top_k_state;
+      po.tt.seed = SeedFor(uint64_t(config.seed), "tt-search");
+    }
     try {
       planner = planners::LoadCachedPlanner(task->name, PlannerName(method.planner), po);
     } catch (const Error& e) {
@@ -280,11 +296,20 @@ OnlineResult RunOnline(const OnlineConfig& config) {
   if (config.overwrite) fs::remove_all(dir);
   MakeDirs(ckpt_dir);
   if (fs::exists(dir + "/config.json")) {
-    if (!SameRunConfig(ReadFile(dir + "/config.json"), config_json, dir + "/config.json"))
+    const std::string old_json = ReadFile(dir + "/config.json");
+    if (!SameRunConfig(old_json, config_json, dir + "/config.json")) {
+      if (method.planner == PlannerKind::kTrajectory &&
+          !nlohmann::json::parse(old_json, nullptr, false).contains("tt_search"))
+        Fail(
+            "run folder {} holds an AF-Guide[TT] run from before its search settings were "
+            "recorded (it searched with beam 32 x 2, horizon 5 and sampling seed 0); pass "
+            "--overwrite to replace it or choose another --run-dir",
+            dir);
       Fail(
           "run folder {} holds a run with a different config; pass --overwrite to replace it "
           "or choose another --run-dir",
           dir);
+    }
   } else {
     WriteFileAtomic(dir + "/config.json", config_json);
   }
@@ -367,9 +392,13 @@ OnlineResult RunOnline(const OnlineConfig& config) {
     LogEvent(dir, fmt::format("resume step={} commit={}", step, config.commit));
   } else {
     env.Reset(SeedFor(config.seed, "train"), &batch);
-    LogEvent(dir, fmt::format("start method={} seed={} steps={} beta={} commit={}",
-                              method.report_name, config.seed, config.total_steps,
-                              config.EffectiveBeta(), config.commit));
+    LogEvent(dir,
+             fmt::format("start method={} seed={} steps={} beta={}{} commit={}", method.report_name,
+                         config.seed, config.total_steps, config.EffectiveBeta(),
+                         method.planner == PlannerKind::kTrajectory
+                             ? fmt::format(" tt_search=\"{}\"", config.tt_search.Describe())
+                             : std::string(),
+                         config.commit));
   }
   reports::MetricSink sink(dir + "/progress.csv", config.task, method.report_name, config.seed,
                            result.resumed ? step : -1);

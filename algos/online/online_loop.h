@@ -38,6 +38,7 @@
 
 #include "algos/online/evaluate.h"
 #include "suite/core/progress.h"
+#include "suite/presets.h"
 
 namespace afb::sac {
 class SacAgent;
@@ -105,6 +106,12 @@ struct OnlineConfig {
   int64_t planner_checkpoint = 0;
   uint64_t planner_seed = 0;
   int planner_threads = 1;  // env groups planned in parallel (results do not depend on it)
+  // AF-Guide[TT]'s beam search (af-guide-tt only; the other methods ignore it and do not record
+  // it): validated, forwarded to planners::TtPlannerOptions and recorded in config.json as
+  // "tt_search", so resuming with other settings is a config mismatch. The search samples from
+  // a seed derived from the run seed (SeedFor(seed, "tt-search")), so plans are deterministic
+  // per run and differ between seeds.
+  TtSearch tt_search;
   // Bookkeeping recorded in config.json. preset is part of the run's identity (a different
   // preset in the same folder is a config mismatch); commit is not (a run resumed by a newer
   // build keeps the config.json of its start and logs the resuming commit in events.log).

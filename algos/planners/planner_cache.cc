@@ -244,6 +244,20 @@ std::unique_ptr<Planner> LoadCachedPlanner(const std::string& task_name, const s
     const TtPlannerFile f = LoadTtPlannerFile(path);
     TtPlannerOptions o = options.tt;
     o.threads = options.planner.threads;
+    // The search must fit the model's window (TtPlanner checks it too; this names the flags).
+    const int window = f.model.context_len;
+    if (o.context_transitions < 0 && o.horizon + 1 > window)
+      Fail(
+          "the {} tt planner's model holds {} transitions: horizon {} + 1 does not fit "
+          "(--tt-horizon at most {})",
+          task.name, window, o.horizon, window - 1);
+    if (o.context_transitions >= 0 && o.context_transitions + o.horizon + 1 > window)
+      Fail(
+          "the {} tt planner's model holds {} transitions: context {} + horizon {} + 1 = {} do "
+          "not fit (--tt-context + --tt-horizon + 1 at most {}; --tt-context -1 takes what the "
+          "window allows)",
+          task.name, window, o.context_transitions, o.horizon,
+          o.context_transitions + o.horizon + 1, window);
     return MakeTtPlanner(f, SelectCheckpoint(f, options.checkpoint), o);
   }
   const PlannerFile f = LoadPlannerFile(path);

@@ -54,7 +54,42 @@ class Cache {
     }
     made_.insert(key);
   }
+  // A tiny AFTT planner (1 layer x 16 wide, 10 bins, a kTinyTtWindow-transition window, 3
+  // updates) stored in the cache slot of the default AFTT planner pretrained for
+  // kTinyTtUpdates updates: the online loop's LoadCachedPlanner("tt") finds it (the slot is
+  // named by the config asked for, the file holds its own model) and a beam search costs
+  // microseconds. Runs use planner_updates = kTinyTtUpdates.
+  void EnsureTinyTt(const std::string& task_name) {
+    const std::string key = task_name + "/tiny-tt";
+    if (made_.count(key)) return;
+    const TaskSpec& task = FindTask(task_name);
+    const std::string file = (root_ / "data" / task.d4rl_file).string();
+    if (!fs::exists(file)) data::WriteDataset(file, MakeData(task));
+    const data::ActionFreeView view = data::ReadActionFreeView(file);
+    planners::TtPretrainConfig tiny;
+    tiny.model.bins = 10;
+    tiny.model.hidden = 16;
+    tiny.model.layers = 1;
+    tiny.model.heads = 2;
+    tiny.model.dropout = 0.0;
+    tiny.model.context_len = kTinyTtWindow;
+    tiny.batch_size = 8;
+    tiny.updates = 3;
+    tiny.checkpoints = {3};
+    tiny.valid_batches = 1;
+    const planners::TtPlannerFile f = planners::TtPretrainToCache(task, view, tiny);
+    planners::TtPretrainConfig slot = planners::DefaultTtPretrainConfig(task);
+    slot.updates = kTinyTtUpdates;
+    slot.model.state_dim = view.obs_dim();
+    planners::SaveTtPlannerFile(
+        planners::PlannerCachePath(task.name, "tt",
+                                   planners::TtPlannerKey(view.content_hash(), slot)),
+        f);
+    made_.insert(key);
+  }
   static constexpr int64_t kPlannerUpdates = 6;
+  static constexpr int64_t kTinyTtUpdates = 7;
+  static constexpr int kTinyTtWindow = 6;
   std::string Dir(const std::string& name) const {
     const fs::path p = root_ / "runs" / name;
     fs::remove_all(p);
