@@ -16,7 +16,8 @@ add_executable(afbench
   cli/cmd_report.cc
   cli/cmd_pretrain.cc
   cli/cmd_behavior.cc
-  cli/cmd_bench.cc)
+  cli/cmd_bench.cc
+  cli/tt_flags.cc)
 target_link_libraries(afbench PRIVATE afb_runner afb_suite afb_envs afb_datasets afb_datagen afb_online
                                       afb_planners afb_reports CLI11::CLI11 nlohmann_json::nlohmann_json)
 

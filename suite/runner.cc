@@ -135,6 +135,32 @@ std::vector<std::string> PlannerKinds(const std::vector<const online::MethodSpec
   return {kinds.begin(), kinds.end()};
 }
 
+bool TtFlags::Any() const { return !First().empty(); }
+
+std::string TtFlags::First() const {
+  for (size_t i = 0; i < values.size(); ++i)
+    if (values[i]) return kTtSearchFields[i].flag;
+  return "";
+}
+
+TtSearch TtFlags::Resolve(const TtSearch& base) const {
+  TtSearch s = base;
+  for (size_t i = 0; i < values.size(); ++i)
+    if (values[i]) s.*kTtSearchFields[i].member = *values[i];
+  s.Validate();
+  return s;
+}
+
+void TtFlags::CheckUsed(const std::vector<const online::MethodSpec*>& methods) const {
+  if (!Any()) return;
+  for (const auto* m : methods)
+    if (m->planner == online::PlannerKind::kTrajectory) return;
+  Fail(
+      "{} sets AF-Guide[TT]'s beam search, but af-guide-tt is not among the methods "
+      "(--methods all or a list with af-guide-tt runs it)",
+      First());
+}
+
 // ---------------------------------------------------------------------------------------------
 // Child processes
 
@@ -147,11 +173,14 @@ std::string SelfPath() {
 
 void AppendSelectionFlags(std::vector<std::string>* argv, const std::string& methods,
                           const std::string& seeds, bool seeds_given, const std::string& preset,
-                          int64_t steps) {
+                          int64_t steps, const TtFlags& tt) {
   if (!methods.empty()) argv->insert(argv->end(), {"--methods", methods});
   if (seeds_given) argv->insert(argv->end(), {"--seeds", seeds});
   if (preset != "quick") argv->insert(argv->end(), {"--preset", preset});
   if (steps > 0) argv->insert(argv->end(), {"--steps", std::to_string(steps)});
+  for (size_t i = 0; i < tt.values.size(); ++i)
+    if (tt.values[i])
+      argv->insert(argv->end(), {kTtSearchFields[i].flag, std::to_string(*tt.values[i])});
 }
 
 std::string CommandLine(const std::vector<std::string>& argv) {
@@ -292,6 +321,7 @@ CellSpec MakeCell(const TaskSpec& task, const online::MethodSpec& method, int se
   c.total_steps = steps > 0 ? steps : PresetSteps(preset, task);
   c.task_dir = task_dir;
   c.dir = fmt::format("{}/{}/seed-{}", task_dir, method.cli_name, seed);
+  c.tt_search = preset.tt_search;
   return c;
 }
 
@@ -312,6 +342,16 @@ FolderCheck InspectRunFolder(const CellSpec& c) {
     compare("eval_every", c.EvalEvery());
     compare("eval_episodes", c.preset->eval_episodes);
     compare("preset", c.preset->name);
+    if (c.method->planner == online::PlannerKind::kTrajectory && check.differs.empty()) {
+      nlohmann::json want;
+      for (const TtSearchField& f : kTtSearchFields) want[f.key] = c.tt_search.*f.member;
+      if (!j.contains("tt_search"))
+        check.differs = fmt::format(
+            "no tt_search (AF-Guide[TT] from before its search settings were recorded; this "
+            "run: {})",
+            want.dump());
+      compare("tt_search", want);
+    }
   }
   if (!check.differs.empty()) {
     check.state = FolderCheck::State::kDifferent;
@@ -381,6 +421,9 @@ std::vector<std::string> TrainArgv(const CellSpec& c, int threads, const std::st
                                    commit};
   if (c.method->planner != online::PlannerKind::kNone)
     argv.insert(argv.end(), {"--planner-updates", std::to_string(c.preset->planner_updates)});
+  if (c.method->planner == online::PlannerKind::kTrajectory)
+    for (const TtSearchField& f : kTtSearchFields)
+      argv.insert(argv.end(), {f.flag, std::to_string(c.tt_search.*f.member)});
   return argv;
 }
 

@@ -13,9 +13,11 @@
 
 #include <sys/types.h>
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -47,6 +49,18 @@ ProgressBar::Mode ParseProgressMode(const std::string& s);
 // Planner kinds ("afdt", "imi", "tt") the methods need, sorted.
 std::vector<std::string> PlannerKinds(const std::vector<const online::MethodSpec*>& methods);
 
+// The --tt-* flags as given (by kTtSearchFields index); unset ones come from a preset.
+struct TtFlags {
+  std::array<std::optional<int>, kTtSearchFields.size()> values;
+  bool Any() const;
+  std::string First() const;  // the first given flag's name ("--tt-beam"), "" if none
+  // `base` with the given values over it, validated (TtSearch::Validate).
+  TtSearch Resolve(const TtSearch& base) const;
+  // --tt-* flags apply to AF-Guide[TT] only: given without af-guide-tt among `methods` they
+  // are an error saying how to include it.
+  void CheckUsed(const std::vector<const online::MethodSpec*>& methods) const;
+};
+
 // ---------------------------------------------------------------------------------------------
 // Child processes
 
@@ -55,10 +69,11 @@ std::string SelfPath();
 // "afbench a b c" for argv = {<path>, a, b, c}.
 std::string CommandLine(const std::vector<std::string>& argv);
 // Appends the cell-selection flags `run` and `sweep` share, as typed (defaults left out):
-// --methods, --seeds (when given), --preset (when not quick), --steps (when set).
+// --methods, --seeds (when given), --preset (when not quick), --steps (when set), the --tt-*
+// flags given.
 void AppendSelectionFlags(std::vector<std::string>* argv, const std::string& methods,
                           const std::string& seeds, bool seeds_given, const std::string& preset,
-                          int64_t steps);
+                          int64_t steps, const TtFlags& tt);
 // Forks and execs argv[0]. stdout goes to `stdout_fd` (-1: inherited), stderr to `stderr_fd`
 // (-1: inherited); `own_group` puts the child in its own process group (terminal Ctrl-C then
 // reaches only us). The child gets SIGTERM when this process dies.
@@ -88,10 +103,12 @@ struct CellSpec {
   int64_t total_steps = 0;  // env steps
   std::string dir;          // run folder: <task dir>/<method>/seed-<k>
   std::string task_dir;     // holds pretrain-<kind>.json records
+  TtSearch tt_search;       // af-guide-tt cells: the beam search (MakeCell: the preset's)
 
   int64_t EvalEvery() const;
 };
-// The cell of (task, method, seed) below `task_dir`; steps 0 = the preset's for the task.
+// The cell of (task, method, seed) below `task_dir`; steps 0 = the preset's for the task; the
+// preset's AF-Guide[TT] search.
 CellSpec MakeCell(const TaskSpec& task, const online::MethodSpec& method, int seed,
                   const Preset& preset, int64_t steps, const std::string& task_dir);
 
@@ -101,6 +118,8 @@ struct FolderCheck {
   int64_t checkpoint = 0;  // last checkpoint step (kPartial, kFinished)
   std::string differs;     // kDifferent: "total_steps 1000 (this run: 1500)"
 };
+// Compares method, seed, steps, evaluation, preset and (af-guide-tt) the beam search; an
+// af-guide-tt folder from before config.json recorded its search is kDifferent.
 FolderCheck InspectRunFolder(const CellSpec& c);
 
 // Step of checkpoint/LATEST, 0 without one.
@@ -108,7 +127,7 @@ int64_t LatestCheckpoint(const std::string& dir);
 // The last line of a log (its error message without the "afbench: error: " prefix).
 std::string LastLogLine(const std::string& path);
 
-// The `afbench train` command line of a cell.
+// The `afbench train` command line of a cell (af-guide-tt: every --tt-* flag spelled out).
 std::vector<std::string> TrainArgv(const CellSpec& c, int threads, const std::string& commit,
                                    const std::string& self);
 // Creates the run folder, copies <task dir>/pretrain-<kind>.json into it as pretrain.json,

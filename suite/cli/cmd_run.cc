@@ -47,6 +47,7 @@ struct RunArgs {
   int jobs = 0;
   bool resume = false, force = false;
   bool seeds_given = false;
+  runner::TtFlags tt;
 };
 
 // Checks a run folder against the planned cell; sets its state (--force / --resume decide
@@ -100,6 +101,11 @@ void RunCommand(const RunArgs& a, const std::vector<std::string>& raw_argv) {
   if (a.jobs < 0) Fail("--jobs must be 1 or more (got {})", a.jobs);
   if (a.resume && a.force) Fail("--resume and --force contradict each other; pass one");
   const ProgressBar::Mode mode = runner::ParseProgressMode(a.progress);
+  a.tt.CheckUsed(methods);
+  const TtSearch tt_search = a.tt.Resolve(preset.tt_search);
+  const bool runs_tt = std::any_of(methods.begin(), methods.end(), [](const online::MethodSpec* m) {
+    return m->planner == online::PlannerKind::kTrajectory;
+  });
   const int64_t steps = a.steps > 0 ? a.steps : PresetSteps(preset, task);
   const int64_t eval_every = std::min(preset.eval_every, steps);
   const int cores = std::max(1, static_cast<int>(::sysconf(_SC_NPROCESSORS_ONLN)));
@@ -112,6 +118,7 @@ void RunCommand(const RunArgs& a, const std::vector<std::string>& raw_argv) {
     for (const online::MethodSpec* m : methods) {
       Cell c;
       c.spec = runner::MakeCell(task, *m, seed, preset, steps, task_dir);
+      c.spec.tt_search = tt_search;
       c.label = m->report_name;
       cells.push_back(std::move(c));
     }
@@ -141,6 +148,9 @@ void RunCommand(const RunArgs& a, const std::vector<std::string>& raw_argv) {
                                               : "",
              preset.purpose, eval_every, preset.eval_episodes, preset.planner_updates, jobs,
              threads, cores);
+  if (runs_tt)
+    fmt::print("  AF-Guide[TT] search: {}{}\n", tt_search.Describe(),
+               a.tt.Any() ? " (--tt-* over the preset's)" : "");
   fmt::print("  run folders: {}/<method>/seed-<k>; commit {}\n", task_dir, commit);
   const int finished_before = static_cast<int>(cells.size()) - to_run;
   if (finished_before > 0)
@@ -233,11 +243,13 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_flag("--resume", a->resume, "Continue unfinished run folders from their checkpoints");
   cmd->add_flag("--force", a->force, "Start existing run folders over (finished ones too)");
   cmd->add_option("--progress", a->progress, "auto | always | never")->capture_default_str();
+  AddTtFlags(cmd, &a->tt, "the preset's, see `afbench list`");
   cmd->callback([a, cmd] {
     a->seeds_given = cmd->count("--seeds") > 0;
     // The command as typed (defaults left out), for the report and the resume hint.
     std::vector<std::string> argv = {"afbench", "run", "--task", a->task};
-    runner::AppendSelectionFlags(&argv, a->methods, a->seeds, a->seeds_given, a->preset, a->steps);
+    runner::AppendSelectionFlags(&argv, a->methods, a->seeds, a->seeds_given, a->preset, a->steps,
+                                 a->tt);
     if (a->out != "runs") argv.insert(argv.end(), {"--out", a->out});
     if (a->jobs > 0) argv.insert(argv.end(), {"--jobs", std::to_string(a->jobs)});
     if (a->progress != "auto") argv.insert(argv.end(), {"--progress", a->progress});

@@ -86,6 +86,7 @@ struct Manifest {
   std::string version = AFB_VERSION, commit, name, created, command;
   std::string preset;
   int64_t steps = 0;  // --steps (0: the preset's per task)
+  TtSearch tt_search;  // the af-guide-tt cells' beam search (the preset's, --tt-* over it)
   std::vector<std::string> tasks, methods;
   std::vector<int> seeds;
   std::string backend;
@@ -103,6 +104,9 @@ struct Manifest {
     j["command"] = command;
     j["preset"] = preset;
     j["steps"] = steps;
+    json tt;
+    for (const TtSearchField& f : kTtSearchFields) tt[f.key] = tt_search.*f.member;
+    j["tt_search"] = tt;
     j["tasks"] = tasks;
     j["methods"] = methods;
     j["seeds"] = seeds;
@@ -155,6 +159,11 @@ Manifest LoadManifest(const std::string& dir) {
     m.command = j.at("command");
     m.preset = j.at("preset");
     m.steps = j.at("steps");
+    // (a manifest from before the field: the preset's search, as its cells were then run)
+    m.tt_search = FindPreset(m.preset).tt_search;
+    if (j.contains("tt_search"))
+      for (const TtSearchField& f : kTtSearchFields)
+        m.tt_search.*f.member = j.at("tt_search").at(f.key).get<int>();
     m.tasks = j.at("tasks").get<std::vector<std::string>>();
     m.methods = j.at("methods").get<std::vector<std::string>>();
     m.seeds = j.at("seeds").get<std::vector<int>>();
@@ -179,6 +188,7 @@ runner::CellSpec Spec(const Manifest& m, const std::string& dir, int i) {
       runner::MakeCell(task, online::FindMethod(c.method), c.seed, FindPreset(m.preset),
                        c.total_steps, dir + "/" + task.name);
   spec.dir = dir + "/" + c.dir;
+  spec.tt_search = m.tt_search;
   return spec;
 }
 
@@ -759,6 +769,11 @@ void Submit(Manifest m, const std::string& dir, const SubmitOptions& o) {
       "afbench sweep {}: {}, preset {}, backend {}; {} done (kept), {} running, {} to run{}\n",
       dir, CellShape(m), m.preset, o.backend, done, running, to_run.size(),
       pretrain.empty() ? "" : fmt::format(" after {} pretraining job(s)", pretrain.size()));
+  for (const SweepCell& c : m.cells)
+    if (online::FindMethod(c.method).planner == online::PlannerKind::kTrajectory) {
+      fmt::print("  AF-Guide[TT] search: {}\n", m.tt_search.Describe());
+      break;
+    }
   std::fflush(stdout);
   if (to_run.empty()) {
     if (!o.dry_run && running == 0) WriteSweepReport(m, dir);
@@ -949,6 +964,7 @@ struct SweepArgs {
   int jobs = 0;
   bool dry_run = false, wait = false, seeds_given = false;
   SlurmOptions slurm;
+  runner::TtFlags tt;
 };
 
 void CheckBackend(const std::string& backend, bool dry_run) {
@@ -965,6 +981,12 @@ void CheckBackend(const std::string& backend, bool dry_run) {
 std::string CellsDiffer(const Manifest& have, const Manifest& want) {
   if (have.preset != want.preset)
     return fmt::format("preset {} there, {} asked for", have.preset, want.preset);
+  const bool tt = std::any_of(want.cells.begin(), want.cells.end(), [](const SweepCell& c) {
+    return online::FindMethod(c.method).planner == online::PlannerKind::kTrajectory;
+  });
+  if (tt && have.tt_search != want.tt_search)
+    return fmt::format("AF-Guide[TT] search {} there, {} asked for", have.tt_search.Describe(),
+                       want.tt_search.Describe());
   auto describe = [](const SweepCell& c) {
     return fmt::format("{} ({} steps)", c.dir, c.total_steps);
   };
@@ -1004,6 +1026,8 @@ void RunSweep(const SweepArgs& a, const std::string& command) {
   if (a.slurm.cpus_per_task < 1)
     Fail("--cpus-per-task must be 1 or more (got {})", a.slurm.cpus_per_task);
   runner::ParseProgressMode(a.progress);
+  a.tt.CheckUsed(methods);
+  const TtSearch tt_search = a.tt.Resolve(preset.tt_search);
   CheckBackend(a.backend, a.dry_run);
   std::vector<int> only;
   if (!a.cells.empty()) only = runner::ParseNumberList(a.cells, "--cells", "cell");
@@ -1022,6 +1046,7 @@ void RunSweep(const SweepArgs& a, const std::string& command) {
   m.command = command;
   m.preset = preset.name;
   m.steps = a.steps;
+  m.tt_search = tt_search;
   for (const TaskSpec* task : tasks) m.tasks.push_back(task->name);
   for (const auto* method : methods) m.methods.push_back(method->cli_name);
   m.seeds = seeds;
@@ -1105,6 +1130,7 @@ void AddSweepCommand(CLI::App& app) {
   cmd->add_flag("--dry-run", a->dry_run, "Write and print the scripts (or plan), run nothing");
   cmd->add_flag("--wait", a->wait, "slurm: wait until the report job is done, then show status");
   cmd->add_option("--progress", a->progress, "local: auto | always | never")->capture_default_str();
+  AddTtFlags(cmd, &a->tt, "the preset's, see `afbench list`; recorded in sweep.json");
 
   CLI::App* status = cmd->add_subcommand("status", "Cells done, running, interrupted, failed");
   auto status_dir = std::make_shared<std::string>();
@@ -1163,7 +1189,8 @@ void AddSweepCommand(CLI::App& app) {
     a->seeds_given = cmd->count("--seeds") > 0;
     // The command as typed (defaults left out), for the manifest and the report.
     std::vector<std::string> argv = {"afbench", "sweep", "--tasks", a->tasks};
-    runner::AppendSelectionFlags(&argv, a->methods, a->seeds, a->seeds_given, a->preset, a->steps);
+    runner::AppendSelectionFlags(&argv, a->methods, a->seeds, a->seeds_given, a->preset, a->steps,
+                                 a->tt);
     argv.insert(argv.end(), {"--backend", a->backend});
     if (!a->out.empty()) argv.insert(argv.end(), {"--out", a->out});
     if (!a->name.empty()) argv.insert(argv.end(), {"--name", a->name});

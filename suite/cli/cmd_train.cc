@@ -11,6 +11,7 @@
 #include "suite/cli/commands.h"
 #include "suite/core/error.h"
 #include "suite/presets.h"
+#include "suite/runner.h"
 #include "suite/tasks.h"
 
 namespace afb::cli {
@@ -19,6 +20,7 @@ namespace {
 struct TrainArgs {
   std::string task, env, method = "sac", run_dir, progress = "auto";
   online::OnlineConfig c;
+  runner::TtFlags tt;
 };
 
 ProgressBar::Mode ParseProgress(const std::string& s) {
@@ -73,7 +75,9 @@ void AddTrainCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--planner-threads", c.planner_threads, "Planner threads (env groups)")
       ->capture_default_str();
-  cmd->add_option("--preset", c.preset, "Budget preset the run belongs to (recorded)");
+  AddTtFlags(cmd, &a->tt, "--preset's, else the paper's");
+  cmd->add_option("--preset", c.preset,
+                  "Budget preset the run belongs to (recorded; gives the AF-Guide[TT] search)");
   cmd->add_option("--commit", c.commit, "Source commit to record (default: this checkout's)");
   cmd->add_option("--run-dir", a->run_dir, "Run folder (default runs/<task>/<method>/seed-<k>)");
   cmd->add_flag("--overwrite", c.overwrite, "Replace an existing run folder");
@@ -103,7 +107,11 @@ void AddTrainCommand(CLI::App& app) {
     c.run_dir = a->run_dir.empty() ? fmt::format("runs/{}/{}/seed-{}", c.task, m.cli_name, c.seed)
                                    : a->run_dir;
     c.progress = ParseProgress(a->progress);
-    if (!c.preset.empty()) FindPreset(c.preset);  // validates the name
+    // AF-Guide[TT]'s search: the preset's (the paper's without one), the flags given over it
+    if (a->tt.Any() && m.planner != online::PlannerKind::kTrajectory)
+      Fail("{} sets AF-Guide[TT]'s beam search; method {} has none (--method af-guide-tt)",
+           a->tt.First(), m.report_name);
+    c.tt_search = a->tt.Resolve(c.preset.empty() ? TtSearch{} : FindPreset(c.preset).tt_search);
     if (c.commit.empty()) c.commit = reports::SourceCommit();
     const online::OnlineResult r = online::RunOnline(c);
     if (r.already_finished) {

@@ -186,4 +186,31 @@ TEST(CliTest, TrainRejectsBadArguments) {
   EXPECT_NE(r.out.find("af-guide-sac"), std::string::npos) << r.out;
 }
 
+// The --tt-* flags: one line naming the flag, exit 1, before anything is loaded or written.
+TEST(CliTest, TrainRejectsBadTtSearchFlags) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"--method af-guide-tt --tt-beam 0", "--tt-beam must be 1 or more (got 0)"},
+      {"--method af-guide-tt --tt-context -3", "--tt-context must be 0 or more, or -1"},
+      {"--method af-guide-tt --preset smoke --tt-horizon 1",
+       "--tt-replan-every (2) must be at most --tt-horizon (1)"},
+      {"--method af-guide --tt-top-k 5",
+       "--tt-top-k sets AF-Guide[TT]'s beam search; method AF-Guide has none"},
+  };
+  for (const auto& [args, expect] : cases) {
+    const Result r = RunCli("train --task maze2d-umaze --run-dir /tmp/afb_never_tt " + args);
+    EXPECT_EQ(r.code, 1) << args << "\n" << r.out;
+    EXPECT_NE(r.out.find(expect), std::string::npos) << args << "\n" << r.out;
+    EXPECT_EQ(r.out.find('\n'), r.out.size() - 1) << "expected exactly one line:\n" << r.out;
+  }
+  const Result r = RunCli("train --task maze2d-umaze --method af-guide-tt --tt-beam wide");
+  EXPECT_NE(r.code, 0) << r.out;
+  EXPECT_LT(r.code, 128) << r.out;
+  EXPECT_NE(r.out.find("--tt-beam"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists("/tmp/afb_never_tt"));
+  const Result help = RunCli("train --help");
+  for (const char* flag : {"--tt-beam", "--tt-expansion", "--tt-horizon", "--tt-context",
+                           "--tt-replan-every", "--tt-top-k"})
+    EXPECT_NE(help.out.find(flag), std::string::npos) << flag << "\n" << help.out;
+}
+
 }  // namespace

@@ -39,6 +39,11 @@ TEST(RunCommandTest, BadFlagsAreOneLineAndNonZero) {
       {"run --task maze2d-umaze --seeds ''", "bad --seeds"},
       {"run --task maze2d-umaze --resume --force", "contradict"},
       {"run --task maze2d-umaze --progress sometimes", "--progress"},
+      {"run --task maze2d-umaze --methods af-guide-tt --tt-beam 0",
+       "--tt-beam must be 1 or more (got 0)"},
+      {"run --task maze2d-umaze --methods all --tt-replan-every 3",
+       "--tt-replan-every (3) must be at most --tt-horizon (2)"},
+      {"run --task maze2d-umaze --tt-horizon 3", "af-guide-tt is not among the methods"},
   };
   for (const auto& [args, expect] : cases) {
     // (--steps keeps it short should a case ever be accepted by mistake)

@@ -192,6 +192,62 @@ TEST(SweepTest, SlurmDryRunWritesTheArrayScriptsWithoutSbatch) {
   EXPECT_TRUE(Has(afb::ReadFile(dir + "/slurm/pretrain.sbatch"), "#SBATCH --array=1\n"));
 }
 
+// AF-Guide[TT]'s search: the preset's with the --tt-* flags over it, recorded in sweep.json and
+// in the command; every cell (a Slurm array task runs `sweep cell DIR --index i`) starts its
+// train child with all of it; another search for the same folder is refused.
+TEST(SweepTest, TtSearchIsRecordedAndReachesEveryCell) {
+  const Sandbox box("sweep_tt");
+  const std::string dir = box.Out() + "/tt";
+  const std::string sweep =
+      "sweep --backend slurm --dry-run --tasks maze2d-umaze --methods af-guide,af-guide-tt "
+      "--seeds 0 --preset smoke --out " +
+      dir;
+  Result r = box.Cli(sweep + " --tt-beam 8 --tt-context -1");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(Has(r.out,
+                  "AF-Guide[TT] search: beam 8 x 1, horizon 2, context max, replan every "
+                  "2, top-k 10\n"))
+      << r.out;
+  const nlohmann::json m = nlohmann::json::parse(afb::ReadFile(dir + "/sweep.json"));
+  EXPECT_EQ(m["tt_search"], nlohmann::json::parse(R"({"beam_width": 8, "expansion": 1,
+      "horizon": 2, "context_transitions": -1, "replan_every": 2, "top_k_state": 10})"))
+      << m.dump(2);
+  EXPECT_TRUE(Has(m["command"].get<std::string>(), "--preset smoke --tt-beam 8 --tt-context -1"))
+      << m["command"];
+  ASSERT_EQ(m["cells"][1]["method"], "af-guide-tt");
+
+  // the cell as an array task runs it (here it stops at the missing dataset, after logging the
+  // train command)
+  r = box.Cli("sweep cell " + dir + " --index 1");
+  EXPECT_EQ(r.code, 1) << r.out;
+  const std::string log = afb::ReadFile(dir + "/maze2d-umaze/af-guide-tt/seed-0/train.log");
+  EXPECT_TRUE(Has(log,
+                  "--tt-beam 8 --tt-expansion 1 --tt-horizon 2 --tt-context -1 "
+                  "--tt-replan-every 2 --tt-top-k 10"))
+      << log;
+
+  // the same folder with another search: refused, one line
+  r = box.Cli(sweep + " --tt-beam 4");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(Has(r.out,
+                  "holds a sweep of other cells (AF-Guide[TT] search beam 8 x 1, horizon 2, "
+                  "context max, replan every 2, top-k 10 there, beam 4 x 1"))
+      << r.out;
+  EXPECT_TRUE(OneLine(r.out)) << r.out;
+
+  // bad or unused flags: one line, nothing written
+  const std::string other = " --out " + box.Out() + "/other";
+  for (const auto& [args, expect] : std::vector<std::pair<std::string, std::string>>{
+           {"--methods af-guide-tt --tt-expansion 0", "--tt-expansion must be 1 or more (got 0)"},
+           {"--methods sac,af-guide --tt-top-k 3", "af-guide-tt is not among the methods"}}) {
+    r = box.Cli("sweep --tasks maze2d-umaze --preset smoke " + args + other);
+    EXPECT_EQ(r.code, 1) << args << "\n" << r.out;
+    EXPECT_TRUE(Has(r.out, expect)) << args << "\n" << r.out;
+    EXPECT_TRUE(OneLine(r.out)) << args << "\n" << r.out;
+  }
+  EXPECT_FALSE(fs::exists(box.Out() + "/other"));
+}
+
 TEST(SweepTest, BadInputIsOneLineAndKeepsFinishedCells) {
   const Sandbox box("sweep_bad");
   const std::string dir = box.Out() + "/sweep";

@@ -1,0 +1,111 @@
+// suite/runner.h without child processes: AF-Guide[TT]'s search through a cell (the --tt-*
+// flags, the train command line, the run-folder check).
+#include "suite/runner.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "suite/core/atomic_file.h"
+#include "suite/core/error.h"
+
+namespace afb::runner {
+namespace {
+
+namespace fs = std::filesystem;
+
+// The value after `flag` in argv, "" when the flag is absent.
+std::string After(const std::vector<std::string>& argv, const std::string& flag) {
+  const auto it = std::find(argv.begin(), argv.end(), flag);
+  return it == argv.end() || it + 1 == argv.end() ? "" : *(it + 1);
+}
+
+TEST(RunnerTtTest, PresetsGiveTheirSearchAndFlagsGoOverIt) {
+  const TtSearch paper = FindPreset("paper").tt_search;
+  EXPECT_EQ(paper, TtSearch{});
+  EXPECT_EQ(paper.Describe(), "beam 32 x 2, horizon 5, context max, replan every 1, top-k 10");
+  for (const char* name : {"smoke", "quick"})
+    EXPECT_EQ(FindPreset(name).tt_search.Describe(),
+              "beam 4 x 1, horizon 2, context 2, replan every 2, top-k 10")
+        << name;
+  TtFlags flags;
+  EXPECT_FALSE(flags.Any());
+  EXPECT_EQ(flags.Resolve(paper), paper);
+  flags.values[0] = 8;   // --tt-beam
+  flags.values[3] = -1;  // --tt-context
+  EXPECT_EQ(flags.First(), "--tt-beam");
+  const TtSearch s = flags.Resolve(FindPreset("smoke").tt_search);
+  EXPECT_EQ(s.beam_width, 8);
+  EXPECT_EQ(s.context_transitions, -1);
+  EXPECT_EQ(s.horizon, 2);
+  std::vector<std::string> argv;
+  AppendSelectionFlags(&argv, "af-guide-tt", "", false, "smoke", 0, flags);
+  EXPECT_EQ(argv, (std::vector<std::string>{"--methods", "af-guide-tt", "--preset", "smoke",
+                                            "--tt-beam", "8", "--tt-context", "-1"}));
+  // given without af-guide-tt among the methods: an error saying how to include it
+  try {
+    flags.CheckUsed({&online::FindMethod("sac"), &online::FindMethod("af-guide")});
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--tt-beam sets AF-Guide[TT]'s beam search, but "
+                                         "af-guide-tt is not among the methods"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_NO_THROW(flags.CheckUsed({&online::FindMethod("af-guide-tt")}));
+  flags.values[2] = 1;  // --tt-horizon 1 under replan every 2: rejected
+  EXPECT_THROW(flags.Resolve(FindPreset("smoke").tt_search), Error);
+}
+
+TEST(RunnerTtTest, TrainCommandAndFolderCheckCarryTheSearch) {
+  const fs::path root = fs::temp_directory_path() / ("afb_runner_tt_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  const TaskSpec& task = FindTask("maze2d-umaze");
+  const Preset& smoke = FindPreset("smoke");
+  CellSpec tt = MakeCell(task, online::FindMethod("af-guide-tt"), 0, smoke, 0, root.string());
+  EXPECT_EQ(tt.tt_search, smoke.tt_search);
+  tt.tt_search.beam_width = 6;
+  const std::vector<std::string> argv = TrainArgv(tt, 1, "abc", "/bin/afbench");
+  const std::vector<std::pair<std::string, std::string>> want = {
+      {"--tt-beam", "6"},    {"--tt-expansion", "1"},    {"--tt-horizon", "2"},
+      {"--tt-context", "2"}, {"--tt-replan-every", "2"}, {"--tt-top-k", "10"},
+      {"--preset", "smoke"}, {"--method", "af-guide-tt"}};
+  for (const auto& [flag, value] : want) EXPECT_EQ(After(argv, flag), value) << flag;
+  const CellSpec guide = MakeCell(task, online::FindMethod("af-guide"), 0, smoke, 0, root.string());
+  for (const std::string& a : TrainArgv(guide, 1, "abc", "/bin/afbench"))
+    EXPECT_EQ(a.rfind("--tt-", 0), std::string::npos) << a;
+
+  // the run folder: the same search is this cell's run, another one or none is not
+  nlohmann::json config = {{"method", "af-guide-tt"},
+                           {"seed", 0},
+                           {"total_steps", tt.total_steps},
+                           {"eval_every", tt.EvalEvery()},
+                           {"eval_episodes", smoke.eval_episodes},
+                           {"preset", "smoke"}};
+  for (const TtSearchField& f : kTtSearchFields)
+    config["tt_search"][f.key] = tt.tt_search.*f.member;
+  MakeDirs(tt.dir);
+  WriteFileAtomic(tt.dir + "/config.json", config.dump(2));
+  EXPECT_EQ(InspectRunFolder(tt).state, FolderCheck::State::kPartial);
+  CellSpec other = tt;
+  other.tt_search.horizon = 3;
+  FolderCheck check = InspectRunFolder(other);
+  EXPECT_EQ(check.state, FolderCheck::State::kDifferent);
+  EXPECT_NE(check.differs.find("tt_search"), std::string::npos) << check.differs;
+  EXPECT_NE(check.differs.find("\"horizon\":3"), std::string::npos) << check.differs;
+  config.erase("tt_search");
+  WriteFileAtomic(tt.dir + "/config.json", config.dump(2));
+  check = InspectRunFolder(tt);
+  EXPECT_EQ(check.state, FolderCheck::State::kDifferent);
+  EXPECT_NE(check.differs.find("before its search settings were recorded"), std::string::npos)
+      << check.differs;
+  fs::remove_all(root);
+}
+
+}  // namespace
+}  // namespace afb::runner
