@@ -39,6 +39,11 @@ TEST(RunCommandTest, BadFlagsAreOneLineAndNonZero) {
       {"run --task maze2d-umaze --seeds ''", "bad --seeds"},
       {"run --task maze2d-umaze --resume --force", "contradict"},
       {"run --task maze2d-umaze --progress sometimes", "--progress"},
+      {"run --task maze2d-umaze --methods af-guide-tt --tt-beam 0",
+       "--tt-beam must be 1 or more (got 0)"},
+      {"run --task maze2d-umaze --methods all --tt-replan-every 3",
+       "--tt-replan-every (3) must be at most --tt-horizon (2)"},
+      {"run --task maze2d-umaze --tt-horizon 3", "af-guide-tt is not among the methods"},
   };
   for (const auto& [args, expect] : cases) {
     // (--steps keeps it short should a case ever be accepted by mistake)
@@ -57,6 +62,14 @@ TEST(RunCommandTest, ListShowsThePresetTable) {
   EXPECT_NE(r.out.find("Presets"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("  quick       100000   100000   200000"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("  paper      1000000  1000000  1000000      10000       10"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("  quick   AF-Guide[TT] search (--tt-*): beam 4 x 1, horizon 2, context "
+                       "2, replan every 2, top-k 10\n"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("  paper   AF-Guide[TT] search (--tt-*): beam 32 x 2, horizon 5, context "
+                       "max, replan every 1, top-k 10\n"),
             std::string::npos)
       << r.out;
 }
