@@ -86,16 +86,16 @@ TEST(ReportTest, SummariesGiveFinalBestAndAucPerSeed) {
 
 // A run folder as `afbench train` leaves it: config.json, progress.csv, checkpoint/LATEST.
 void MakeRun(const std::string& dir, const std::string& method, int seed, int64_t steps_done,
-             int64_t total, double slope) {
+             int64_t total, double slope, const std::string& task = "maze2d-umaze") {
   fs::create_directories(dir + "/checkpoint");
   WriteFileAtomic(dir + "/config.json",
-                  fmt::format("{{\"task\": \"maze2d-umaze\", \"env\": \"maze2d-umaze\", "
+                  fmt::format("{{\"task\": \"{}\", \"env\": \"{}\", "
                               "\"seed\": {}, \"total_steps\": {}, \"eval_every\": 1000, "
                               "\"eval_episodes\": 2, \"preset\": \"smoke\", "
                               "\"commit\": \"abc123\"}}\n",
-                              seed, total));
+                              task, task, seed, total));
   WriteFileAtomic(dir + "/checkpoint/LATEST", std::to_string(steps_done));
-  MetricSink sink(dir + "/progress.csv", "maze2d-umaze", method, seed, -1);
+  MetricSink sink(dir + "/progress.csv", task, method, seed, -1);
   for (int64_t step = 1000; step <= steps_done; step += 1000) {
     sink.Log(step, "eval/normalized_score", slope * step / 1000.0 + seed, 1.0);
     sink.Log(step, "eval/success_rate", 0.5, 1.0);
@@ -200,6 +200,61 @@ TEST(ReportTest, ClaimsAreCheckedPerTaskWithIntervals) {
   // One seed of a method is never enough for a verdict.
   const ReportData one = LoadRunFolders({root + "/sac/seed-0", root + "/af-guide/seed-0"});
   EXPECT_NE(ClaimsMarkdown(one, o).find("needs 2 or more seeds"), std::string::npos);
+  fs::remove_all(root);
+}
+
+// The section of claim `k` in a claims.md.
+std::string ClaimSection(const std::string& md, int k) {
+  const size_t a = md.find(fmt::format("## Claim {}:", k));
+  const size_t b = md.find(fmt::format("## Claim {}:", k + 1));
+  return a == std::string::npos ? "" : md.substr(a, b == std::string::npos ? b : b - a);
+}
+
+// The other verdicts: a "better" claim whose interval lies below 0 is contradicted, one whose
+// interval straddles 0 is not resolved (with the sign of the mean difference); a "similar"
+// claim is consistent when the interval contains 0 and contradicted when it does not.
+TEST(ReportTest, ClaimsAreContradictedOrUnresolvedOrConsistentByTheInterval) {
+  const std::string root = TempDir("claims2");
+  for (int seed = 0; seed < 3; ++seed) {
+    // maze2d-umaze (claim 1, AUC): SAC clearly ahead of AF-Guide
+    MakeRun(fmt::format("{}/u/sac/seed-{}", root, seed), "SAC", seed, 3000, 3000, 5.0);
+    MakeRun(fmt::format("{}/u/af-guide/seed-{}", root, seed), "AF-Guide", seed, 3000, 3000, 1.0);
+    // maze2d-medium (claims 1 and 4): AF-Guide barely ahead of SAC within the seed spread
+    // (score = slope * step / 1000 + seed); AF-Guide[SAC] the same as SAC
+    const std::string med = "maze2d-medium";
+    MakeRun(fmt::format("{}/m/sac/seed-{}", root, seed), "SAC", seed, 3000, 3000, 1.0, med);
+    MakeRun(fmt::format("{}/m/af-guide/seed-{}", root, seed), "AF-Guide", 2 - seed, 3000, 3000,
+            1.05, med);
+    MakeRun(fmt::format("{}/m/af-guide-sac/seed-{}", root, seed), "AF-Guide[SAC]", seed, 3000,
+            3000, 1.0, med);
+  }
+  ReportOptions o;
+  o.last_k = 1;
+  const std::string md = ClaimsMarkdown(LoadRunFolders(FindRunFolders({root})), o);
+  const std::string claim1 = ClaimSection(md, 1);
+  EXPECT_NE(claim1.find("| maze2d-umaze | AUC of score | 3.0 ± 1.0 (3) | 11.0 ± 1.0 (3) | -8.0"),
+            std::string::npos)
+      << claim1;
+  EXPECT_NE(claim1.find("**contradicted**"), std::string::npos) << claim1;
+  EXPECT_NE(claim1.find("*not resolved* (mean difference in the claimed direction)"),
+            std::string::npos)
+      << claim1;
+  EXPECT_NE(claim1.find("0 of 2 task(s) support it, 1 contradicted, 1 not resolved."),
+            std::string::npos)
+      << claim1;
+  const std::string claim4 = ClaimSection(md, 4);
+  EXPECT_NE(claim4.find("| maze2d-medium | final score |"), std::string::npos) << claim4;
+  EXPECT_NE(claim4.find("**consistent**"), std::string::npos) << claim4;
+  EXPECT_NE(claim4.find("1 of 1 task(s) are consistent with it"), std::string::npos) << claim4;
+
+  // AF-Guide[SAC] far below SAC on maze2d-medium: "similar" is contradicted, naming the side.
+  for (int seed = 0; seed < 3; ++seed)
+    MakeRun(fmt::format("{}/m/af-guide-sac/seed-{}", root, seed), "AF-Guide[SAC]", seed, 3000,
+            3000, 0.1, "maze2d-medium");
+  const std::string md2 = ClaimsMarkdown(LoadRunFolders(FindRunFolders({root})), o);
+  EXPECT_NE(ClaimSection(md2, 4).find("**contradicted** (AF-Guide[SAC] is worse)"),
+            std::string::npos)
+      << ClaimSection(md2, 4);
   fs::remove_all(root);
 }
 
