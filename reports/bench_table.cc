@@ -552,53 +552,41 @@ class Renderer {
       r.pct = Pct(c->counter("GFLOP/s"), t);
       rows.push_back(r);
     }
-    for (int mode : {1, 0, 2})
-      for (int blocks : {1, 3})
-        for (int t : c_.threads)
-          for (int n : {1, 8, 64}) {
-            const Case* c = Find("planner", "BM_Planner_Plan",
-                                 {{"N", n}, {"blocks", blocks}, {"incremental", mode}, {"threads", t},
-                                  {"parts", 1}});
-            if (c == nullptr)  // JSON from before the parts argument
-              c = Find("planner", "BM_Planner_Plan",
-                       {{"N", n}, {"blocks", blocks}, {"incremental", mode}, {"threads", t}});
-            if (c == nullptr) continue;
-            Row r;
-            const char* how = mode == 1   ? "exact KV cache"
-                              : mode == 0 ? "recompute window"
-                                          : "sliding cache (approximate)";
-            r.label = fmt::format("AFDT plan, {} block{}, {}, N = {}", blocks, blocks > 1 ? "s" : "",
-                                  how, n);
-            r.threads = t;
-            const double us = c->counter("us_per_env");
-            r.value = Sig3(us) + " µs/env";
-            r.spread = Spread(c->stat("us_per_env"));
-            if (blocks == 3) {
-              const double ref = PlannerTorch(t, fmt::format("plan_N{}_us_per_env", n));
-              r.reference = c_.torch_note.empty() ? Sig3(ref) + " µs/env" : "not run";
-              r.ratio = c_.torch_note.empty() ? Ratio(ref / us) : "—";
-            } else {
-              r.reference = "—";
-              r.ratio = "—";
+    // parts 2: one env's window columns in two parts (AfdtPlannerOptions::token_parts)
+    for (int parts : {1, 2})
+      for (int mode : {1, 0, 2})
+        for (int blocks : {1, 3})
+          for (int t : c_.threads)
+            for (int n : {1, 8, 64}) {
+              if (parts == 2 && (mode != 1 || blocks != 3 || n != 1)) continue;
+              const Case* c = Find("planner", "BM_Planner_Plan",
+                                   {{"N", n}, {"blocks", blocks}, {"incremental", mode},
+                                    {"threads", t}, {"parts", parts}});
+              if (c == nullptr && parts == 1)  // JSON from before the parts argument
+                c = Find("planner", "BM_Planner_Plan",
+                         {{"N", n}, {"blocks", blocks}, {"incremental", mode}, {"threads", t}});
+              if (c == nullptr) continue;
+              Row r;
+              const char* how = mode == 1   ? "exact KV cache"
+                                : mode == 0 ? "recompute window"
+                                            : "sliding cache (approximate)";
+              r.label = fmt::format("AFDT plan, {} block{}, {}, N = {}{}", blocks,
+                                    blocks > 1 ? "s" : "", how, n,
+                                    parts > 1 ? ", columns in 2 parts" : "");
+              r.threads = t;
+              const double us = c->counter("us_per_env");
+              r.value = Sig3(us) + " µs/env";
+              r.spread = Spread(c->stat("us_per_env"));
+              if (blocks == 3) {
+                const double ref = PlannerTorch(t, fmt::format("plan_N{}_us_per_env", n));
+                r.reference = c_.torch_note.empty() ? Sig3(ref) + " µs/env" : "not run";
+                r.ratio = c_.torch_note.empty() ? Ratio(ref / us) : "—";
+              } else {
+                r.reference = "—";
+                r.ratio = "—";
+              }
+              rows.push_back(r);
             }
-            rows.push_back(r);
-          }
-    for (int t : c_.threads) {
-      const Case* c = Find("planner", "BM_Planner_Plan",
-                           {{"N", 1}, {"blocks", 3}, {"incremental", 1}, {"threads", t},
-                            {"parts", 2}});
-      if (c == nullptr) continue;
-      Row r;
-      r.label = "AFDT plan, 3 blocks, exact KV cache, N = 1, columns in 2 parts";
-      r.threads = t;
-      const double us = c->counter("us_per_env");
-      r.value = Sig3(us) + " µs/env";
-      r.spread = Spread(c->stat("us_per_env"));
-      const double ref = PlannerTorch(t, "plan_N1_us_per_env");
-      r.reference = c_.torch_note.empty() ? Sig3(ref) + " µs/env" : "not run";
-      r.ratio = c_.torch_note.empty() ? Ratio(ref / us) : "—";
-      rows.push_back(r);
-    }
     Table({"benchmark", "threads", "afbench", "spread", "PyTorch", "ratio", "GFLOP/s",
            "% of fp32 peak"},
           rows);

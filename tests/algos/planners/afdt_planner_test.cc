@@ -85,18 +85,25 @@ INSTANTIATE_TEST_SUITE_P(Variants, IncrementalTest,
                                            Case{true, 3, 1, 1}, Case{true, 3, 2, 1},
                                            Case{true, 1, 2, 1}, Case{false, 3, 2, 3, 3}));
 
+// A small initialised AFDT (max timestep 64).
+std::shared_ptr<AfdtNet<float>> SmallNet(int state_dim, int hidden, int blocks, int heads,
+                                         int context_len, uint64_t seed) {
+  AfdtConfig c;
+  c.state_dim = state_dim;
+  c.hidden = hidden;
+  c.blocks = blocks;
+  c.heads = heads;
+  c.context_len = context_len;
+  c.max_timestep = 64;
+  auto net = std::make_shared<AfdtNet<float>>(c);
+  net->Init(seed);
+  return net;
+}
+
 // Token parts are fixed by the env count, not the threads: the same goals bit for bit at 1 and
 // 2 threads, for one env (two parts) and for three (groups).
 TEST(AfdtPlannerTest, ThreadsDoNotChangeTheGoals) {
-  AfdtConfig c;
-  c.state_dim = 4;
-  c.hidden = 32;
-  c.blocks = 3;
-  c.heads = 2;
-  c.context_len = 5;
-  c.max_timestep = 64;
-  auto net = std::make_shared<AfdtNet<float>>(c);
-  net->Init(5);
+  const auto net = SmallNet(4, 32, 3, 2, 5, 5);
   for (int N : {1, 3}) {
     AfdtPlannerOptions one, two;
     one.token_parts = two.token_parts = 0;  // auto: two parts for one env
@@ -119,14 +126,8 @@ TEST(AfdtPlannerTest, ThreadsDoNotChangeTheGoals) {
 
 // The approximate sliding cache is exact until the window first slides, and stays finite after.
 TEST(AfdtPlannerTest, SlidingCacheIsExactUntilTheWindowSlides) {
-  AfdtConfig c;
-  c.state_dim = 3;
-  c.hidden = 16;
-  c.blocks = 3;
-  c.context_len = 4;
-  c.max_timestep = 64;
-  auto net = std::make_shared<AfdtNet<float>>(c);
-  net->Init(2);
+  const auto net = SmallNet(3, 16, 3, 1, 4, 2);
+  const AfdtConfig& c = net->config();
   AfdtPlannerOptions approx;
   approx.sliding_cache = true;
   AfdtPlanner exact(net, Stats(3)), fast(net, Stats(3), approx);
