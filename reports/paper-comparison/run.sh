@@ -15,8 +15,11 @@ AFBENCH=${AFBENCH:-./afbench}
 OUT=${OUT:-runs/quick}
 JOBS=${JOBS:-2}
 TASKS=${TASKS:-"maze2d-medium halfcheetah-medium hopper-medium antmaze-umaze"}
+# METHODS=af-guide-tt adds AF-Guide[TT] to the same folders (its planner pretrains first, about
+# an hour per task at the quick preset's 3000 updates; its runs take ~4x AF-Guide's).
+METHODS=${METHODS:-sac,af-guide,af-guide-sac,af-guide-imi}
 for task in $TASKS; do
-  "$AFBENCH" run --task "$task" --preset quick --methods sac,af-guide,af-guide-sac,af-guide-imi \
+  "$AFBENCH" run --task "$task" --preset quick --methods "$METHODS" \
     --seeds 0-2 --jobs "$JOBS" --out "$OUT" --resume --progress never
 done
 dirs=()
