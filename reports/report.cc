@@ -328,8 +328,9 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
           verdict = "**contradicted**";
           ++contradicted;
         } else {
-          verdict = fmt::format("*not resolved* (mean difference {})",
-                                diff.diff > 0 ? "in the claimed direction" : "against the claim");
+          verdict = diff.diff == 0 ? std::string("*not resolved* (no difference)")
+                    : fmt::format("*not resolved* (mean difference {})",
+                                  diff.diff > 0 ? "in the claimed direction" : "against the claim");
           ++unresolved;
         }
       } else if (diff.lo <= 0 && diff.hi >= 0) {

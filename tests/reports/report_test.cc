@@ -227,6 +227,10 @@ TEST(ReportTest, ClaimsAreContradictedOrUnresolvedOrConsistentByTheInterval) {
             1.05, med);
     MakeRun(fmt::format("{}/m/af-guide-sac/seed-{}", root, seed), "AF-Guide[SAC]", seed, 3000,
             3000, 1.0, med);
+    // maze2d-large (claim 1): the same scores for both, e.g. neither ever reaches the goal
+    for (const char* m : {"sac", "af-guide"})
+      MakeRun(fmt::format("{}/l/{}/seed-{}", root, m, seed), m == std::string("sac") ? "SAC" : "AF-Guide",
+              seed, 3000, 3000, 0.0, "maze2d-large");
   }
   ReportOptions o;
   o.last_k = 1;
@@ -239,7 +243,8 @@ TEST(ReportTest, ClaimsAreContradictedOrUnresolvedOrConsistentByTheInterval) {
   EXPECT_NE(claim1.find("*not resolved* (mean difference in the claimed direction)"),
             std::string::npos)
       << claim1;
-  EXPECT_NE(claim1.find("0 of 2 task(s) support it, 1 contradicted, 1 not resolved."),
+  EXPECT_NE(claim1.find("*not resolved* (no difference)"), std::string::npos) << claim1;
+  EXPECT_NE(claim1.find("0 of 3 task(s) support it, 1 contradicted, 2 not resolved."),
             std::string::npos)
       << claim1;
   const std::string claim4 = ClaimSection(md, 4);
