@@ -8,6 +8,7 @@
 
 #include "suite/core/atomic_file.h"
 #include "suite/core/error.h"
+#include "suite/presets.h"
 #include "tests/algos/online/guided_fixture.h"
 
 namespace afb::online {
@@ -17,16 +18,8 @@ using namespace ::afb::online::testing;  // NOLINT: the fixture's helpers
 
 constexpr const char* kTask = "maze2d-umaze";
 
-// The smoke and quick presets' search.
-TtSearch Cheap() {
-  TtSearch s;
-  s.beam_width = 4;
-  s.expansion = 1;
-  s.horizon = 2;
-  s.context_transitions = 2;
-  s.replan_every = 2;
-  return s;
-}
+// The smoke and quick presets' search (beam 4 x 1, horizon 2, context 2, replan every 2).
+TtSearch Cheap() { return FindPreset("quick").tt_search; }
 
 // 200 env steps of AF-Guide[TT] with the tiny planner, one evaluation at the end.
 OnlineConfig TtRun(const std::string& dir) {
