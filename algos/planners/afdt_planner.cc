@@ -32,8 +32,18 @@ struct AfdtPlanner::Group {
   std::vector<Mat<float>> att;                      // per part: (TK x TK) one head's weights
   // packed column layouts (Prepare): block input column j is env in_env[j]'s token in_pos[j];
   // env i's inputs start at in_off[i]; the last block's queries are one per env
-  int min = 0, mq_last = 0;
+  // (last_env is 0, 1, ... so that both layouts are read the same way)
+  int min = 0;
   std::vector<int> in_env, in_pos, in_off, last_env, last_pos;
+  struct Queries {
+    int n;
+    const int *env, *pos;
+  };
+  // Block queries: every input column, or in the last block one per env.
+  Queries QueryLayout(bool last) const {
+    if (last) return {e1 - e0, last_env.data(), last_pos.data()};
+    return {min, in_env.data(), in_pos.data()};
+  }
   Mat<float> pred;  // (D x ne)
   // full recompute (options.incremental = false): one cache per window length
   std::vector<AfdtCache<float>> full;
@@ -312,7 +322,6 @@ void AfdtPlanner::Prepare(Group* g, const float* obs) {
       g->in_pos[g->min++] = pos;
     }
   }
-  g->mq_last = ne;
   for (int i = 0; i < ne; ++i) {
     g->last_env[i] = i;
     g->last_pos[i] = g->len[i] - 1;
@@ -329,9 +338,7 @@ void AfdtPlanner::BlockKeys(Group* g, int l, int p) {
   const nn::ParamStore<float>& ps = net.params();
   const int TK = TK_, L = net.config().blocks, P = parts_;
   const bool last = l == L - 1;
-  const int mq = last ? g->mq_last : g->min;
-  const int* qenv = last ? g->last_env.data() : g->in_env.data();
-  const int* qpos = last ? g->last_pos.data() : g->in_pos.data();
+  const auto [mq, qenv, qpos] = g->QueryLayout(last);
   const auto& at = net.blocks()[l].attention();
   const auto [qa, qb] = PartRange(mq, p, P);
   if (l == 0) {
@@ -371,9 +378,7 @@ void AfdtPlanner::BlockRest(Group* g, int l, int p) {
   const int NH = c.heads, hs = C / NH;
   const float scale = 1.0f / std::sqrt(float(hs));
   const bool last = l == L - 1;
-  const int mq = last ? g->mq_last : g->min;
-  const int* qenv = last ? g->last_env.data() : g->in_env.data();
-  const int* qpos = last ? g->last_pos.data() : g->in_pos.data();
+  const auto [mq, qenv, qpos] = g->QueryLayout(last);
   const auto [qa, qb] = PartRange(mq, p, P);
   if (qb <= qa) return;
   const nn::GptBlock<float>& blk = net.blocks()[l];
