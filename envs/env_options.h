@@ -14,6 +14,12 @@ enum class AntStart {
                     // cell), xy = its center + U(0, 1) per axis, clamped at >= 0
 };
 
+// How the compiler's body inertias treat capsules (see UseLegacyCapsuleInertia).
+enum class CapsuleInertia {
+  kExact,   // MuJoCo 2.2's own: cylinder plus two hemispheres
+  kLegacy,  // MuJoCo <= 2.1.1's (D4RL's and gym-era curves'): a cylinder of length 2h + r
+};
+
 struct EnvOptions {
   // Maze tasks: a fixed target xy in observation coordinates (maze2d: qpos frame, x <-> row;
   // antmaze: world xy). Unset: maze2d uses the 'G' cell point (r_G, c_G), antmaze samples near
@@ -38,6 +44,9 @@ struct EnvOptions {
   int max_episode_steps = 0;
   // OpenMP threads for Reset/Step; 0 = omp_get_max_threads() at call time.
   int num_threads = 0;
+  // Body inertias of capsule geoms. The default is what MuJoCo 2.2 compiles; kLegacy reproduces
+  // the dynamics of the MuJoCo versions D4RL's data was made with.
+  CapsuleInertia capsule_inertia = CapsuleInertia::kExact;
 };
 
 }  // namespace afb::envs

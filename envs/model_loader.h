@@ -22,4 +22,14 @@ using DataPtr = std::unique_ptr<mjData, DataDeleter>;
 // message on failure. Serialized internally: MuJoCo 2.2's XML parser is not thread-safe.
 ModelPtr LoadModelFromXml(std::string_view xml, const std::string& name);
 
+// Replaces the body masses and inertias that MuJoCo 2.2's compiler derived from the geoms
+// (inertiafromgeom) with what MuJoCo up to 2.1.1 derived, then recomputes the model's
+// constants (mj_setConst). The one difference is the capsule: before 2.1.2 its mass and
+// inertia were those of a cylinder spanning the middle section plus r/2 at either end
+// (length 2h + r); 2.1.2 made them exact (cylinder plus two hemispheres). The D4RL datasets
+// and the gym-era published learning curves come from the old rule (facts.md §3). Spheres,
+// boxes, cylinders and ellipsoids keep their (unchanged) formulas; every body's geoms must
+// share one density, and bodies with an explicit <inertial> or mesh geoms are refused.
+void UseLegacyCapsuleInertia(mjModel* m, const std::string& name);
+
 }  // namespace afb::envs

@@ -325,6 +325,7 @@ std::string OnlineConfig::ToJson() const {
   j["checkpoint_every"] = checkpoint_every;
   j["buffer_size"] = buffer_size;
   j["batch_size"] = batch_size;
+  if (capsule_inertia == envs::CapsuleInertia::kLegacy) j["capsule_inertia"] = "legacy";
   j["ref_min"] = ref_min;
   j["ref_max"] = ref_max;
   j["planner"] = PlannerName(m.planner);
@@ -422,6 +423,7 @@ OnlineResult RunOnline(const OnlineConfig& config) {
   // --- envs, agent, generators ---
   envs::EnvOptions train_options;
   train_options.num_threads = config.threads;
+  train_options.capsule_inertia = config.capsule_inertia;
   envs::BatchedEnv env(config.env, config.num_envs, train_options);
   envs::EnvOptions eval_options = train_options;
   envs::BatchedEnv eval_env(config.env, config.eval_episodes, eval_options);

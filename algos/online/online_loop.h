@@ -38,6 +38,7 @@
 #include <string>
 
 #include "algos/online/evaluate.h"
+#include "envs/env_options.h"
 #include "suite/core/progress.h"
 #include "suite/presets.h"
 
@@ -100,6 +101,9 @@ struct OnlineConfig {
   int64_t buffer_size = 0;           // 0 = total_steps
   int batch_size = 256;
   int threads = 1;                  // learner and env threads (results do not depend on it)
+  // Env dynamics: MuJoCo 2.2's capsule inertias, or the older ones D4RL's data was made with.
+  // Recorded in config.json ("capsule_inertia") only when legacy, so other files are unchanged.
+  envs::CapsuleInertia capsule_inertia = envs::CapsuleInertia::kExact;
   double ref_min = 0, ref_max = 0;  // D4RL score references; ref_max > ref_min enables it
   // Guidance. beta: NaN = the method's default (3 for the guided methods); setting it for sac
   // is an error. The planner options are forwarded to planners::PlannerLoadOptions and name

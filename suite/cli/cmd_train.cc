@@ -18,7 +18,7 @@ namespace afb::cli {
 namespace {
 
 struct TrainArgs {
-  std::string task, env, method = "sac", run_dir, progress = "auto";
+  std::string task, env, method = "sac", run_dir, progress = "auto", capsule_inertia = "exact";
   online::OnlineConfig c;
   runner::TtFlags tt;
 };
@@ -64,6 +64,9 @@ void AddTrainCommand(CLI::App& app) {
   cmd->add_option("--buffer-size", c.buffer_size, "Replay capacity (0: --steps)")
       ->capture_default_str();
   cmd->add_option("--threads", c.threads, "Learner and env threads")->capture_default_str();
+  cmd->add_option("--capsule-inertia", a->capsule_inertia,
+                  "exact (MuJoCo 2.2's) | legacy (MuJoCo <= 2.1.1's, as D4RL's data had)")
+      ->capture_default_str();
   cmd->add_option("--beta", c.beta, "Guidance weight beta (default: the method's, 3)");
   cmd->add_option("--planner-updates", c.planner_updates,
                   "Which cached planner: its pretraining length (0: the default)")
@@ -112,6 +115,9 @@ void AddTrainCommand(CLI::App& app) {
     c.run_dir = a->run_dir.empty() ? fmt::format("runs/{}/{}/seed-{}", c.task, m.cli_name, c.seed)
                                    : a->run_dir;
     c.progress = ParseProgress(a->progress);
+    if (a->capsule_inertia == "legacy") c.capsule_inertia = envs::CapsuleInertia::kLegacy;
+    else if (a->capsule_inertia != "exact")
+      Fail("--capsule-inertia must be exact or legacy (got '{}')", a->capsule_inertia);
     // AF-Guide[TT]'s search: the preset's (the paper's without one), the flags given over it
     if (a->tt.Any() && m.planner != online::PlannerKind::kTrajectory)
       Fail("{} sets AF-Guide[TT]'s beam search; method {} has none (--method af-guide-tt)",

@@ -3,7 +3,9 @@
 // 2.2's exact capsule volume (the choice documented in envs/README.md).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "envs/env.h"
 #include "envs/maze_layout.h"
@@ -107,6 +109,95 @@ TEST(ModelReferenceTest, HopperLocalFrameMatchesGlobalReference) {
   EXPECT_NEAR(m->geom_margin[foot_g], 0.001, 1e-12);
   EXPECT_EQ(m->geom_condim[Id(m, mjOBJ_GEOM, "floor")], 3);
   for (int a = 0; a < 3; ++a) EXPECT_EQ(m->actuator_gear[6 * a], 200.0);
+}
+
+// MuJoCo <= 2.1.1's capsule: a cylinder of length len + r (r/2 added at either end).
+double LegacyCapsuleMass(double r, double len, double rho) { return rho * kPi * r * r * (len + r); }
+
+TEST(LegacyCapsuleInertiaTest, HopperGetsTheOldCylinderRule) {
+  EnvOptions options;
+  options.capsule_inertia = CapsuleInertia::kLegacy;
+  BatchedEnv legacy("hopper", 1, options), exact("hopper", 1);
+  const mjModel* m = legacy.model();
+  const struct { const char* body; double r, len; } parts[] = {
+      {"torso", 0.05, 0.4}, {"thigh", 0.05, 0.45}, {"leg", 0.04, 0.5}, {"foot", 0.06, 0.39}};
+  double total = 0;
+  for (const auto& p : parts) {
+    const int b = Id(m, mjOBJ_BODY, p.body);
+    const double mass = LegacyCapsuleMass(p.r, p.len, 1000);
+    total += mass;
+    EXPECT_NEAR(m->body_mass[b], mass, 1e-9) << p.body;
+    const double len = p.len + p.r;  // axis moment of the old cylinder, then the two others
+    double in[3] = {m->body_inertia[3 * b], m->body_inertia[3 * b + 1], m->body_inertia[3 * b + 2]};
+    std::sort(in, in + 3);
+    EXPECT_NEAR(in[0], mass * p.r * p.r / 2, 1e-9) << p.body;
+    EXPECT_NEAR(in[1], mass * (3 * p.r * p.r + len * len) / 12, 1e-9) << p.body;
+    EXPECT_NEAR(in[2], in[1], 1e-9) << p.body;
+    // the centre of mass stays at the capsule's centre
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(m->body_ipos[3 * b + k], exact.model()->body_ipos[3 * b + k], 1e-12) << p.body;
+  }
+  EXPECT_NEAR(m->body_subtreemass[Id(m, mjOBJ_BODY, "torso")], total, 1e-9);  // mj_setConst ran
+  EXPECT_LT(total, exact.model()->body_subtreemass[Id(m, mjOBJ_BODY, "torso")]);
+
+  // the same seed and actions give another trajectory (the option reaches the dynamics)
+  StepBatch bl = legacy.MakeBatch(), be = exact.MakeBatch();
+  legacy.Reset(7, &bl);
+  exact.Reset(7, &be);
+  EXPECT_EQ(bl.obs(0, 0), be.obs(0, 0));  // same reset draw
+  const Eigen::MatrixXf a = Eigen::MatrixXf::Constant(3, 1, 0.5f);
+  for (int t = 0; t < 20; ++t) {
+    legacy.Step(a, &bl);
+    exact.Step(a, &be);
+  }
+  EXPECT_NE(bl.obs(0, 0), be.obs(0, 0));
+}
+
+// Bodies without capsules keep exactly what MuJoCo 2.2 compiled, however their geoms combine:
+// this checks the combination (parallel axes, rotated geoms, eigen frame) against the compiler.
+TEST(LegacyCapsuleInertiaTest, OtherShapesKeepTheCompilersInertia) {
+  const char* xml = R"(<mujoco><worldbody><body name="b" pos="0 0 1">
+    <joint type="free"/>
+    <geom type="sphere" size="0.1" pos="0.2 0 0" density="700"/>
+    <geom type="box" size="0.1 0.2 0.05" pos="-0.1 0.1 0.3" euler="20 40 -10" density="700"/>
+    <geom type="cylinder" size="0.05 0.2" pos="0 -0.2 0" euler="90 0 30" density="700"/>
+    <geom type="ellipsoid" size="0.1 0.05 0.2" pos="0.1 0.2 -0.1" euler="-30 10 60" density="700"/>
+  </body></worldbody></mujoco>)";
+  ModelPtr before = LoadModelFromXml(xml, "shapes"), after = LoadModelFromXml(xml, "shapes");
+  UseLegacyCapsuleInertia(after.get(), "shapes");
+  const auto tensor = [](const mjModel* m, int b, double out[9]) {
+    double rot[9];
+    mju_quat2Mat(rot, m->body_iquat + 4 * b);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        out[3 * i + j] = 0;
+        for (int k = 0; k < 3; ++k)
+          out[3 * i + j] += rot[3 * i + k] * m->body_inertia[3 * b + k] * rot[3 * j + k];
+      }
+  };
+  double t0[9], t1[9];
+  tensor(before.get(), 1, t0);
+  tensor(after.get(), 1, t1);
+  EXPECT_NEAR(after->body_mass[1], before->body_mass[1], 1e-12);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(after->body_ipos[3 + k], before->body_ipos[3 + k], 1e-12);
+  for (int k = 0; k < 9; ++k) EXPECT_NEAR(t1[k], t0[k], 1e-12) << "tensor entry " << k;
+}
+
+TEST(LegacyCapsuleInertiaTest, RefusesBodiesItCannotRederive) {
+  ModelPtr inertial = LoadModelFromXml(R"(<mujoco><worldbody><body>
+    <joint type="free"/><inertial pos="0 0 0" mass="3" diaginertia="1 1 1"/>
+    <geom type="capsule" size="0.05 0.2"/></body></worldbody></mujoco>)", "inertial");
+  try {
+    UseLegacyCapsuleInertia(inertial.get(), "inertial");
+    ADD_FAILURE() << "an explicit <inertial> was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("explicit <inertial>"), std::string::npos) << e.what();
+  }
+  ModelPtr mixed = LoadModelFromXml(R"(<mujoco><worldbody><body>
+    <joint type="free"/><geom type="sphere" size="0.1" density="100"/>
+    <geom type="sphere" size="0.1" pos="0.3 0 0" density="900"/></body></worldbody></mujoco>)",
+                                    "mixed");
+  EXPECT_THROW(UseLegacyCapsuleInertia(mixed.get(), "mixed"), Error);
 }
 
 TEST(ModelReferenceTest, Walker2d) {
