@@ -31,33 +31,72 @@ void CausalSoftmaxColumn(T* p, int keys, int rows, T scale) {
   for (int j = keys; j < rows; ++j) p[j] = 0;
 }
 
+// Which tokens of each sequence are queries: positions offset, offset + stride, ... < T. Every
+// token is a key. The full layout (stride 1, offset 0) is ordinary self-attention; AFDT's last
+// block asks only its RTG tokens (stride 2, offset 1), the only outputs its loss reads, which
+// skips the query, projection and MLP work of the other half (the outputs it does compute are
+// the full layout's, because keys and values still cover every token).
+struct QueryLayout {
+  int stride = 1, offset = 0;
+  bool full() const { return stride == 1 && offset == 0; }
+  int Count(int T) const { return T > offset ? (T - offset + stride - 1) / stride : 0; }
+  int Pos(int i) const { return offset + stride * i; }
+};
+
 template <typename T>
 struct AttentionCache {
-  int B = 0, T_ = 0;
-  Mat<T> q, k, v;     // (C x BT) projections
-  Mat<T> att;         // (T x T*B*NH) softmax probabilities, block (b, h) is columns
-                      //   [(b*NH+h)*T, +T); att(j, i) = weight of key j for query i (j <= i)
+  int B = 0, T_ = 0, Tq = 0;
+  QueryLayout layout;
+  Mat<T> xq;          // (C x B*Tq) the query tokens' inputs (gathered; empty for the full layout)
+  Mat<T> q;           // (C x B*Tq) query projections
+  Mat<T> k, v;        // (C x BT) key and value projections
+  Mat<T> att;         // (T x Tq*B*NH) softmax probabilities, block (b, h) is columns
+                      //   [(b*NH+h)*Tq, +Tq); att(j, i) = weight of key j for query i
   Mat<T> att_mask;    // same shape: attention-dropout mask (training only)
   Mat<T> att_drop;    // same shape: att * att_mask
-  Mat<T> yh;          // (C x BT) concatenated head outputs
-  Mat<T> out;         // (C x BT) output projection, before resid dropout
-  Mat<T> resid_mask;  // (C x BT)
-  Mat<T> dyh, dout;   // backward workspace (C x BT)
-  Mat<T> dq, dk, dv;  // (C x BT)
-  Mat<T> dp, ds;      // (T x T) per-head workspace
+  Mat<T> yh;          // (C x B*Tq) concatenated head outputs
+  Mat<T> out;         // (C x B*Tq) output projection, before resid dropout
+  Mat<T> resid_mask;  // (C x B*Tq)
+  Mat<T> dyh, dout;   // backward workspace (C x B*Tq)
+  Mat<T> dq, dxq;     // (C x B*Tq)
+  Mat<T> dk, dv;      // (C x BT)
+  Mat<T> dp, ds;      // (T x Tq) per-head workspace
   bool training = false;
 
-  void Allocate(int C, int NH, int B_, int T_len) {
+  void Allocate(int C, int NH, int B_, int T_len, QueryLayout lay = {}) {
     B = B_;
     T_ = T_len;
-    const int BT = B * T_len;
-    for (Mat<T>* m : {&q, &k, &v, &yh, &out, &resid_mask, &dyh, &dout, &dq, &dk, &dv})
-      m->resize(C, BT);
-    for (Mat<T>* m : {&att, &att_mask, &att_drop}) m->resize(T_len, T_len * B * NH);
-    dp.resize(T_len, T_len);
-    ds.resize(T_len, T_len);
+    layout = lay;
+    Tq = lay.Count(T_len);
+    AFB_CHECK(lay.stride >= 1 && lay.offset >= 0 && Tq >= 1,
+              "attention query layout: stride {} offset {} leaves no query in {} tokens",
+              lay.stride, lay.offset, T_len);
+    const int BT = B * T_len, BQ = B * Tq;
+    for (Mat<T>* m : {&k, &v, &dk, &dv}) m->resize(C, BT);
+    for (Mat<T>* m : {&q, &yh, &out, &resid_mask, &dyh, &dout, &dq}) m->resize(C, BQ);
+    for (Mat<T>* m : {&xq, &dxq}) m->resize(lay.full() ? 0 : C, lay.full() ? 0 : BQ);
+    for (Mat<T>* m : {&att, &att_mask, &att_drop}) m->resize(T_len, Tq * B * NH);
+    dp.resize(T_len, Tq);
+    ds.resize(T_len, Tq);
   }
+  // The query tokens' inputs: x itself for the full layout, else the gathered copy.
+  CMatRef<T> QueryInput(CMatRef<T> x) const { return layout.full() ? x : CMatRef<T>(xq); }
 };
+
+// Copies the layout's query columns of x (C x B*T) into xq (C x B*Tq), or adds dq's columns back
+// onto dx's (scatter).
+template <typename T>
+void GatherQueries(const QueryLayout& lay, int B, int TT, CMatRef<T> x, MatRef<T> xq) {
+  const int Tq = lay.Count(TT);
+  for (int b = 0; b < B; ++b)
+    for (int i = 0; i < Tq; ++i) xq.col(b * Tq + i) = x.col(b * TT + lay.Pos(i));
+}
+template <typename T>
+void ScatterAddQueries(const QueryLayout& lay, int B, int TT, CMatRef<T> dq, MatRef<T> dx) {
+  const int Tq = lay.Count(TT);
+  for (int b = 0; b < B; ++b)
+    for (int i = 0; i < Tq; ++i) dx.col(b * TT + lay.Pos(i)) += dq.col(b * Tq + i);
+}
 
 template <typename T>
 class CausalSelfAttention {
@@ -75,84 +114,99 @@ class CausalSelfAttention {
   void Init(ParamStore<T>* ps, Rng& rng) const {
     for (const auto* l : {&q_, &k_, &v_, &proj_}) l->Init(ps, rng);
   }
-  void AllocateCache(AttentionCache<T>* c, int B, int T_len) const {
-    c->Allocate(C_, NH_, B, T_len);
+  void AllocateCache(AttentionCache<T>* c, int B, int T_len, QueryLayout layout = {}) const {
+    c->Allocate(C_, NH_, B, T_len, layout);
   }
 
-  // x (C x BT) -> y (C x BT). Rng is drawn only when training with dropout.
+  // x (C x BT) -> y (C x B*Tq), the outputs at the cache layout's query tokens. Rng is drawn
+  // only when training with dropout.
   void Forward(const ParamStore<T>& ps, CMatRef<T> x, bool training, Rng& rng, AttentionCache<T>* c,
                MatRef<T> y) const {
-    const int B = c->B, TT = c->T_, hs = C_ / NH_;
+    const int B = c->B, TT = c->T_, Tq = c->Tq, hs = C_ / NH_;
+    const QueryLayout lay = c->layout;
     const T scale = T(1) / std::sqrt(T(hs));
     c->training = training;
-    // q, k, v = Linear(x)
-    q_.Forward(ps, x, c->q);
+    // q = Linear(x at the queries), k, v = Linear(x)
+    if (!lay.full()) GatherQueries<T>(lay, B, TT, x, c->xq);
+    q_.Forward(ps, c->QueryInput(x), c->q);
     k_.Forward(ps, x, c->k);
     v_.Forward(ps, x, c->v);
+    const bool drop = attn_drop_.Active(training);
+    const T keep = drop ? T(1.0 / (1.0 - attn_drop_.p())) : T(1);
     for (int b = 0; b < B; ++b)
       for (int h = 0; h < NH_; ++h) {
-        const auto Q = c->q.block(h * hs, b * TT, hs, TT);  // (hs x T)
-        const auto K = c->k.block(h * hs, b * TT, hs, TT);
+        const int col = (b * NH_ + h) * Tq;
+        const auto Q = c->q.block(h * hs, b * Tq, hs, Tq);  // (hs x Tq)
+        const auto K = c->k.block(h * hs, b * TT, hs, TT);  // (hs x T)
         const auto V = c->v.block(h * hs, b * TT, hs, TT);
-        auto P = c->att.middleCols((b * NH_ + h) * TT, TT);  // (T x T)
+        auto P = c->att.middleCols(col, Tq);  // (T x Tq)
         // scores S(j, i) = k_j . q_i / sqrt(hs)
         P.noalias() = K.transpose() * Q;
-        // causal softmax over keys j <= i, per query column i
-        for (int i = 0; i < TT; ++i) CausalSoftmaxColumn<T>(P.col(i).data(), i + 1, TT, scale);
-        // attention dropout, then y_h = V P
-        auto Pd = c->att_drop.middleCols((b * NH_ + h) * TT, TT);
-        if (attn_drop_.Active(training)) {
-          Mat<T>& mask = c->att_mask;
-          const T keep = T(1.0 / (1.0 - attn_drop_.p()));
-          for (int i = 0; i < TT; ++i)
-            for (int j = 0; j < TT; ++j)
-              mask(j, (b * NH_ + h) * TT + i) = rng.Uniform() < attn_drop_.p() ? T(0) : keep;
-          Pd = P.cwiseProduct(mask.middleCols((b * NH_ + h) * TT, TT));
+        // causal softmax over keys j <= pos(i), per query column i
+        for (int i = 0; i < Tq; ++i) CausalSoftmaxColumn<T>(P.col(i).data(), lay.Pos(i) + 1, TT, scale);
+        // attention dropout (drawn for the visible keys only), then y_h = V P
+        auto Pd = c->att_drop.middleCols(col, Tq);
+        if (drop) {
+          auto mask = c->att_mask.middleCols(col, Tq);
+          for (int i = 0; i < Tq; ++i) {
+            const int keys = lay.Pos(i) + 1;
+            DropoutMask<T>(rng, attn_drop_.p(), keep, mask.col(i).data(), keys);
+            mask.col(i).tail(TT - keys).setZero();
+          }
+          Pd = P.cwiseProduct(mask);
         } else {
           Pd = P;
         }
-        c->yh.block(h * hs, b * TT, hs, TT).noalias() = V * Pd;
+        c->yh.block(h * hs, b * Tq, hs, Tq).noalias() = V * Pd;
       }
     // y = dropout(proj(y_h))
     proj_.Forward(ps, c->yh, c->out);
     resid_drop_.Forward(training, rng, c->out, &c->resid_mask, y);
   }
 
+  // dy (C x B*Tq) -> dx (C x BT) += ..., grads += ...
   void Backward(const ParamStore<T>& ps, CMatRef<T> x, AttentionCache<T>* c, CMatRef<T> dy,
                 MatRef<T> dx, ParamStore<T>* grads) const {
-    const int B = c->B, TT = c->T_, hs = C_ / NH_;
+    const int B = c->B, TT = c->T_, Tq = c->Tq, hs = C_ / NH_;
+    const QueryLayout lay = c->layout;
     const T scale = T(1) / std::sqrt(T(hs));
-    // resid dropout and output projection
-    c->dout.setZero();
-    resid_drop_.Backward(c->training, c->resid_mask, dy, c->dout);
-    c->dyh.setZero();
-    proj_.Backward(ps, c->yh, c->dout, c->dyh, grads);
+    // resid dropout and output projection (both write their first result: no zeroing)
+    resid_drop_.BackwardInto(c->training, c->resid_mask, dy, c->dout);
+    proj_.Backward(ps, c->yh, c->dout, c->dyh, grads, false, /*overwrite_dx=*/true);
     for (int b = 0; b < B; ++b)
       for (int h = 0; h < NH_; ++h) {
-        const int col = (b * NH_ + h) * TT;
-        const auto Q = c->q.block(h * hs, b * TT, hs, TT);
+        const int col = (b * NH_ + h) * Tq;
+        const auto Q = c->q.block(h * hs, b * Tq, hs, Tq);
         const auto K = c->k.block(h * hs, b * TT, hs, TT);
         const auto V = c->v.block(h * hs, b * TT, hs, TT);
-        const auto P = c->att.middleCols(col, TT);
-        const auto Pd = c->att_drop.middleCols(col, TT);
-        const auto dYh = c->dyh.block(h * hs, b * TT, hs, TT);
+        const auto P = c->att.middleCols(col, Tq);
+        const auto Pd = c->att_drop.middleCols(col, Tq);
+        const auto dYh = c->dyh.block(h * hs, b * Tq, hs, Tq);
         // dV = dYh Pd^T;  dP = V^T dYh (then through the dropout mask)
         c->dv.block(h * hs, b * TT, hs, TT).noalias() = dYh * Pd.transpose();
         c->dp.noalias() = V.transpose() * dYh;
         if (attn_drop_.Active(c->training))
-          c->dp.array() *= c->att_mask.middleCols(col, TT).array();
+          c->dp.array() *= c->att_mask.middleCols(col, Tq).array();
         // softmax backward per query column: dS = P * (dP - <P, dP>), times the 1/sqrt(hs) scale
-        for (int i = 0; i < TT; ++i) {
-          const T dot = P.col(i).head(i + 1).dot(c->dp.col(i).head(i + 1));
-          for (int j = 0; j < TT; ++j)
-            c->ds(j, i) = j <= i ? P(j, i) * (c->dp(j, i) - dot) * scale : T(0);
+        for (int i = 0; i < Tq; ++i) {
+          const int keys = lay.Pos(i) + 1;
+          const T dot = P.col(i).head(keys).dot(c->dp.col(i).head(keys));
+          c->ds.col(i).head(keys) =
+              (P.col(i).head(keys).array() * (c->dp.col(i).head(keys).array() - dot) * scale)
+                  .matrix();
+          c->ds.col(i).tail(TT - keys).setZero();
         }
         // dQ = K dS;  dK = Q dS^T
-        c->dq.block(h * hs, b * TT, hs, TT).noalias() = K * c->ds;
+        c->dq.block(h * hs, b * Tq, hs, Tq).noalias() = K * c->ds;
         c->dk.block(h * hs, b * TT, hs, TT).noalias() = Q * c->ds.transpose();
       }
     // back through the q, k, v projections
-    q_.Backward(ps, x, c->dq, dx, grads);
+    if (lay.full() || !dx.size()) {
+      q_.Backward(ps, c->QueryInput(x), c->dq, dx, grads);
+    } else {
+      q_.Backward(ps, c->xq, c->dq, c->dxq, grads, false, /*overwrite_dx=*/true);
+      ScatterAddQueries<T>(lay, B, TT, c->dxq, dx);
+    }
     k_.Backward(ps, x, c->dk, dx, grads);
     v_.Backward(ps, x, c->dv, dx, grads);
   }
@@ -177,12 +231,13 @@ class CausalSelfAttention {
 template <typename T>
 struct GptBlockCache {
   AttentionCache<T> attn;
-  Mat<T> a, r1, h1;  // (C x BT): attention out, x + a, LN1 out
+  int BQ = 0;        // B*Tq output tokens (the attention layout's queries)
+  Mat<T> a, r1, h1;  // (C x BQ): attention out, x + a, LN1 out
   LayerNormCache<T> ln1, ln2;
-  Mat<T> fz, fh;             // (4C x BT): fc pre-activation, GELU out
-  Mat<T> m, mask, r2;        // (C x BT): proj out, dropout mask, h1 + dropout(m)
-  Mat<T> dr2, dh1, dm, dr1;  // (C x BT) backward workspace
-  Mat<T> dfh;                // (4C x BT)
+  Mat<T> fz, fh;             // (4C x BQ): fc pre-activation, GELU out
+  Mat<T> m, mask, r2;        // (C x BQ): proj out, dropout mask, h1 + dropout(m)
+  Mat<T> dr2, dh1, dm, dr1;  // (C x BQ) backward workspace
+  Mat<T> dfh;                // (4C x BQ)
   bool training = false;
 };
 
@@ -208,24 +263,26 @@ class GptBlock {
     ln2_.Init(ps);
   }
 
-  void AllocateCache(GptBlockCache<T>* c, int B, int T_len) const {
-    const int BT = B * T_len;
-    attn_.AllocateCache(&c->attn, B, T_len);
+  // `layout`: which tokens the block outputs (all by default; see QueryLayout).
+  void AllocateCache(GptBlockCache<T>* c, int B, int T_len, QueryLayout layout = {}) const {
+    attn_.AllocateCache(&c->attn, B, T_len, layout);
+    const int BQ = B * c->attn.Tq;
+    c->BQ = BQ;
     for (Mat<T>* m :
          {&c->a, &c->r1, &c->h1, &c->m, &c->mask, &c->r2, &c->dr2, &c->dh1, &c->dm, &c->dr1})
-      m->resize(C_, BT);
-    for (Mat<T>* m : {&c->fz, &c->fh, &c->dfh}) m->resize(4 * C_, BT);
-    c->ln1.Allocate(C_, BT);
-    c->ln2.Allocate(C_, BT);
+      m->resize(C_, BQ);
+    for (Mat<T>* m : {&c->fz, &c->fh, &c->dfh}) m->resize(4 * C_, BQ);
+    c->ln1.Allocate(C_, BQ);
+    c->ln2.Allocate(C_, BQ);
   }
 
-  // x (C x BT) -> y (C x BT)
+  // x (C x BT) -> y (C x BQ)
   void Forward(const ParamStore<T>& ps, CMatRef<T> x, bool training, Rng& rng, GptBlockCache<T>* c,
                MatRef<T> y) const {
     c->training = training;
-    // x1 = LN1(x + Attn(x))
+    // x1 = LN1(x + Attn(x)) at the output tokens
     attn_.Forward(ps, x, training, rng, &c->attn, c->a);
-    c->r1 = x + c->a;
+    c->r1 = c->attn.QueryInput(x) + c->a;
     ln1_.Forward(ps, c->r1, &c->ln1, c->h1);
     // y = LN2(x1 + Dropout(Linear(GELU(Linear(x1)))))
     fc_.Forward(ps, c->h1, c->fz);
@@ -237,16 +294,15 @@ class GptBlock {
     ln2_.Forward(ps, c->r2, &c->ln2, y);
   }
 
+  // dy (C x BQ) -> dx (C x BT) += ..., grads += ...
   void Backward(const ParamStore<T>& ps, CMatRef<T> x, GptBlockCache<T>* c, CMatRef<T> dy,
                 MatRef<T> dx, ParamStore<T>* grads) const {
-    // LN2, then the residual splits into dh1 (skip) and the MLP branch
-    c->dr2.setZero();
-    ln2_.Backward(ps, &c->ln2, dy, c->dr2, grads);
+    // LN2, then the residual splits into dh1 (skip) and the MLP branch. Each workspace's first
+    // write overwrites it, so none needs zeroing.
+    ln2_.Backward(ps, &c->ln2, dy, c->dr2, grads, /*overwrite_dx=*/true);
     c->dh1 = c->dr2;
-    c->dm.setZero();
-    drop_.Backward(c->training, c->mask, c->dr2, c->dm);
-    c->dfh.setZero();
-    proj_.Backward(ps, c->fh, c->dm, c->dfh, grads);
+    drop_.BackwardInto(c->training, c->mask, c->dr2, c->dm);
+    proj_.Backward(ps, c->fh, c->dm, c->dfh, grads, false, /*overwrite_dx=*/true);
     // GELU backward in place on dfh (needs the pre-activation fz)
     // (vectorised: dfh *= Phi(z) + z phi(z))
     const T inv_sqrt_2pi = T(0.3989422804014327);
@@ -254,10 +310,13 @@ class GptBlock {
     c->dfh.array() *= T(0.5) * (T(1) + (z * T(M_SQRT1_2)).erf()) +
                       z * inv_sqrt_2pi * (T(-0.5) * z.square()).exp();
     fc_.Backward(ps, c->h1, c->dfh, c->dh1, grads);
-    // LN1, then the residual splits into dx (skip) and the attention branch
-    c->dr1.setZero();
-    ln1_.Backward(ps, &c->ln1, c->dh1, c->dr1, grads);
-    if (dx.size()) dx += c->dr1;
+    // LN1, then the residual splits into dx (skip, at the output tokens) and the attention branch
+    ln1_.Backward(ps, &c->ln1, c->dh1, c->dr1, grads, /*overwrite_dx=*/true);
+    const QueryLayout& lay = c->attn.layout;
+    if (dx.size()) {
+      if (lay.full()) dx += c->dr1;
+      else ScatterAddQueries<T>(lay, c->attn.B, c->attn.T_, c->dr1, dx);
+    }
     attn_.Backward(ps, x, &c->attn, c->dr1, dx, grads);
   }
 

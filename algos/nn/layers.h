@@ -52,9 +52,11 @@ class Linear {
   }
 
   // dW += dy x^T;  db += sum_n dy;  dx += W^T dy
-  // overwrite_grads: dW, db = ... instead of += (saves zeroing when this is the only backward).
+  // overwrite_grads: dW, db = ... instead of += (saves zeroing when this is the only backward);
+  // overwrite_dx: dx = W^T dy (saves zeroing a workspace that nothing else adds into).
   void Backward(const ParamStore<T>& ps, CMatRef<T> x, CMatRef<T> dy, MatRef<T> dx,
-                ParamStore<T>* grads, bool overwrite_grads = false) const {
+                ParamStore<T>* grads, bool overwrite_grads = false,
+                bool overwrite_dx = false) const {
     if (grads) {
       auto dw = grads->Grad(w_);
       Gemm<T>(dy, false, x, true, dw, !overwrite_grads);
@@ -64,7 +66,7 @@ class Linear {
         for (Eigen::Index n = 0; n < dy.cols(); ++n) db += dy.col(n);  // column adds vectorise
       }
     }
-    if (dx.size()) Gemm<T>(ps.Param(w_), true, dy, false, dx, true);
+    if (dx.size()) Gemm<T>(ps.Param(w_), true, dy, false, dx, !overwrite_dx);
   }
 
   int in() const { return in_; }
@@ -128,6 +130,20 @@ void GeluBackward(CMatRef<T> x, CMatRef<T> dy, MatRef<T> dx) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Dropout masks: mask[0..n) = 0 with probability p, else `keep`. Each 64 random bits make two
+// decisions (a 32-bit draw below round-down(p * 2^32) drops, so p is met to within 2^-32).
+template <typename T>
+void DropoutMask(Rng& rng, double p, T keep, T* mask, int64_t n) {
+  const uint64_t threshold = static_cast<uint64_t>(std::ldexp(p, 32));
+  int64_t i = 0;
+  for (; i + 1 < n; i += 2) {
+    const uint64_t r = rng.Next();
+    mask[i] = (r & 0xffffffffu) < threshold ? T(0) : keep;
+    mask[i + 1] = (r >> 32) < threshold ? T(0) : keep;
+  }
+  if (i < n) mask[i] = (rng.Next() & 0xffffffffu) < threshold ? T(0) : keep;
+}
+
 // Dropout (inverted): y = x * mask, mask = 1/(1-p) with probability 1-p, else 0. Identity in
 // eval mode or with p = 0 (mask is left empty then). The mask is the cache.
 template <typename T>
@@ -138,15 +154,16 @@ class Dropout {
   }
   bool Active(bool training) const { return training && p_ > 0.0; }
 
-  // x (C x N) -> y (C x N); draws C*N uniforms from rng in column-major order when active.
+  // x (C x N) -> y (C x N); the mask takes C*N decisions from rng in column-major order
+  // (DropoutMask) when active.
   void Forward(bool training, Rng& rng, CMatRef<T> x, Mat<T>* mask, MatRef<T> y) const {
     if (!Active(training)) {
       if (y.data() != x.data()) y = x;
       return;
     }
-    const T scale = T(1.0 / (1.0 - p_));
-    for (Eigen::Index c = 0; c < x.cols(); ++c)
-      for (Eigen::Index r = 0; r < x.rows(); ++r) (*mask)(r, c) = rng.Uniform() < p_ ? T(0) : scale;
+    AFB_CHECK(mask->rows() == x.rows() && mask->cols() == x.cols(), "dropout mask {}x{} vs {}x{}",
+              mask->rows(), mask->cols(), x.rows(), x.cols());
+    DropoutMask<T>(rng, p_, T(1.0 / (1.0 - p_)), mask->data(), mask->size());
     y = x.cwiseProduct(*mask);
   }
   // dx += dy * mask
@@ -155,6 +172,13 @@ class Dropout {
       dx += dy;
     else
       dx += dy.cwiseProduct(mask);
+  }
+  // dx = dy * mask (overwrites: for a workspace nothing else adds into)
+  void BackwardInto(bool training, const Mat<T>& mask, CMatRef<T> dy, MatRef<T> dx) const {
+    if (!Active(training))
+      dx = dy;
+    else
+      dx = dy.cwiseProduct(mask);
   }
   double p() const { return p_; }
 
@@ -207,8 +231,9 @@ class LayerNorm {
 
   // dgamma += sum_n dy*xhat;  dbeta += sum_n dy;
   // dx += rstd * (dxhat - mean_c(dxhat) - xhat * mean_c(dxhat*xhat)),  dxhat = dy*gamma
+  // overwrite_dx: dx = ... instead of += (saves zeroing a workspace nothing else adds into).
   void Backward(const ParamStore<T>& ps, LayerNormCache<T>* cache, CMatRef<T> dy, MatRef<T> dx,
-                ParamStore<T>* grads) const {
+                ParamStore<T>* grads, bool overwrite_dx = false) const {
     const auto g = ps.Param(g_).col(0);
     if (grads) {
       grads->Grad(g_).col(0) += dy.cwiseProduct(cache->xhat).rowwise().sum();
@@ -219,8 +244,10 @@ class LayerNorm {
     for (Eigen::Index n = 0; n < dy.cols(); ++n) {
       const T m1 = cache->dxhat.col(n).mean();
       const T m2 = cache->dxhat.col(n).dot(cache->xhat.col(n)) / T(C_);
-      dx.col(n).array() +=
+      const auto d =
           cache->rstd(0, n) * (cache->dxhat.col(n).array() - m1 - cache->xhat.col(n).array() * m2);
+      if (overwrite_dx) dx.col(n).array() = d;
+      else dx.col(n).array() += d;
     }
   }
 

@@ -57,13 +57,14 @@ struct AfdtCache {
   nn::Mat<T> es, er, et;      // (C x B*S) state, rtg, timestep embeddings
   nn::Mat<T> h0;              // (C x B*T) stacked tokens before embed_ln
   nn::LayerNormCache<T> ln;   //
-  std::vector<nn::Mat<T>> x;  // blocks + 1 of (C x B*T): embed_ln out, block outs
+  // blocks + 1: embed_ln out, block outs, (C x B*T) each but the last block's, which is
+  // (C x B*S): that block outputs only the head tokens (the RTG tokens, or every state token
+  // without them), the only ones the loss reads
+  std::vector<nn::Mat<T>> x;
   std::vector<nn::GptBlockCache<T>> blk;
-  nn::Mat<T> head;  // (C x B*S) head-token outputs
   nn::Mat<T> pred;  // (D x B*S) predicted normalised state change
   // backward workspace
-  nn::Mat<T> dhead;            // (C x B*S)
-  std::vector<nn::Mat<T>> dx;  // blocks + 1 of (C x B*T)
+  std::vector<nn::Mat<T>> dx;  // shaped as x
   nn::Mat<T> dh0;              // (C x B*T)
   nn::Mat<T> des, der, det;    // (C x B*S)
 };
@@ -104,15 +105,17 @@ class AfdtNet {
     c->B = B;
     c->S = S;
     c->TT = TT;
-    for (nn::Mat<T>* m : {&c->es, &c->er, &c->et, &c->head, &c->dhead, &c->des, &c->der, &c->det})
-      m->resize(C, B * S);
+    for (nn::Mat<T>* m : {&c->es, &c->er, &c->et, &c->des, &c->der, &c->det}) m->resize(C, B * S);
     c->h0.resize(C, B * TT);
     c->dh0.resize(C, B * TT);
     c->ln.Allocate(C, B * TT);
     c->x.assign(c_.blocks + 1, nn::Mat<T>(C, B * TT));
-    c->dx.assign(c_.blocks + 1, nn::Mat<T>(C, B * TT));
+    c->x[c_.blocks].resize(C, B * S);
+    c->dx = c->x;
     c->blk.resize(c_.blocks);
-    for (int l = 0; l < c_.blocks; ++l) blocks_[l].AllocateCache(&c->blk[l], B, TT);
+    for (int l = 0; l < c_.blocks; ++l)
+      blocks_[l].AllocateCache(&c->blk[l], B, TT,
+                               l + 1 == c_.blocks ? HeadTokens() : nn::QueryLayout{});
     c->pred.resize(D, B * S);
   }
 
@@ -135,11 +138,9 @@ class AfdtNet {
     embed_ln_.Forward(ps, c->h0, &c->ln, c->x[0]);
     for (int l = 0; l < c_.blocks; ++l)
       blocks_[l].Forward(ps, c->x[l], training, rng, &c->blk[l], c->x[l + 1]);
-    // predict_state from the last token of every step (R_k, or s_k without RTG tokens)
-    const nn::Mat<T>& xl = c->x[c_.blocks];
-    for (int b = 0; b < B; ++b)
-      for (int k = 0; k < S; ++k) c->head.col(b * S + k) = xl.col(b * TT + tps * k + tps - 1);
-    predict_state_.Forward(ps, c->head, c->pred);
+    // predict_state from the last token of every step (R_k, or s_k without RTG tokens): the
+    // last block's outputs, column b*S + k
+    predict_state_.Forward(ps, c->x[c_.blocks], c->pred);
   }
 
   // dpred (D x B*S) -> grads += dL/dparams (after Forward on the same inputs and cache)
@@ -147,20 +148,14 @@ class AfdtNet {
                 const int32_t* timesteps, nn::CMatRef<T> dpred, AfdtCache<T>* c,
                 nn::ParamStore<T>* grads) const {
     const int B = c->B, S = c->S, TT = c->TT, tps = c_.tokens_per_step(), L = c_.blocks;
-    // head, scattered back onto the head tokens
-    c->dhead.setZero();
-    predict_state_.Backward(ps, c->head, dpred, c->dhead, grads);
-    c->dx[L].setZero();
-    for (int b = 0; b < B; ++b)
-      for (int k = 0; k < S; ++k)
-        c->dx[L].col(b * TT + tps * k + tps - 1) = c->dhead.col(b * S + k);
-    // blocks in reverse, then embed_ln
+    // head (its input gradient is the last block's output gradient), blocks in reverse, then
+    // embed_ln
+    predict_state_.Backward(ps, c->x[L], dpred, c->dx[L], grads, false, /*overwrite_dx=*/true);
     for (int l = L - 1; l >= 0; --l) {
       c->dx[l].setZero();
       blocks_[l].Backward(ps, c->x[l], &c->blk[l], c->dx[l + 1], c->dx[l], grads);
     }
-    c->dh0.setZero();
-    embed_ln_.Backward(ps, &c->ln, c->dx[0], c->dh0, grads);
+    embed_ln_.Backward(ps, &c->ln, c->dx[0], c->dh0, grads, /*overwrite_dx=*/true);
     // split token gradients into the embeddings
     for (int b = 0; b < B; ++b)
       for (int k = 0; k < S; ++k) {
@@ -177,11 +172,19 @@ class AfdtNet {
     embed_timestep_.Backward(timesteps, c->det, grads);
   }
 
-  // Multiply-adds of one forward over B*S steps (for GFLOP/s: training ~ 3x this).
+  // Multiply-adds of one forward over B*S steps (for GFLOP/s: training ~ 3x this). The last
+  // block computes keys and values for all T tokens but the rest only for the S head tokens.
   int64_t ForwardMacs(int B, int S) const {
     const int64_t C = c_.hidden, TT = int64_t{c_.tokens_per_step()} * S, D = c_.state_dim;
     const int64_t per_block = B * TT * 12 * C * C + 2 * B * TT * TT * C;  // linear + attention
-    return c_.blocks * per_block + int64_t{B} * S * (2 * D * C + C);
+    const int64_t last = B * TT * 2 * C * C + int64_t{B} * S * 10 * C * C + 2 * B * TT * S * C;
+    return (c_.blocks - 1) * per_block + last + int64_t{B} * S * (2 * D * C + C);
+  }
+
+  // The tokens the last block outputs: the RTG token of each step (odd positions), or every
+  // state token without RTG tokens.
+  nn::QueryLayout HeadTokens() const {
+    return {.stride = c_.tokens_per_step(), .offset = c_.tokens_per_step() - 1};
   }
 
   // --- layers, for the incremental planner ---

@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <string>
+#include <vector>
+
 #include "algos/nn/attention.h"
 #include "algos/nn/losses.h"
 #include "algos/nn/mlp.h"
@@ -223,6 +226,45 @@ void CheckAttention(int NH, double pdrop) {
   ExpectGradMatches(what + " input", x.data(), x.size(), dx.data(), loss);
 }
 
+// Queries at every other token (AFDT's last block): gradients, and outputs equal to the full
+// layout's at those tokens.
+void CheckStridedAttention(double pdrop) {
+  const int C = 8, B = 2, T = 6;
+  const QueryLayout lay{.stride = 2, .offset = 1};
+  const int Tq = lay.Count(T);
+  ASSERT_EQ(Tq, 3);
+  Rng rng(21);
+  ParamStore<double> ps;
+  CausalSelfAttention<double> attn(&ps, "attn", C, 2, pdrop, pdrop);
+  ps.Allocate();
+  attn.Init(&ps, rng);
+  AttentionCache<double> cache, full;
+  attn.AllocateCache(&cache, B, T, lay);
+  attn.AllocateCache(&full, B, T);
+  MatD x = RandomMat(C, B * T, rng), r = RandomMat(C, B * Tq, rng), y(C, B * Tq), yf(C, B * T);
+  MatD dx = MatD::Zero(C, B * T);
+  auto loss = [&] {
+    Rng fixed(11);
+    attn.Forward(ps, x, pdrop > 0, fixed, &cache, y);
+    return Project(r, y);
+  };
+  loss();
+  attn.Backward(ps, x, &cache, r, dx, &ps);
+  const std::string what = "strided attention p=" + std::to_string(pdrop);
+  ExpectGradMatches(what + " params", ps.params(), ps.size(), ps.grads(), loss, &ps);
+  ExpectGradMatches(what + " input", x.data(), x.size(), dx.data(), loss);
+  if (pdrop > 0) return;
+  loss();  // y again: the checks left it at a perturbed point
+  attn.Forward(ps, x, false, rng, &full, yf);
+  for (int b = 0; b < B; ++b)
+    for (int i = 0; i < Tq; ++i)
+      for (int ch = 0; ch < C; ++ch)
+        EXPECT_NEAR(y(ch, b * Tq + i), yf(ch, b * T + lay.Pos(i)), 1e-12) << b << " " << i;
+}
+
+TEST(AttentionTest, StridedQueriesGradients) { CheckStridedAttention(0.0); }
+TEST(AttentionTest, StridedQueriesGradientsWithDropout) { CheckStridedAttention(0.2); }
+
 TEST(AttentionTest, GradientsOneHead) { CheckAttention(1, 0.0); }
 TEST(AttentionTest, GradientsTwoHeads) { CheckAttention(2, 0.0); }
 TEST(AttentionTest, GradientsWithDropout) { CheckAttention(2, 0.2); }
@@ -280,6 +322,63 @@ TEST(GptBlockTest, Gradients) {
     ExpectGradMatches(what + " params", ps.params(), ps.size(), ps.grads(), loss, &ps);
     ExpectGradMatches(what + " input", x.data(), x.size(), dx.data(), loss);
   }
+}
+
+// A block that outputs only every other token (AFDT's last block): gradients, and the same
+// outputs as the full block at those tokens.
+TEST(GptBlockTest, StridedOutputs) {
+  const int C = 8, B = 2, T = 6;
+  const QueryLayout lay{.stride = 2, .offset = 1};
+  const int Tq = lay.Count(T);
+  for (double pdrop : {0.0, 0.1}) {
+    Rng rng(14);
+    ParamStore<double> ps;
+    GptBlock<double> block(&ps, "blocks.0", C, 2, pdrop);
+    ps.Allocate();
+    block.Init(&ps, rng);
+    for (int64_t i = 0; i < ps.size(); ++i) ps.params()[i] += 0.05 * rng.Normal();
+    GptBlockCache<double> cache, full;
+    block.AllocateCache(&cache, B, T, lay);
+    block.AllocateCache(&full, B, T);
+    MatD x = RandomMat(C, B * T, rng), r = RandomMat(C, B * Tq, rng), y(C, B * Tq), yf(C, B * T);
+    MatD dx = MatD::Zero(C, B * T);
+    auto loss = [&] {
+      Rng fixed(13);
+      block.Forward(ps, x, pdrop > 0, fixed, &cache, y);
+      return Project(r, y);
+    };
+    loss();
+    block.Backward(ps, x, &cache, r, dx, &ps);
+    const std::string what = "strided gpt block p=" + std::to_string(pdrop);
+    ExpectGradMatches(what + " params", ps.params(), ps.size(), ps.grads(), loss, &ps);
+    ExpectGradMatches(what + " input", x.data(), x.size(), dx.data(), loss);
+    if (pdrop > 0) continue;
+    loss();  // y again: the checks left it at a perturbed point
+    block.Forward(ps, x, false, rng, &full, yf);
+    for (int b = 0; b < B; ++b)
+      for (int i = 0; i < Tq; ++i)
+        for (int ch = 0; ch < C; ++ch)
+          EXPECT_NEAR(y(ch, b * Tq + i), yf(ch, b * T + lay.Pos(i)), 1e-12) << b << " " << i;
+  }
+}
+
+// Dropout masks drop at rate p and keep the rest at 1/(1-p); two decisions per 64 bits, so the
+// stream advances by ceil(n/2) draws.
+TEST(DropoutTest, MaskRateAndStream) {
+  Rng rng(5), twin(5);
+  std::vector<float> mask(100001);
+  DropoutMask<float>(rng, 0.1, 1.0f / 0.9f, mask.data(), int64_t(mask.size()));
+  int64_t dropped = 0;
+  for (float m : mask) {
+    ASSERT_TRUE(m == 0.0f || m == 1.0f / 0.9f) << m;
+    dropped += m == 0.0f;
+  }
+  EXPECT_NEAR(double(dropped) / double(mask.size()), 0.1, 0.003);  // ~3 sigma
+  for (size_t i = 0; i < (mask.size() + 1) / 2; ++i) twin.Next();
+  EXPECT_EQ(rng.Next(), twin.Next());
+  // p = 0 keeps everything
+  DropoutMask<float>(rng, 0.0, 1.0f, mask.data(), 1000);
+  for (int i = 0; i < 1000; ++i) ASSERT_EQ(mask[i], 1.0f);
 }
 
 }  // namespace
