@@ -78,9 +78,10 @@ BatchedEnv::BatchedEnv(const std::string& env_name, int num_envs, const EnvOptio
 
   // task and shared model
   task_ = MakeTask(env_name, options);
-  model_ = LoadModelFromXml(task_->ModelXml(), env_name);
+  const std::string xml = task_->ModelXml();
+  model_ = LoadModelFromXml(xml, env_name);
   if (options.capsule_inertia == CapsuleInertia::kLegacy)
-    UseLegacyCapsuleInertia(model_.get(), env_name);
+    UseLegacyCapsuleInertia(model_.get(), env_name, SetTotalMassOf(xml));
   task_->Bind(model_.get());
   spec_ = task_->spec();
   AFB_CHECK_GE(options.max_episode_steps, 0, "BatchedEnv('{}'): max_episode_steps", env_name);

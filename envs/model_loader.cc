@@ -119,7 +119,17 @@ void BodyInertia(const mjModel* m, int b, double density, bool legacy, double* m
 
 }  // namespace
 
-void UseLegacyCapsuleInertia(mjModel* m, const std::string& name) {
+double SetTotalMassOf(std::string_view xml) {
+  const size_t compiler = xml.find("<compiler");
+  if (compiler == std::string_view::npos) return 0;
+  const std::string_view element = xml.substr(compiler, xml.find('>', compiler) - compiler);
+  const std::string_view key = "settotalmass=\"";
+  const size_t at = element.find(key);
+  if (at == std::string_view::npos) return 0;
+  return std::stod(std::string(element.substr(at + key.size())));
+}
+
+void UseLegacyCapsuleInertia(mjModel* m, const std::string& name, double total_mass) {
   for (int b = 1; b < m->nbody; ++b) {
     const int g0 = m->body_geomadr[b], ng = m->body_geomnum[b];
     if (ng <= 0) continue;
@@ -163,6 +173,15 @@ void UseLegacyCapsuleInertia(mjModel* m, const std::string& name) {
       m->body_inertia[3 * b + k] = eigval[k];
     }
     for (int k = 0; k < 4; ++k) m->body_iquat[4 * b + k] = quat[k];
+  }
+  if (total_mass > 0) {
+    double sum = 0;
+    for (int b = 1; b < m->nbody; ++b) sum += m->body_mass[b];
+    const double scale = total_mass / sum;
+    for (int b = 1; b < m->nbody; ++b) {
+      m->body_mass[b] *= scale;
+      for (int k = 0; k < 3; ++k) m->body_inertia[3 * b + k] *= scale;
+    }
   }
   mjData* d = mj_makeData(m);
   AFB_CHECK(d != nullptr, "{}: mj_makeData failed", name);

@@ -30,6 +30,11 @@ ModelPtr LoadModelFromXml(std::string_view xml, const std::string& name);
 // and the gym-era published learning curves come from the old rule (facts.md §3). Spheres,
 // boxes, cylinders and ellipsoids keep their (unchanged) formulas; every body's geoms must
 // share one density, and bodies with an explicit <inertial> or mesh geoms are refused.
-void UseLegacyCapsuleInertia(mjModel* m, const std::string& name);
+// total_mass > 0 (the model's <compiler settotalmass>, which mjModel does not keep): every mass
+// and inertia is then scaled so the masses add up to it again, as the compiler does.
+void UseLegacyCapsuleInertia(mjModel* m, const std::string& name, double total_mass = 0);
+
+// The settotalmass attribute of the XML's <compiler> element, or 0 when it has none.
+double SetTotalMassOf(std::string_view xml);
 
 }  // namespace afb::envs

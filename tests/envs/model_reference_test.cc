@@ -153,6 +153,22 @@ TEST(LegacyCapsuleInertiaTest, HopperGetsTheOldCylinderRule) {
   EXPECT_NE(bl.obs(0, 0), be.obs(0, 0));
 }
 
+// halfcheetah's <compiler settotalmass="14"> holds in legacy mode too: the old rule's masses,
+// scaled to 14 kg, as the old compiler scaled them.
+TEST(LegacyCapsuleInertiaTest, HalfCheetahKeepsItsTotalMass) {
+  EnvOptions options;
+  options.capsule_inertia = CapsuleInertia::kLegacy;
+  BatchedEnv legacy("halfcheetah", 1, options), exact("halfcheetah", 1);
+  const mjModel* m = legacy.model();
+  EXPECT_NEAR(m->body_subtreemass[0], 14.0, 1e-9);
+  EXPECT_NEAR(exact.model()->body_subtreemass[0], 14.0, 1e-9);
+  // one-capsule bodies: bthigh r 0.046 half-length 0.145, ffoot r 0.046 half-length 0.07
+  const int bthigh = Id(m, mjOBJ_BODY, "bthigh"), ffoot = Id(m, mjOBJ_BODY, "ffoot");
+  EXPECT_NEAR(m->body_mass[bthigh] / m->body_mass[ffoot],
+              LegacyCapsuleMass(0.046, 0.29, 1) / LegacyCapsuleMass(0.046, 0.14, 1), 1e-9);
+  EXPECT_EQ(SetTotalMassOf("<mujoco><compiler angle=\"radian\"/></mujoco>"), 0.0);
+}
+
 // Bodies without capsules keep exactly what MuJoCo 2.2 compiled, however their geoms combine:
 // this checks the combination (parallel axes, rotated geoms, eigen frame) against the compiler.
 TEST(LegacyCapsuleInertiaTest, OtherShapesKeepTheCompilersInertia) {
