@@ -203,45 +203,27 @@ TEST(MlpTest, GradientsRelu) { CheckMlp(Activation::kRelu, "mlp relu"); }
 TEST(MlpTest, GradientsTanh) { CheckMlp(Activation::kTanh, "mlp tanh"); }
 TEST(MlpTest, GradientsGelu) { CheckMlp(Activation::kGelu, "mlp gelu"); }
 
-void CheckAttention(int NH, double pdrop) {
-  const int C = 8, B = 2, T = 5;
-  Rng rng(9);
+// y (C x B*Tq) holds the full layout's yf (C x B*T) at the layout's query tokens.
+void ExpectQueryColumns(const QueryLayout& lay, int B, int T, const MatD& y, const MatD& yf) {
+  const int Tq = lay.Count(T);
+  for (int b = 0; b < B; ++b)
+    for (int i = 0; i < Tq; ++i)
+      for (int ch = 0; ch < y.rows(); ++ch)
+        EXPECT_NEAR(y(ch, b * Tq + i), yf(ch, b * T + lay.Pos(i)), 1e-12) << b << " " << i;
+}
+
+// Gradients of attention whose queries are `lay`'s tokens; for a strided layout (AFDT's last
+// block asks every other token) also outputs equal to the full layout's at those tokens.
+void CheckAttention(int NH, double pdrop, QueryLayout lay = {}) {
+  const int C = 8, B = 2, T = lay.full() ? 5 : 6, Tq = lay.Count(T);
+  Rng rng(lay.full() ? 9 : 21);
   ParamStore<double> ps;
   CausalSelfAttention<double> attn(&ps, "attn", C, NH, pdrop, pdrop);
   ps.Allocate();
   attn.Init(&ps, rng);
   AttentionCache<double> cache;
-  attn.AllocateCache(&cache, B, T);
-  MatD x = RandomMat(C, B * T, rng), r = RandomMat(C, B * T, rng), y(C, B * T);
-  MatD dx = MatD::Zero(C, B * T);
-  auto loss = [&] {
-    Rng fixed(11);
-    attn.Forward(ps, x, pdrop > 0, fixed, &cache, y);
-    return Project(r, y);
-  };
-  loss();
-  attn.Backward(ps, x, &cache, r, dx, &ps);
-  const std::string what = "attention NH=" + std::to_string(NH) + " p=" + std::to_string(pdrop);
-  ExpectGradMatches(what + " params", ps.params(), ps.size(), ps.grads(), loss, &ps);
-  ExpectGradMatches(what + " input", x.data(), x.size(), dx.data(), loss);
-}
-
-// Queries at every other token (AFDT's last block): gradients, and outputs equal to the full
-// layout's at those tokens.
-void CheckStridedAttention(double pdrop) {
-  const int C = 8, B = 2, T = 6;
-  const QueryLayout lay{.stride = 2, .offset = 1};
-  const int Tq = lay.Count(T);
-  ASSERT_EQ(Tq, 3);
-  Rng rng(21);
-  ParamStore<double> ps;
-  CausalSelfAttention<double> attn(&ps, "attn", C, 2, pdrop, pdrop);
-  ps.Allocate();
-  attn.Init(&ps, rng);
-  AttentionCache<double> cache, full;
   attn.AllocateCache(&cache, B, T, lay);
-  attn.AllocateCache(&full, B, T);
-  MatD x = RandomMat(C, B * T, rng), r = RandomMat(C, B * Tq, rng), y(C, B * Tq), yf(C, B * T);
+  MatD x = RandomMat(C, B * T, rng), r = RandomMat(C, B * Tq, rng), y(C, B * Tq);
   MatD dx = MatD::Zero(C, B * T);
   auto loss = [&] {
     Rng fixed(11);
@@ -250,20 +232,22 @@ void CheckStridedAttention(double pdrop) {
   };
   loss();
   attn.Backward(ps, x, &cache, r, dx, &ps);
-  const std::string what = "strided attention p=" + std::to_string(pdrop);
+  const std::string what = "attention NH=" + std::to_string(NH) + " p=" + std::to_string(pdrop) +
+                           " stride=" + std::to_string(lay.stride);
   ExpectGradMatches(what + " params", ps.params(), ps.size(), ps.grads(), loss, &ps);
   ExpectGradMatches(what + " input", x.data(), x.size(), dx.data(), loss);
-  if (pdrop > 0) return;
+  if (lay.full() || pdrop > 0) return;
   loss();  // y again: the checks left it at a perturbed point
+  AttentionCache<double> full;
+  attn.AllocateCache(&full, B, T);
+  MatD yf(C, B * T);
   attn.Forward(ps, x, false, rng, &full, yf);
-  for (int b = 0; b < B; ++b)
-    for (int i = 0; i < Tq; ++i)
-      for (int ch = 0; ch < C; ++ch)
-        EXPECT_NEAR(y(ch, b * Tq + i), yf(ch, b * T + lay.Pos(i)), 1e-12) << b << " " << i;
+  ExpectQueryColumns(lay, B, T, y, yf);
 }
 
-TEST(AttentionTest, StridedQueriesGradients) { CheckStridedAttention(0.0); }
-TEST(AttentionTest, StridedQueriesGradientsWithDropout) { CheckStridedAttention(0.2); }
+constexpr QueryLayout kEveryOther{.stride = 2, .offset = 1};
+TEST(AttentionTest, StridedQueriesGradients) { CheckAttention(2, 0.0, kEveryOther); }
+TEST(AttentionTest, StridedQueriesGradientsWithDropout) { CheckAttention(2, 0.2, kEveryOther); }
 
 TEST(AttentionTest, GradientsOneHead) { CheckAttention(1, 0.0); }
 TEST(AttentionTest, GradientsTwoHeads) { CheckAttention(2, 0.0); }
@@ -298,18 +282,20 @@ TEST(AttentionTest, Causal) {
   }
 }
 
-TEST(GptBlockTest, Gradients) {
-  const int C = 8, B = 2, T = 4;
+// Gradients of a block that outputs `lay`'s tokens, with and without dropout; for a strided
+// layout (AFDT's last block) also outputs equal to the full block's at those tokens.
+void CheckGptBlock(QueryLayout lay) {
+  const int C = 8, B = 2, T = lay.full() ? 4 : 6, Tq = lay.Count(T);
   for (double pdrop : {0.0, 0.1}) {
-    Rng rng(12);
+    Rng rng(lay.full() ? 12 : 14);
     ParamStore<double> ps;
     GptBlock<double> block(&ps, "blocks.0", C, 2, pdrop);
     ps.Allocate();
     block.Init(&ps, rng);
     for (int64_t i = 0; i < ps.size(); ++i) ps.params()[i] += 0.05 * rng.Normal();
     GptBlockCache<double> cache;
-    block.AllocateCache(&cache, B, T);
-    MatD x = RandomMat(C, B * T, rng), r = RandomMat(C, B * T, rng), y(C, B * T);
+    block.AllocateCache(&cache, B, T, lay);
+    MatD x = RandomMat(C, B * T, rng), r = RandomMat(C, B * Tq, rng), y(C, B * Tq);
     MatD dx = MatD::Zero(C, B * T);
     auto loss = [&] {
       Rng fixed(13);
@@ -318,49 +304,22 @@ TEST(GptBlockTest, Gradients) {
     };
     loss();
     block.Backward(ps, x, &cache, r, dx, &ps);
-    const std::string what = "gpt block p=" + std::to_string(pdrop);
+    const std::string what =
+        "gpt block p=" + std::to_string(pdrop) + " stride=" + std::to_string(lay.stride);
     ExpectGradMatches(what + " params", ps.params(), ps.size(), ps.grads(), loss, &ps);
     ExpectGradMatches(what + " input", x.data(), x.size(), dx.data(), loss);
+    if (lay.full() || pdrop > 0) continue;
+    loss();  // y again: the checks left it at a perturbed point
+    GptBlockCache<double> full;
+    block.AllocateCache(&full, B, T);
+    MatD yf(C, B * T);
+    block.Forward(ps, x, false, rng, &full, yf);
+    ExpectQueryColumns(lay, B, T, y, yf);
   }
 }
 
-// A block that outputs only every other token (AFDT's last block): gradients, and the same
-// outputs as the full block at those tokens.
-TEST(GptBlockTest, StridedOutputs) {
-  const int C = 8, B = 2, T = 6;
-  const QueryLayout lay{.stride = 2, .offset = 1};
-  const int Tq = lay.Count(T);
-  for (double pdrop : {0.0, 0.1}) {
-    Rng rng(14);
-    ParamStore<double> ps;
-    GptBlock<double> block(&ps, "blocks.0", C, 2, pdrop);
-    ps.Allocate();
-    block.Init(&ps, rng);
-    for (int64_t i = 0; i < ps.size(); ++i) ps.params()[i] += 0.05 * rng.Normal();
-    GptBlockCache<double> cache, full;
-    block.AllocateCache(&cache, B, T, lay);
-    block.AllocateCache(&full, B, T);
-    MatD x = RandomMat(C, B * T, rng), r = RandomMat(C, B * Tq, rng), y(C, B * Tq), yf(C, B * T);
-    MatD dx = MatD::Zero(C, B * T);
-    auto loss = [&] {
-      Rng fixed(13);
-      block.Forward(ps, x, pdrop > 0, fixed, &cache, y);
-      return Project(r, y);
-    };
-    loss();
-    block.Backward(ps, x, &cache, r, dx, &ps);
-    const std::string what = "strided gpt block p=" + std::to_string(pdrop);
-    ExpectGradMatches(what + " params", ps.params(), ps.size(), ps.grads(), loss, &ps);
-    ExpectGradMatches(what + " input", x.data(), x.size(), dx.data(), loss);
-    if (pdrop > 0) continue;
-    loss();  // y again: the checks left it at a perturbed point
-    block.Forward(ps, x, false, rng, &full, yf);
-    for (int b = 0; b < B; ++b)
-      for (int i = 0; i < Tq; ++i)
-        for (int ch = 0; ch < C; ++ch)
-          EXPECT_NEAR(y(ch, b * Tq + i), yf(ch, b * T + lay.Pos(i)), 1e-12) << b << " " << i;
-  }
-}
+TEST(GptBlockTest, Gradients) { CheckGptBlock({}); }
+TEST(GptBlockTest, StridedOutputs) { CheckGptBlock(kEveryOther); }
 
 // Dropout masks drop at rate p and keep the rest at 1/(1-p); two decisions per 64 bits, so the
 // stream advances by ceil(n/2) draws.
