@@ -341,7 +341,13 @@ class Renderer {
                            ? ""
                            : ", `" + c_.torch_env +
                                  "` (OpenMP waits spin briefly, then sleep, as afbench's own "
-                                 "thread team does)"));
+                                 "thread team does" +
+                                 (c_.torch_env.find("OPENBLAS_CORETYPE") != std::string::npos
+                                      ? "; OPENBLAS_CORETYPE picks OpenBLAS's kernels for this "
+                                        "CPU's ISA, which its detection misses on cores newer "
+                                        "than the library"
+                                      : "") +
+                                 ")"));
     else
       Line(fmt::format("- PyTorch peers: not run ({}).", c_.torch_note));
     Line(fmt::format("- Raw data: the Google Benchmark JSON and the peers' output in [`{0}/`]({0}/).",

@@ -128,6 +128,20 @@ std::string CpuFlagsIsa() {
   return "ISA unknown";
 }
 
+// The PyTorch peers' environment at t threads: OpenMP threads and waits (kTorchSpin), and on an
+// AVX-512 CPU OpenBLAS's SkylakeX kernels. Debian 12's OpenBLAS 0.3.21 detects cores it does
+// not know (AMD Zen 4/5) as Haswell and runs AVX2 kernels there; the SkylakeX ones are PyTorch's
+// best case on such a machine (2026-12-17, AMD EPYC, 1 thread: SAC update 13.6 -> 10.3 ms, AFDT
+// training step 5.7 -> 8.3 steps/s). An OPENBLAS_CORETYPE the user set is kept.
+std::vector<std::pair<std::string, std::string>> TorchEnv(int t) {
+  std::vector<std::pair<std::string, std::string>> env = {{"OMP_NUM_THREADS", std::to_string(t)},
+                                                          kTorchSpin};
+  const char* core = std::getenv("OPENBLAS_CORETYPE");
+  if (core && *core) env.emplace_back("OPENBLAS_CORETYPE", core);
+  else if (CpuFlagsIsa() == "AVX-512") env.emplace_back("OPENBLAS_CORETYPE", "SkylakeX");
+  return env;
+}
+
 std::string UtcNow() {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
@@ -220,7 +234,8 @@ class BenchRun {
                                reps_, min_time_, reps_);
     for (const auto& [k, v] : kChildEnv)
       ctx_.child_env += (ctx_.child_env.empty() ? "" : " ") + k + "=" + v;
-    ctx_.torch_env = kTorchSpin.first + "=" + kTorchSpin.second;
+    for (const auto& [k, v] : TorchEnv(1))
+      if (k != "OMP_NUM_THREADS") ctx_.torch_env += (ctx_.torch_env.empty() ? "" : " ") + k + "=" + v;
     CheckTorch();
 
     MakeDirs(fs::path(json_dir_).parent_path().string().empty()
@@ -406,7 +421,7 @@ class BenchRun {
           fs::remove(out);
           Step(fmt::format("sac: PyTorch peer, {} thread{}{} (run {}/{})", t, t > 1 ? "s" : "",
                            guided ? ", guided" : "", rep + 1, reps_),
-               argv, {{"OMP_NUM_THREADS", std::to_string(t)}, kTorchSpin}, out, log);
+               argv, TorchEnv(t), out, log);
           const std::string line = LastLine(out);
           fs::remove(out);
           if (line.empty()) Fail("sac_update_torch.py printed nothing (log: {})", log);
@@ -424,7 +439,7 @@ class BenchRun {
       Step(fmt::format("planner: PyTorch peer, {} thread{}", t, t > 1 ? "s" : ""),
            {kPython, Script("afdt_torch.py"), "--threads", std::to_string(t), "--seconds",
             a_.quick ? "0.6" : "3", "--json", stage_ + "/" + json},
-           {{"OMP_NUM_THREADS", std::to_string(t)}, kTorchSpin}, log, log);
+           TorchEnv(t), log, log);
       in_.planner_torch_json[t] = ReadFile(stage_ + "/" + json);
       in_.files[fmt::format("planner_torch_t{}", t)] = json;
     }
