@@ -343,9 +343,9 @@ class Renderer {
                                  "` (OpenMP waits spin briefly, then sleep, as afbench's own "
                                  "thread team does" +
                                  (c_.torch_env.find("OPENBLAS_CORETYPE") != std::string::npos
-                                      ? "; OPENBLAS_CORETYPE picks OpenBLAS's kernels for this "
-                                        "CPU's ISA, which its detection misses on cores newer "
-                                        "than the library"
+                                      ? "; OpenBLAS picks its kernels for the CPU it "
+                                        "detects, whatever core type the machine's "
+                                        "environment names"
                                       : "") +
                                  ")"));
     else

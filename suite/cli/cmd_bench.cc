@@ -128,18 +128,14 @@ std::string CpuFlagsIsa() {
   return "ISA unknown";
 }
 
-// The PyTorch peers' environment at t threads: OpenMP threads and waits (kTorchSpin), and on an
-// AVX-512 CPU OpenBLAS's SkylakeX kernels. Debian 12's OpenBLAS 0.3.21 detects cores it does
-// not know (AMD Zen 4/5) as Haswell and runs AVX2 kernels there; the SkylakeX ones are PyTorch's
-// best case on such a machine (2026-12-17, AMD EPYC, 1 thread: SAC update 13.6 -> 10.3 ms, AFDT
-// training step 5.7 -> 8.3 steps/s). An OPENBLAS_CORETYPE the user set is kept.
+// The PyTorch peers' environment at t threads: OpenMP threads and waits (kTorchSpin), and
+// OpenBLAS left to detect the CPU itself. An empty value unsets a variable: a machine-wide
+// OPENBLAS_CORETYPE (this project's VM sets Haswell) would hold PyTorch to lesser kernels than
+// the CPU has (2026-12-17, AMD EPYC with AVX-512, where OpenBLAS detects Cooperlake: SAC update
+// 13.6 ms with Haswell kernels against 10.3 with AVX-512 ones, AFDT training step 5.7 against
+// 8.3 steps/s, 1 thread).
 std::vector<std::pair<std::string, std::string>> TorchEnv(int t) {
-  std::vector<std::pair<std::string, std::string>> env = {{"OMP_NUM_THREADS", std::to_string(t)},
-                                                          kTorchSpin};
-  const char* core = std::getenv("OPENBLAS_CORETYPE");
-  if (core && *core) env.emplace_back("OPENBLAS_CORETYPE", core);
-  else if (CpuFlagsIsa() == "AVX-512") env.emplace_back("OPENBLAS_CORETYPE", "SkylakeX");
-  return env;
+  return {{"OMP_NUM_THREADS", std::to_string(t)}, kTorchSpin, {"OPENBLAS_CORETYPE", ""}};
 }
 
 std::string UtcNow() {
@@ -166,7 +162,10 @@ int RunChild(const std::vector<std::string>& argv,
     if (out < 0 || log < 0) _exit(126);
     dup2(out, 1);
     dup2(log, 2);
-    for (const auto& [k, v] : env) setenv(k.c_str(), v.c_str(), 1);
+    for (const auto& [k, v] : env) {
+      if (v.empty()) unsetenv(k.c_str());
+      else setenv(k.c_str(), v.c_str(), 1);
+    }
     std::vector<char*> args;
     for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
     args.push_back(nullptr);
@@ -235,7 +234,8 @@ class BenchRun {
     for (const auto& [k, v] : kChildEnv)
       ctx_.child_env += (ctx_.child_env.empty() ? "" : " ") + k + "=" + v;
     for (const auto& [k, v] : TorchEnv(1))
-      if (k != "OMP_NUM_THREADS") ctx_.torch_env += (ctx_.torch_env.empty() ? "" : " ") + k + "=" + v;
+      if (k != "OMP_NUM_THREADS")
+        ctx_.torch_env += (ctx_.torch_env.empty() ? "" : " ") + (v.empty() ? "unset " + k : k + "=" + v);
     CheckTorch();
 
     MakeDirs(fs::path(json_dir_).parent_path().string().empty()
