@@ -131,9 +131,9 @@ std::string CpuFlagsIsa() {
 // The PyTorch peers' environment at t threads: OpenMP threads and waits (kTorchSpin), and
 // OpenBLAS left to detect the CPU itself. An empty value unsets a variable: a machine-wide
 // OPENBLAS_CORETYPE (this project's VM sets Haswell) would hold PyTorch to lesser kernels than
-// the CPU has (2026-12-17, AMD EPYC with AVX-512, where OpenBLAS detects Cooperlake: SAC update
-// 13.6 ms with Haswell kernels against 10.3 with AVX-512 ones, AFDT training step 5.7 against
-// 8.3 steps/s, 1 thread).
+// the CPU has (2026-12-17, AMD EPYC with AVX-512, 1 thread: SAC update 13.6 ms on the Haswell
+// kernels, 7.05 ms on the Cooperlake ones OpenBLAS detects; AFDT training step 5.7 against
+// 9.7 steps/s; reports/timing-benchmarks.md).
 std::vector<std::pair<std::string, std::string>> TorchEnv(int t) {
   return {{"OMP_NUM_THREADS", std::to_string(t)}, kTorchSpin, {"OPENBLAS_CORETYPE", ""}};
 }

@@ -203,46 +203,49 @@ TEST(MlpTest, GradientsRelu) { CheckMlp(Activation::kRelu, "mlp relu"); }
 TEST(MlpTest, GradientsTanh) { CheckMlp(Activation::kTanh, "mlp tanh"); }
 TEST(MlpTest, GradientsGelu) { CheckMlp(Activation::kGelu, "mlp gelu"); }
 
-// y (C x B*Tq) holds the full layout's yf (C x B*T) at the layout's query tokens.
-void ExpectQueryColumns(const QueryLayout& lay, int B, int T, const MatD& y, const MatD& yf) {
-  const int Tq = lay.Count(T);
-  for (int b = 0; b < B; ++b)
-    for (int i = 0; i < Tq; ++i)
-      for (int ch = 0; ch < y.rows(); ++ch)
-        EXPECT_NEAR(y(ch, b * Tq + i), yf(ch, b * T + lay.Pos(i)), 1e-12) << b << " " << i;
-}
-
-// Gradients of attention whose queries are `lay`'s tokens; for a strided layout (AFDT's last
-// block asks every other token) also outputs equal to the full layout's at those tokens.
-void CheckAttention(int NH, double pdrop, QueryLayout lay = {}) {
-  const int C = 8, B = 2, T = lay.full() ? 5 : 6, Tq = lay.Count(T);
-  Rng rng(lay.full() ? 9 : 21);
-  ParamStore<double> ps;
-  CausalSelfAttention<double> attn(&ps, "attn", C, NH, pdrop, pdrop);
-  ps.Allocate();
-  attn.Init(&ps, rng);
-  AttentionCache<double> cache;
-  attn.AllocateCache(&cache, B, T, lay);
+// Gradients of a token layer (CausalSelfAttention or GptBlock: the same Forward, Backward and
+// AllocateCache) that outputs `lay`'s tokens of B sequences of T; for a strided layout without
+// dropout also outputs equal to the full layout's at those tokens.
+template <typename Layer, typename Cache>
+void CheckTokenLayer(const std::string& what, const Layer& layer, ParamStore<double>& ps, int B,
+                     int T, QueryLayout lay, bool dropout, Rng& rng, uint64_t drop_seed) {
+  const int C = layer.channels(), Tq = lay.Count(T);
+  Cache cache;
+  layer.AllocateCache(&cache, B, T, lay);
   MatD x = RandomMat(C, B * T, rng), r = RandomMat(C, B * Tq, rng), y(C, B * Tq);
   MatD dx = MatD::Zero(C, B * T);
   auto loss = [&] {
-    Rng fixed(11);
-    attn.Forward(ps, x, pdrop > 0, fixed, &cache, y);
+    Rng fixed(drop_seed);
+    layer.Forward(ps, x, dropout, fixed, &cache, y);
     return Project(r, y);
   };
   loss();
-  attn.Backward(ps, x, &cache, r, dx, &ps);
-  const std::string what = "attention NH=" + std::to_string(NH) + " p=" + std::to_string(pdrop) +
-                           " stride=" + std::to_string(lay.stride);
-  ExpectGradMatches(what + " params", ps.params(), ps.size(), ps.grads(), loss, &ps);
-  ExpectGradMatches(what + " input", x.data(), x.size(), dx.data(), loss);
-  if (lay.full() || pdrop > 0) return;
+  layer.Backward(ps, x, &cache, r, dx, &ps);
+  const std::string name = what + " stride=" + std::to_string(lay.stride);
+  ExpectGradMatches(name + " params", ps.params(), ps.size(), ps.grads(), loss, &ps);
+  ExpectGradMatches(name + " input", x.data(), x.size(), dx.data(), loss);
+  if (lay.full() || dropout) return;
   loss();  // y again: the checks left it at a perturbed point
-  AttentionCache<double> full;
-  attn.AllocateCache(&full, B, T);
+  Cache full;
+  layer.AllocateCache(&full, B, T);
   MatD yf(C, B * T);
-  attn.Forward(ps, x, false, rng, &full, yf);
-  ExpectQueryColumns(lay, B, T, y, yf);
+  layer.Forward(ps, x, false, rng, &full, yf);
+  for (int b = 0; b < B; ++b)
+    for (int i = 0; i < Tq; ++i)
+      for (int ch = 0; ch < C; ++ch)
+        EXPECT_NEAR(y(ch, b * Tq + i), yf(ch, b * T + lay.Pos(i)), 1e-12) << b << " " << i;
+}
+
+// Attention whose queries are `lay`'s tokens (AFDT's last block asks every other token).
+void CheckAttention(int NH, double pdrop, QueryLayout lay = {}) {
+  Rng rng(lay.full() ? 9 : 21);
+  ParamStore<double> ps;
+  CausalSelfAttention<double> attn(&ps, "attn", 8, NH, pdrop, pdrop);
+  ps.Allocate();
+  attn.Init(&ps, rng);
+  CheckTokenLayer<CausalSelfAttention<double>, AttentionCache<double>>(
+      "attention NH=" + std::to_string(NH) + " p=" + std::to_string(pdrop), attn, ps, 2,
+      lay.full() ? 5 : 6, lay, pdrop > 0, rng, 11);
 }
 
 constexpr QueryLayout kEveryOther{.stride = 2, .offset = 1};
@@ -282,39 +285,18 @@ TEST(AttentionTest, Causal) {
   }
 }
 
-// Gradients of a block that outputs `lay`'s tokens, with and without dropout; for a strided
-// layout (AFDT's last block) also outputs equal to the full block's at those tokens.
+// A block that outputs `lay`'s tokens (AFDT's last block), with and without dropout.
 void CheckGptBlock(QueryLayout lay) {
-  const int C = 8, B = 2, T = lay.full() ? 4 : 6, Tq = lay.Count(T);
   for (double pdrop : {0.0, 0.1}) {
     Rng rng(lay.full() ? 12 : 14);
     ParamStore<double> ps;
-    GptBlock<double> block(&ps, "blocks.0", C, 2, pdrop);
+    GptBlock<double> block(&ps, "blocks.0", 8, 2, pdrop);
     ps.Allocate();
     block.Init(&ps, rng);
     for (int64_t i = 0; i < ps.size(); ++i) ps.params()[i] += 0.05 * rng.Normal();
-    GptBlockCache<double> cache;
-    block.AllocateCache(&cache, B, T, lay);
-    MatD x = RandomMat(C, B * T, rng), r = RandomMat(C, B * Tq, rng), y(C, B * Tq);
-    MatD dx = MatD::Zero(C, B * T);
-    auto loss = [&] {
-      Rng fixed(13);
-      block.Forward(ps, x, pdrop > 0, fixed, &cache, y);
-      return Project(r, y);
-    };
-    loss();
-    block.Backward(ps, x, &cache, r, dx, &ps);
-    const std::string what =
-        "gpt block p=" + std::to_string(pdrop) + " stride=" + std::to_string(lay.stride);
-    ExpectGradMatches(what + " params", ps.params(), ps.size(), ps.grads(), loss, &ps);
-    ExpectGradMatches(what + " input", x.data(), x.size(), dx.data(), loss);
-    if (lay.full() || pdrop > 0) continue;
-    loss();  // y again: the checks left it at a perturbed point
-    GptBlockCache<double> full;
-    block.AllocateCache(&full, B, T);
-    MatD yf(C, B * T);
-    block.Forward(ps, x, false, rng, &full, yf);
-    ExpectQueryColumns(lay, B, T, y, yf);
+    CheckTokenLayer<GptBlock<double>, GptBlockCache<double>>(
+        "gpt block p=" + std::to_string(pdrop), block, ps, 2, lay.full() ? 4 : 6, lay, pdrop > 0,
+        rng, 13);
   }
 }
 
