@@ -8,8 +8,10 @@
 #
 # Every call resumes where the last one stopped (the runs are bitwise resumable, also after a
 # kill), one env at a time, in the order halfcheetah, hopper, walker2d, on one thread each.
-# After each env, its medium and expert policies (weights + JSON sidecars) are copied to
-# datasets/behavior/<env>/; commit them with the exact command in the sidecar.
+# After each env, its medium and final policies (weights + JSON sidecars) are copied to
+# datasets/behavior/<env>/, and its expert is chosen by `afbench behavior select` (the 10
+# snapshots with the best training evaluations, re-run for 100 sampled-action episodes each)
+# and written there; commit them with the exact commands in the sidecars.
 # AFBENCH names the binary (default ./afbench, which builds the release binary); RUNS the
 # folder for the training runs (default runs/behavior; checkpoints there are large).
 set -euo pipefail
@@ -30,12 +32,13 @@ train() {  # env [extra flags]
 publish() {  # env
   local env=$1 from="$RUNS/$1/seed-0" to="datasets/behavior/$1"
   mkdir -p "$to"
-  for name in medium expert final; do
+  for name in medium final; do
     if [ -f "$from/$name.policy" ]; then
       cp "$from/$name.policy" "$to/$name.policy.tmp" && mv "$to/$name.policy.tmp" "$to/$name.policy"
       cp "$from/$name.json" "$to/$name.json.tmp" && mv "$to/$name.json.tmp" "$to/$name.json"
     fi
   done
+  "$AFBENCH" behavior select --run "$from" --top 10 --episodes 100 --out "$to/expert.policy"
   cp "$from/status.json" "$to/status.json"
   echo "published $env: $(tr -d '\n ' < "$to/status.json")"
 }

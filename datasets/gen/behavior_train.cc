@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -263,6 +264,100 @@ BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config) {
   result.finished = r.env_steps >= config.total_steps;
   result.wall_s = wall.Seconds();
   if (config.replay_at == 0) write_status(r.env_steps);
+  return result;
+}
+
+ExpertSelectResult SelectExpert(const ExpertSelectConfig& config) {
+  AFB_CHECK_GT(config.top, 0, "--top");
+  AFB_CHECK_GT(config.episodes, 0, "--episodes");
+  const fs::path snaps = fs::path(config.run) / "snapshots";
+  AFB_CHECK(fs::is_directory(snaps), "{}: no snapshots/ folder (not a `behavior train` folder)",
+            config.run);
+
+  // every snapshot with its training evaluation
+  struct Snap {
+    int64_t step;
+    double ret;
+    std::string policy;
+    Json info;
+  };
+  std::vector<Snap> all;
+  for (const auto& entry : fs::directory_iterator(snaps)) {
+    if (entry.path().extension() != ".policy") continue;
+    const std::string policy = entry.path().string();
+    Json info = Json::parse(ReadFile(PolicySidecarPath(policy)), nullptr, false);
+    AFB_CHECK(!info.is_discarded() && info.contains("sampled_eval") && info.contains("env_steps"),
+              "{}: not a snapshot sidecar", PolicySidecarPath(policy));
+    all.push_back({info["env_steps"].get<int64_t>(),
+                   info["sampled_eval"]["mean_return"].get<double>(), policy, std::move(info)});
+  }
+  AFB_CHECK(!all.empty(), "{}: no snapshots", snaps.string());
+  std::sort(all.begin(), all.end(), [](const Snap& a, const Snap& b) {
+    return a.ret != b.ret ? a.ret > b.ret : a.step < b.step;
+  });
+  ExpertSelectResult result;
+  for (const Snap& s : all) result.evaluated_up_to = std::max(result.evaluated_up_to, s.step);
+  const std::string env = all[0].info.value("env", "");
+  const Json& training = all[0].info["training"];
+  const int64_t total = training.value("total_steps", int64_t{0});
+  result.training_finished = total > 0 && result.evaluated_up_to >= total;
+  double lo = 0, hi = 0;
+  const bool scored = ScoreRefs(env, &lo, &hi);
+  const bool has_goal = envs::MakeEnvSpec(env).has_goal;
+
+  envs::EnvOptions options;
+  options.num_threads = config.threads;
+  envs::BatchedEnv eval_env(env, config.episodes, options);
+  const uint64_t env_seed = SeedFor(config.seed, "behavior/select");
+  const int n = std::min<int>(config.top, static_cast<int>(all.size()));
+  int best = -1;
+  Json candidates = Json::array();
+  online::EvalResult best_eval;
+  for (int k = 0; k < n; ++k) {
+    const Snap& s = all[k];
+    BehaviorPolicy policy(env, s.policy);
+    Rng noise(SeedFor(SeedFor(config.seed, "behavior/select/noise"), uint64_t(s.step)));
+    const online::EvalResult ev = online::Evaluate(
+        eval_env, env_seed,
+        [&](nn::CMatRef<float> o, nn::MatRef<float> a) { policy.Act(o, false, noise, a); });
+    ExpertCandidate c;
+    c.step = s.step;
+    c.training_return = s.ret;
+    c.mean_return = ev.mean_return;
+    c.std_return = ev.std_return;
+    c.normalized_score = scored ? 100.0 * (ev.mean_return - lo) / (hi - lo) : 0.0;
+    result.candidates.push_back(c);
+    Json cj;
+    cj["env_steps"] = c.step;
+    cj["training_sampled_return"] = c.training_return;
+    cj["mean_return"] = c.mean_return;
+    cj["std_return"] = c.std_return;
+    if (scored) cj["normalized_score"] = c.normalized_score;
+    candidates.push_back(cj);
+    if (best < 0 || c.mean_return > result.candidates[best].mean_return) {
+      best = k;
+      best_eval = ev;
+    }
+  }
+  result.chosen = result.candidates[best];
+  result.out = config.out.empty() ? config.run + "/expert-selected.policy" : config.out;
+
+  Json info = all[best].info;
+  info["label"] = "expert";
+  info["training_sampled_eval"] = info["sampled_eval"];
+  info["sampled_eval"] = EvalJson(best_eval, scored, lo, hi, has_goal);
+  info["selection"] = fmt::format(
+      "best mean return of {} sampled-action episodes among the {} snapshots with the best "
+      "training evaluations (of {} up to env step {})",
+      config.episodes, n, all.size(), result.evaluated_up_to);
+  info["select_command"] = config.command;
+  info["select_candidates"] = candidates;
+  info["evaluated_up_to"] = result.evaluated_up_to;
+  info["training_finished"] = result.training_finished;
+  const std::string dir = fs::path(result.out).parent_path().string();
+  if (!dir.empty()) MakeDirs(dir);
+  CopyFileAtomic(all[best].policy, result.out);
+  WriteFileAtomic(PolicySidecarPath(result.out), info.dump(2) + "\n");
   return result;
 }
 

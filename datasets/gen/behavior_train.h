@@ -19,6 +19,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "suite/core/progress.h"
 
@@ -66,6 +67,42 @@ struct BehaviorTrainResult {
 
 // Runs (or resumes) the training; rerunning the same config continues from the checkpoint.
 BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config);
+
+// `afbench behavior select`: the expert for the data, chosen by a larger evaluation. The
+// training keeps as expert the best 10-episode sampled evaluation, and the best of ~100 noisy
+// evaluations overstates its policy (hopper's 140k expert scored 90 in its 10 episodes and 79
+// over the 1M samples drawn from it). So the `top` snapshots by that evaluation are run again
+// for `episodes` sampled-action episodes each, all on the same env seeds (SeedFor(seed,
+// "behavior/select")), and the best mean return wins. Its weights go to `out` with the
+// snapshot's sidecar: sampled_eval becomes the re-evaluation (the training's is kept as
+// training_sampled_eval), selection and the candidates' numbers are recorded, and
+// evaluated_up_to / training_finished say how far the run had got.
+struct ExpertSelectConfig {
+  std::string run;     // a `behavior train` folder (snapshots/, status.json)
+  int top = 10;        // candidates: the best snapshots by their training evaluation
+  int episodes = 100;  // sampled-action episodes per candidate (run as one batch)
+  uint64_t seed = 0;
+  int threads = 1;
+  std::string out;     // policy path to write; "" = <run>/expert-selected.policy
+  std::string command; // recorded in the sidecar
+};
+
+struct ExpertCandidate {
+  int64_t step = 0;
+  double training_return = 0;  // the snapshot's 10-episode sampled evaluation
+  double mean_return = 0, std_return = 0;  // the re-evaluation
+  double normalized_score = 0;             // of mean_return (0 without D4RL references)
+};
+
+struct ExpertSelectResult {
+  std::string out;
+  ExpertCandidate chosen;
+  std::vector<ExpertCandidate> candidates;  // in the order evaluated (best training return first)
+  int64_t evaluated_up_to = 0;              // the last snapshot's step
+  bool training_finished = false;
+};
+
+ExpertSelectResult SelectExpert(const ExpertSelectConfig& config);
 
 // Paths inside a behavior folder.
 std::string MediumReplayPath(const std::string& out, const std::string& env);

@@ -108,11 +108,16 @@ std::string BehaviorSection() {
                    : std::string("—");
       };
       std::string state = "—";
-      if (j.contains("training_finished"))
-        state = j["training_finished"].get<bool>()
-                    ? "finished"
-                    : fmt::format("best of the evaluations up to step {}",
-                                  j.value("evaluated_up_to", int64_t{-1}));
+      if (j.contains("training_finished")) {
+        const int64_t upto = j.value("evaluated_up_to", int64_t{-1});
+        const bool done = j["training_finished"].get<bool>();
+        state = j.contains("select_candidates")
+                    ? fmt::format("best of {} re-evaluated snapshots up to step {}{}",
+                                  j["select_candidates"].size(), upto,
+                                  done ? " (finished)" : "")
+                : done ? "finished"
+                       : fmt::format("best of the evaluations up to step {}", upto);
+      }
       rows += fmt::format("| {} | {} | {} | {} | {} | {} | `{}` |\n", env, label,
                           j.value("env_steps", int64_t{-1}), score("deterministic_eval"),
                           score("sampled_eval"), state, j.value("git_commit", "?"));
@@ -121,10 +126,14 @@ std::string BehaviorSection() {
   std::string md = "\n## Behavior policies (`datasets/behavior/`)\n\n";
   md += fmt::format(
       "SAC with SB3 defaults (one gradient step per env step), 1M env steps planned per env; "
-      "scores are D4RL normalized ×100 of 10 evaluation episodes each (deterministic tanh(mean) "
-      "and sampled actions). Medium = the first evaluation whose sampled-action score reached "
-      "the threshold (halfcheetah {:.0f}, hopper {:.0f}, walker2d {:.0f}); expert = the best "
-      "sampled-action evaluation so far. Made by `datasets/behavior/train_all.sh`.\n\n",
+      "scores are D4RL normalized ×100 of the training's evaluations, 10 episodes each "
+      "(deterministic tanh(mean) and sampled actions). Medium = the first evaluation whose "
+      "sampled-action score reached the threshold (halfcheetah {:.0f}, hopper {:.0f}, walker2d "
+      "{:.0f}). Expert = `afbench behavior select`: the snapshots with the best sampled-action "
+      "evaluations re-run for more sampled-action episodes (the sidecar says how many), the "
+      "best mean kept; its sampled score is of that re-evaluation (an older expert without a "
+      "selection is the best 10-episode evaluation so far). Made by "
+      "`datasets/behavior/train_all.sh`.\n\n",
       DefaultMediumScore("halfcheetah"), DefaultMediumScore("hopper"),
       DefaultMediumScore("walker2d"));
   md += "| env | policy | env step | deterministic score | sampled score | training | commit |\n";

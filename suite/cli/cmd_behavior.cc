@@ -1,6 +1,7 @@
 // afbench behavior train: SAC (SB3 defaults, one gradient step per env step) on any env of the
 // registry, keeping behavior policies: medium (locomotion), expert (best so far), final.
 // Rerunning the same command continues from the checkpoint (datasets/gen/behavior_train.h).
+// afbench behavior select: the expert re-chosen from a run's snapshots by a larger evaluation.
 #include <fmt/format.h>
 
 #include <memory>
@@ -76,6 +77,33 @@ void AddBehaviorCommand(CLI::App& app) {
                r.expert_step >= 0
                    ? fmt::format("step {}, sampled return {:.1f}", r.expert_step, r.expert_return)
                    : "none");
+  });
+
+  CLI::App* select = cmd->add_subcommand(
+      "select", "Re-evaluate a run's best snapshots with more episodes and write the best as expert");
+  auto sc = std::make_shared<data::ExpertSelectConfig>();
+  select->add_option("--run", sc->run, "A `behavior train` folder")->required();
+  select->add_option("--top", sc->top, "Snapshots re-evaluated: the best by their training evaluation")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  select->add_option("--episodes", sc->episodes, "Sampled-action episodes per snapshot")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  select->add_option("--seed", sc->seed, "Seed of the evaluation episodes")->capture_default_str();
+  select->add_option("--threads", sc->threads, "Env threads")->capture_default_str();
+  select->add_option("--out", sc->out, "Policy file to write (default <run>/expert-selected.policy)");
+  select->callback([sc] {
+    data::ExpertSelectConfig c = *sc;
+    c.command = fmt::format("afbench behavior select --run {} --top {} --episodes {} --seed {}{}",
+                            c.run, c.top, c.episodes, c.seed,
+                            c.out.empty() ? "" : " --out " + c.out);
+    const data::ExpertSelectResult r = data::SelectExpert(c);
+    for (const data::ExpertCandidate& k : r.candidates)
+      fmt::print("step {:>8}: training evaluation {:9.1f}, {} episodes {:9.1f} +- {:7.1f} (score {:.1f}){}\n",
+                 k.step, k.training_return, c.episodes, k.mean_return, k.std_return,
+                 k.normalized_score, k.step == r.chosen.step ? "  <- chosen" : "");
+    fmt::print("wrote {}: snapshot step {} ({} of the run's steps evaluated{})\n", r.out,
+               r.chosen.step, r.evaluated_up_to, r.training_finished ? ", training finished" : "");
   });
 }
 

@@ -3,9 +3,13 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "datasets/offline_dataset.h"
 #include "suite/core/atomic_file.h"
@@ -38,6 +42,31 @@ TEST(LocomotionCliTest, BehaviorTrainThenMakeValidateReport) {
   EXPECT_THAT(r.out, HasSubstr("300 of 300 env steps (finished)"));
   EXPECT_THAT(ReadFile(out + "/run/events.log"), HasSubstr("resume step=100"));
   EXPECT_THAT(ReadFile(out + "/medium.json"), HasSubstr("\"command\": \"afbench behavior train"));
+
+  // select: the 2 best snapshots by their training evaluation are re-run for 3 episodes; the
+  // one with the higher mean is written, bytes equal to its snapshot, and the choice is
+  // reproducible.
+  const std::string sel = "behavior select --run " + out + " --top 2 --episodes 3 --out ";
+  r = Afbench(dir, sel + dir + "/sel1/expert.policy");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("300 of the run's steps evaluated, training finished"));
+  const nlohmann::json chosen = nlohmann::json::parse(ReadFile(dir + "/sel1/expert.json"));
+  ASSERT_EQ(chosen["select_candidates"].size(), 2u);
+  double best = -1e300;
+  for (const auto& c : chosen["select_candidates"]) best = std::max(best, c["mean_return"].get<double>());
+  EXPECT_EQ(chosen["sampled_eval"]["mean_return"].get<double>(), best);
+  EXPECT_EQ(chosen["sampled_eval"]["episodes"].get<int>(), 3);
+  EXPECT_TRUE(chosen["training_finished"].get<bool>());
+  EXPECT_EQ(chosen["label"], "expert");
+  const int64_t step = chosen["env_steps"];
+  EXPECT_EQ(ReadFile(dir + "/sel1/expert.policy"),
+            ReadFile(fmt::format("{}/snapshots/step-{}.policy", out, step)));
+  r = Afbench(dir, sel + dir + "/sel2/expert.policy");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(ReadFile(dir + "/sel2/expert.policy"), ReadFile(dir + "/sel1/expert.policy"));
+  r = Afbench(dir, "behavior select --run " + dir + "/cache");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.out, HasSubstr("no snapshots/ folder"));
 
   // Datasets from those policies (small sizes), validated and read by h5py.
   const std::string common = " --behavior-dir " + dir + "/behavior --num-envs 4 --threads 2";
