@@ -8,10 +8,13 @@
 // antmaze obs[2:29] + (waypoint - xy) / |waypoint - xy| * 10.
 // Action (8) in [-1, 1], scaled onto [-30, 30]; motor order as antmaze.
 // Goal directions: the episode's key (TaskState::goal[0], drawn at every reset) fixes a sequence
-// of directions u_0, u_1, ..., each uniform on the circle; u_k is in force during env steps
-// [50k, 50k + 50) of the episode (5 s each, 20 per 1000-step episode), so the policy learns to
-// turn at any heading and speed. The state the direction depends on is mjData::time and the key,
-// so snapshots and resumes reproduce it exactly.
+// of directions u_0, u_1, ..., each uniform on the circle, and how long each is held: u_k is in
+// force for L_k env steps, L_k uniform on [25, 250] (2.5 to 25 s; about 7 directions per
+// 1000-step episode), so the policy learns to turn at any heading and speed and to keep walking
+// one way for long (a maze corridor is one direction for as long as the ant takes; with every
+// direction held 50 steps, the first reacher stalled for good when a direction outlasted that).
+// The state the direction depends on is mjData::time and the key, so snapshots and resumes
+// reproduce it exactly.
 // Reward: forward = (xy_after - xy_before) . u / dt (velocity along the commanded direction,
 // = progress toward a waypoint far along u), healthy = +0.5 while healthy,
 // ctrl = -0.1 * |a|^2.
@@ -29,7 +32,7 @@
 namespace afb::envs {
 namespace {
 
-constexpr int kStepsPerDirection = 50;
+constexpr uint64_t kMinHold = 25, kMaxHold = 250;  // env steps a direction is held
 constexpr double kGoalNorm = 10.0;
 constexpr double kHealthyReward = 0.5;
 constexpr double kCtrlWeight = 0.1;
@@ -90,11 +93,17 @@ class AntGoalTask : public Task {
   }
 
  private:
-  // Unit direction u_k in force at simulation time t (k = env step index / 50).
+  // Unit direction u_k in force at simulation time t (the env step index falls in segment k).
   void Direction(const TaskState& ts, double t, double* u) const {
     const auto step = static_cast<uint64_t>(std::floor(t / dt_ + 0.5));
-    const uint64_t k = step / kStepsPerDirection;
-    const uint64_t bits = SeedFor(static_cast<uint64_t>(ts.goal[0]), k);
+    const auto key = static_cast<uint64_t>(ts.goal[0]);
+    const uint64_t hold_key = SeedFor(key, "ant-goal/hold");
+    uint64_t k = 0;
+    for (uint64_t end = 0;; ++k) {
+      end += kMinHold + SeedFor(hold_key, k) % (kMaxHold - kMinHold + 1);
+      if (step < end) break;
+    }
+    const uint64_t bits = SeedFor(key, k);
     const double angle = 2.0 * std::numbers::pi * static_cast<double>(bits >> 11) * 0x1.0p-53;
     u[0] = std::cos(angle);
     u[1] = std::sin(angle);

@@ -3,6 +3,7 @@
 // covered by env_contract_test / env_determinism_test, which run every registered env.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "envs/env.h"
@@ -49,31 +50,42 @@ TEST_F(AntGoalTest, ObservationIsAntmazeObs2To29PlusDirectionOfNorm10) {
   EXPECT_GT((Direction(b, 0) - Direction(b, 1)).norm(), 1e-3f);
 }
 
-TEST_F(AntGoalTest, DirectionChangesEvery50StepsAndForwardIsVelocityAlongIt) {
+TEST_F(AntGoalTest, DirectionsAreHeld25To250StepsAndForwardIsVelocityAlongIt) {
   BatchedEnv env("ant-goal", 1, Serial());
   StepBatch b = env.MakeBatch();
-  env.Reset(8, &b);
   const Eigen::MatrixXf zero = Eigen::MatrixXf::Zero(8, 1);
-  std::vector<Eigen::Vector2f> dirs;
-  dirs.push_back(Direction(b, 0));
-  for (int t = 1; t <= 120; ++t) {
-    const double x0 = env.data(0)->qpos[0], y0 = env.data(0)->qpos[1];
-    const Eigen::Vector2f u = Direction(b, 0) / 10.0f;  // what the action was chosen for
-    env.Step(zero, &b);
-    ASSERT_FALSE(b.terminated(0)) << "step " << t;  // a passive ant stays healthy
-    const double vx = (env.data(0)->qpos[0] - x0) / 0.1, vy = (env.data(0)->qpos[1] - y0) / 0.1;
-    ASSERT_NEAR(b.reward_terms(0, 0), vx * u.x() + vy * u.y(), 1e-5) << "step " << t;
-    ASSERT_EQ(b.reward_terms(1, 0), 0.5f);
-    ASSERT_EQ(b.reward_terms(2, 0), 0.0f);
-    dirs.push_back(Direction(b, 0));
+  std::vector<int> holds;  // lengths of the direction segments that start and end in an episode
+  for (const uint64_t seed : {8, 9, 10}) {
+    env.Reset(seed, &b);
+    std::vector<Eigen::Vector2f> dirs{Direction(b, 0)};
+    for (int t = 1; t < 1000; ++t) {
+      const double x0 = env.data(0)->qpos[0], y0 = env.data(0)->qpos[1];
+      const Eigen::Vector2f u = Direction(b, 0) / 10.0f;  // what the action was chosen for
+      env.Step(zero, &b);
+      ASSERT_FALSE(b.terminated(0)) << "step " << t;  // a passive ant stays healthy
+      const double vx = (env.data(0)->qpos[0] - x0) / 0.1, vy = (env.data(0)->qpos[1] - y0) / 0.1;
+      ASSERT_NEAR(b.reward_terms(0, 0), vx * u.x() + vy * u.y(), 1e-5) << "step " << t;
+      ASSERT_EQ(b.reward_terms(1, 0), 0.5f);
+      ASSERT_EQ(b.reward_terms(2, 0), 0.0f);
+      dirs.push_back(Direction(b, 0));
+    }
+    // segments: runs of one direction; each change is a new direction (not a tiny jitter)
+    int start = 0, changes = 0;
+    for (int t = 1; t < 1000; ++t) {
+      if (dirs[t] == dirs[t - 1]) continue;
+      EXPECT_GT((dirs[t] - dirs[t - 1]).norm(), 1e-3f);
+      holds.push_back(t - start);  // a whole segment (the episode's last one is not)
+      ++changes;
+      start = t;
+    }
+    EXPECT_GE(changes, 3) << "seed " << seed;  // ~7 expected per episode
   }
-  // constant within [0, 50), [50, 100), [100, ...); different across the boundaries
-  for (int t = 0; t <= 120; ++t) {
-    const int seg = t / 50;
-    EXPECT_EQ(dirs[t], dirs[seg * 50]) << "step " << t;
+  for (const int h : holds) {
+    EXPECT_GE(h, 25);
+    EXPECT_LE(h, 250);
   }
-  EXPECT_GT((dirs[49] - dirs[50]).norm(), 1e-3f);
-  EXPECT_GT((dirs[99] - dirs[100]).norm(), 1e-3f);
+  EXPECT_NE(*std::min_element(holds.begin(), holds.end()),
+            *std::max_element(holds.begin(), holds.end()));
 }
 
 TEST_F(AntGoalTest, ControlCostIsTenthOfSquaredAction) {
