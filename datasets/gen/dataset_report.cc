@@ -2,9 +2,13 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <variant>
+#include <vector>
 
 #include "datasets/cache.h"
 #include "datasets/gen/behavior_train.h"
@@ -141,6 +145,51 @@ std::string BehaviorSection() {
   return md + rows;
 }
 
+// Returns of the episodes inside rows [begin, end) by D4RL's split rule (an episode ends at a
+// terminal or a timeout; a tail without one is dropped).
+std::vector<double> EpisodeReturns(const OfflineDataset& d, int64_t begin, int64_t end) {
+  std::vector<double> out;
+  double ret = 0;
+  for (int64_t t = begin; t < end; ++t) {
+    ret += d.rewards[t];
+    if (d.terminals[t] || d.timeouts[t]) {
+      out.push_back(ret);
+      ret = 0;
+    }
+  }
+  return out;
+}
+
+// medium-expert: one row for each part (generation records the medium rows), so the expert
+// level (issue 5: at least 85) is checked on the data itself.
+std::string PartRows(const std::string& path, const TaskSpec& t) {
+  ReadOptions ro;
+  ro.observations = ro.actions = ro.next_observations = ro.infos = false;
+  const OfflineDataset d = ReadDataset(path, ro);
+  const auto it = d.metadata.find("afbench/medium_transitions");
+  if (it == d.metadata.end() || !std::holds_alternative<int64_t>(it->second)) return "";
+  const int64_t keep = std::get<int64_t>(it->second);
+  if (keep < 0 || keep > d.size)
+    Fail("{}: afbench/medium_transitions {} is not in [0, {}]", path, keep, d.size);
+  const double range = t.ref_max - t.ref_min;
+  std::string rows;
+  for (const bool expert : {false, true}) {
+    const std::vector<double> r =
+        expert ? EpisodeReturns(d, keep, d.size) : EpisodeReturns(d, 0, keep);
+    const double n = static_cast<double>(std::max<size_t>(r.size(), 1));
+    double mean = 0, sq = 0;
+    for (const double x : r) mean += x / n;
+    for (const double x : r) sq += (x - mean) * (x - mean) / n;
+    const double sd = std::sqrt(sq), score = 100.0 * (mean - t.ref_min) / range;
+    const std::string mark = !expert ? "" : score >= 85.0 ? " (≥ 85)" : " (BELOW 85)";
+    rows += fmt::format("| ↳ {} part | {} | {} | {:.1f} ± {:.1f} | {:.1f} ± {:.1f}{} | | | {} | |\n",
+                        expert ? "expert" : "medium", Thousands(expert ? d.size - keep : keep),
+                        Thousands(static_cast<int64_t>(r.size())), mean, sd, score,
+                        100.0 * sd / range, mark, expert ? "≥ 85" : "as medium");
+  }
+  return rows;
+}
+
 }  // namespace
 
 void WriteDatasetsReport(const DatasetsReportOptions& options) {
@@ -201,6 +250,7 @@ void WriteDatasetsReport(const DatasetsReportOptions& options) {
                       secs.empty() ? "—"
                                    : fmt::format("{:.0f}{}", std::stod(secs),
                                                  threads.empty() ? "" : " (" + threads + ")"));
+    if (t->dataset == "medium-expert" && range > 0) md += PartRows(path, *t);
     const std::string policy = PolicyText(s);
     how += fmt::format("- **{}** (`{}`, seed {}): {}{}\n", t->name,
                        fs::path(path).filename().string(), Meta(s, "afbench/seed"),

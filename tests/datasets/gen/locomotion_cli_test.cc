@@ -101,6 +101,9 @@ TEST(LocomotionCliTest, BehaviorTrainThenMakeValidateReport) {
   EXPECT_THAT(md, HasSubstr("| hopper-medium | 3,000 |"));
   EXPECT_THAT(md, HasSubstr("| walker2d-medium | not generated |"));
   EXPECT_THAT(md, HasSubstr("D4RL medium-expert"));
+  // medium-expert gets a row per part, the expert part marked against 85
+  EXPECT_THAT(md, HasSubstr("| ↳ medium part |"));
+  EXPECT_THAT(md, ::testing::ContainsRegex("↳ expert part \\| [0-9,]+ \\|.*\\((≥|BELOW) 85\\)"));
 
   // A task without policies names what is missing.
   r = Afbench(dir, "dataset make --task walker2d-medium" + common);
