@@ -5,8 +5,8 @@
 // and the planner is pretrained for a few updates (planning costs the same at any training
 // length: the architecture is the task's default).
 //
-//   online_speed --task halfcheetah-medium --steps 20000 --threads 2 --work /tmp/speed \
-//       --methods sac,af-guide --synthetic
+//   online_speed --task halfcheetah-medium --steps 20000 --threads 2 --work /tmp/speed
+//       --methods sac,af-guide --synthetic   (one command line)
 // prints one Markdown table row per method.
 #include <fmt/format.h>
 

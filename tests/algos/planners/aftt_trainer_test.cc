@@ -68,7 +68,9 @@ TEST(TtTrainerTest, TokensAndWindowsFollowTheData) {
   for (int p = 0; p < T; ++p) {
     const bool real = (p + 1) / M < 2;
     EXPECT_EQ(targets[p] >= 0, real) << "position " << p;
-    if (p < 2 * M) EXPECT_EQ(tokens[p], t.tokens[14 * M + p]);
+    if (p < 2 * M) {
+      EXPECT_EQ(tokens[p], t.tokens[14 * M + p]);
+    }
   }
 }
 
