@@ -10,6 +10,7 @@
 
 #include "algos/online/online_loop.h"
 #include "algos/sac/sac.h"
+#include "datasets/gen/antmaze_recipe.h"
 #include "datasets/gen/locomotion_recipe.h"
 #include "datasets/gen/policy_rollout.h"
 #include "envs/env.h"
@@ -313,28 +314,46 @@ ExpertSelectResult SelectExpert(const ExpertSelectConfig& config) {
   int best = -1;
   Json candidates = Json::array();
   online::EvalResult best_eval;
+  const bool reacher = env == "ant-goal";
+  AntMazeRecipe umaze;  // the reacher's measure: D4RL-recipe umaze episodes
+  umaze.task = "antmaze-umaze";
+  umaze.size = int64_t{config.episodes} * (umaze.max_episode_steps + 1);
+  umaze.num_envs = config.episodes;
+  umaze.seed = config.seed;
+  umaze.threads = config.threads;
+  umaze.progress = ProgressBar::Mode::kNever;
   for (int k = 0; k < n; ++k) {
     const Snap& s = all[k];
-    BehaviorPolicy policy(env, s.policy);
-    Rng noise(SeedFor(SeedFor(config.seed, "behavior/select/noise"), uint64_t(s.step)));
-    const online::EvalResult ev = online::Evaluate(
-        eval_env, env_seed,
-        [&](nn::CMatRef<float> o, nn::MatRef<float> a) { policy.Act(o, false, noise, a); });
     ExpertCandidate c;
     c.step = s.step;
     c.training_return = s.ret;
-    c.mean_return = ev.mean_return;
-    c.std_return = ev.std_return;
-    c.normalized_score = scored ? 100.0 * (ev.mean_return - lo) / (hi - lo) : 0.0;
-    result.candidates.push_back(c);
     Json cj;
     cj["env_steps"] = c.step;
     cj["training_sampled_return"] = c.training_return;
-    cj["mean_return"] = c.mean_return;
-    cj["std_return"] = c.std_return;
-    if (scored) cj["normalized_score"] = c.normalized_score;
+    online::EvalResult ev;
+    if (reacher) {
+      umaze.policy = s.policy;
+      AntMazeStats st;
+      MakeAntMazeDataset(umaze, &st);
+      c.success_rate = static_cast<double>(st.reached_target) / st.episodes;
+      cj["umaze_success_rate"] = c.success_rate;
+    } else {
+      BehaviorPolicy policy(env, s.policy);
+      Rng noise(SeedFor(SeedFor(config.seed, "behavior/select/noise"), uint64_t(s.step)));
+      ev = online::Evaluate(eval_env, env_seed, [&](nn::CMatRef<float> o, nn::MatRef<float> a) {
+        policy.Act(o, false, noise, a);
+      });
+      c.mean_return = ev.mean_return;
+      c.std_return = ev.std_return;
+      c.normalized_score = scored ? 100.0 * (ev.mean_return - lo) / (hi - lo) : 0.0;
+      cj["mean_return"] = c.mean_return;
+      cj["std_return"] = c.std_return;
+      if (scored) cj["normalized_score"] = c.normalized_score;
+    }
+    result.candidates.push_back(c);
     candidates.push_back(cj);
-    if (best < 0 || c.mean_return > result.candidates[best].mean_return) {
+    const ExpertCandidate* b = best < 0 ? nullptr : &result.candidates[best];
+    if (!b || (reacher ? c.success_rate > b->success_rate : c.mean_return > b->mean_return)) {
       best = k;
       best_eval = ev;
     }
@@ -343,13 +362,28 @@ ExpertSelectResult SelectExpert(const ExpertSelectConfig& config) {
   result.out = config.out.empty() ? config.run + "/expert-selected.policy" : config.out;
 
   Json info = all[best].info;
-  info["label"] = "expert";
-  info["training_sampled_eval"] = info["sampled_eval"];
-  info["sampled_eval"] = EvalJson(best_eval, scored, lo, hi, has_goal);
-  info["selection"] = fmt::format(
-      "best mean return of {} sampled-action episodes among the {} snapshots with the best "
-      "training evaluations (of {} up to env step {})",
-      config.episodes, n, all.size(), result.evaluated_up_to);
+  if (reacher) {
+    info["label"] = "goal reacher (antmaze datasets)";
+    Json u;
+    u["task"] = umaze.task;
+    u["episodes"] = config.episodes;
+    u["success_rate"] = result.chosen.success_rate;
+    u["reached_target"] = std::lround(result.chosen.success_rate * config.episodes);
+    u["how"] = "sampled actions + N(0, 0.2^2) noise, the D4RL recipe of `afbench dataset make`";
+    info["umaze_eval"] = u;
+    info["selection"] = fmt::format(
+        "best umaze success in {} D4RL-recipe episodes among the {} snapshots with the best "
+        "training evaluations (of {} up to env step {})",
+        config.episodes, n, all.size(), result.evaluated_up_to);
+  } else {
+    info["label"] = "expert";
+    info["training_sampled_eval"] = info["sampled_eval"];
+    info["sampled_eval"] = EvalJson(best_eval, scored, lo, hi, has_goal);
+    info["selection"] = fmt::format(
+        "best mean return of {} sampled-action episodes among the {} snapshots with the best "
+        "training evaluations (of {} up to env step {})",
+        config.episodes, n, all.size(), result.evaluated_up_to);
+  }
   info["select_command"] = config.command;
   info["select_candidates"] = candidates;
   info["evaluated_up_to"] = result.evaluated_up_to;

@@ -77,6 +77,10 @@ BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config);
 // snapshot's sidecar: sampled_eval becomes the re-evaluation (the training's is kept as
 // training_sampled_eval), selection and the candidates' numbers are recorded, and
 // evaluated_up_to / training_finished say how far the run had got.
+// For the ant-goal reacher the measure is what the data needs instead: the share of `episodes`
+// antmaze-umaze episodes of the D4RL recipe (MakeAntMazeDataset, sampled actions + its noise)
+// in which the ant reaches its target; ties go to the better training evaluation. The sidecar
+// gets umaze_eval, and sampled_eval stays the training's.
 struct ExpertSelectConfig {
   std::string run;     // a `behavior train` folder (snapshots/, status.json)
   int top = 10;        // candidates: the best snapshots by their training evaluation
@@ -92,6 +96,7 @@ struct ExpertCandidate {
   double training_return = 0;  // the snapshot's 10-episode sampled evaluation
   double mean_return = 0, std_return = 0;  // the re-evaluation
   double normalized_score = 0;             // of mean_return (0 without D4RL references)
+  double success_rate = -1;                // ant-goal: umaze success (-1: not measured)
 };
 
 struct ExpertSelectResult {

@@ -80,7 +80,7 @@ void AddBehaviorCommand(CLI::App& app) {
   });
 
   CLI::App* select = cmd->add_subcommand(
-      "select", "Re-evaluate a run's best snapshots with more episodes and write the best as expert");
+      "select", "Re-evaluate a run's best snapshots with more episodes (ant-goal: umaze success) and write the best");
   auto sc = std::make_shared<data::ExpertSelectConfig>();
   select->add_option("--run", sc->run, "A `behavior train` folder")->required();
   select->add_option("--top", sc->top, "Snapshots re-evaluated: the best by their training evaluation")
@@ -98,10 +98,15 @@ void AddBehaviorCommand(CLI::App& app) {
                             c.run, c.top, c.episodes, c.seed,
                             c.out.empty() ? "" : " --out " + c.out);
     const data::ExpertSelectResult r = data::SelectExpert(c);
-    for (const data::ExpertCandidate& k : r.candidates)
-      fmt::print("step {:>8}: training evaluation {:9.1f}, {} episodes {:9.1f} +- {:7.1f} (score {:.1f}){}\n",
-                 k.step, k.training_return, c.episodes, k.mean_return, k.std_return,
-                 k.normalized_score, k.step == r.chosen.step ? "  <- chosen" : "");
+    for (const data::ExpertCandidate& k : r.candidates) {
+      const std::string measured =
+          k.success_rate >= 0
+              ? fmt::format("umaze success {:.0f}% of {}", 100 * k.success_rate, c.episodes)
+              : fmt::format("{} episodes {:9.1f} +- {:7.1f} (score {:.1f})", c.episodes,
+                            k.mean_return, k.std_return, k.normalized_score);
+      fmt::print("step {:>8}: training evaluation {:9.1f}, {}{}\n", k.step, k.training_return,
+                 measured, k.step == r.chosen.step ? "  <- chosen" : "");
+    }
     fmt::print("wrote {}: snapshot step {} ({} of the run's steps evaluated{})\n", r.out,
                r.chosen.step, r.evaluated_up_to, r.training_finished ? ", training finished" : "");
   });

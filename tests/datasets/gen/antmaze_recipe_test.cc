@@ -5,12 +5,14 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <set>
 
 #include "algos/sac/sac.h"
 #include "datasets/gen/antmaze_waypoints.h"
+#include "datasets/gen/behavior_train.h"
 #include "datasets/gen/policy_rollout.h"
 #include "datasets/inspect.h"
 #include "datasets/replay_check.h"
@@ -273,6 +275,45 @@ TEST_F(AntMazeRecipeTest, BadInputsFailWithOneLine) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("missing.policy"), std::string::npos) << e.what();
   }
+}
+
+// `behavior select` on an ant-goal run measures umaze success with the D4RL recipe and keeps
+// the best snapshot (here: two snapshots of a 200-step run, two episodes each).
+TEST_F(AntMazeRecipeTest, SelectKeepsTheSnapshotWithTheBestUmazeSuccess) {
+  BehaviorTrainConfig t;
+  t.env = "ant-goal";
+  t.total_steps = 200;
+  t.eval_every = 100;
+  t.eval_episodes = 2;
+  t.checkpoint_every = 100;
+  t.out = dir_ + "/ant-goal-run";
+  t.progress = ProgressBar::Mode::kNever;
+  TrainBehavior(t);
+  ExpertSelectConfig c;
+  c.run = t.out;
+  c.top = 5;
+  c.episodes = 2;
+  c.out = dir_ + "/selected/reacher.policy";
+  const ExpertSelectResult r = SelectExpert(c);
+  ASSERT_EQ(r.candidates.size(), 2u);  // only two snapshots exist
+  double best = -1;
+  for (const ExpertCandidate& k : r.candidates) {
+    EXPECT_GE(k.success_rate, 0.0);
+    EXPECT_LE(k.success_rate, 1.0);
+    best = std::max(best, k.success_rate);
+  }
+  EXPECT_EQ(r.chosen.success_rate, best);
+  EXPECT_TRUE(r.training_finished);
+  EXPECT_EQ(ReadFile(c.out),
+            ReadFile(t.out + "/snapshots/step-" + std::to_string(r.chosen.step) + ".policy"));
+  const nlohmann::json j = ReadPolicySidecar(c.out);
+  EXPECT_EQ(j["umaze_eval"]["episodes"], 2);
+  EXPECT_EQ(j["umaze_eval"]["success_rate"].get<double>(), best);
+  EXPECT_EQ(j["label"], "goal reacher (antmaze datasets)");
+  // the selected reacher drives the recipe like any reacher
+  AntMazeRecipe small = Small("antmaze-umaze");
+  small.policy = c.out;
+  EXPECT_EQ(MakeAntMazeDataset(small).size, 1500);
 }
 
 }  // namespace
