@@ -14,6 +14,7 @@
 #include "datasets/gen/behavior_train.h"
 #include "datasets/gen/locomotion_recipe.h"
 #include "datasets/inspect.h"
+#include "reports/provenance.h"
 #include "suite/core/atomic_file.h"
 #include "suite/core/error.h"
 #include "suite/tasks.h"
@@ -212,7 +213,10 @@ void WriteDatasetsReport(const DatasetsReportOptions& options) {
         "over those episodes (for maze2d: over the segments between reached navigation "
         "targets); the normalized score is D4RL's ×100 of the mean return (facts.md §2.4). D4RL "
         "columns: its file's N (facts.md §2.3), TFDS's episode count for the v0 file, and the "
-        "normalized-score range issue 5 accepts for the data.\n\n";
+        "normalized-score range issue 5 accepts for the data. Generation wall times are those "
+        "the files recorded when they were made, with the threads used; this report was "
+        "written on " + reports::MachineDescription() + " by afbench at commit " +
+        reports::SourceCommit() + ".\n\n";
   md += "| dataset | N | episodes | return mean ± std | normalized score | D4RL N | D4RL "
         "episodes | accepted score | generation wall s (threads) |\n";
   md += "|---|---:|---:|---:|---:|---:|---:|---|---:|\n";
