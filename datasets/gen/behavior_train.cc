@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <nlohmann/json.hpp>
 
 #include "algos/online/online_loop.h"
@@ -306,15 +307,17 @@ ExpertSelectResult SelectExpert(const ExpertSelectConfig& config) {
   const bool scored = ScoreRefs(env, &lo, &hi);
   const bool has_goal = envs::MakeEnvSpec(env).has_goal;
 
+  const bool reacher = env == "ant-goal";
   envs::EnvOptions options;
   options.num_threads = config.threads;
-  envs::BatchedEnv eval_env(env, config.episodes, options);
+  std::unique_ptr<envs::BatchedEnv> eval_env;  // locomotion: the sampled-action episodes
+  if (!reacher) eval_env = std::make_unique<envs::BatchedEnv>(env, config.episodes, options);
   const uint64_t env_seed = SeedFor(config.seed, "behavior/select");
   const int n = std::min<int>(config.top, static_cast<int>(all.size()));
   int best = -1;
+  int64_t best_reached = 0;
   Json candidates = Json::array();
   online::EvalResult best_eval;
-  const bool reacher = env == "ant-goal";
   AntMazeRecipe umaze;  // the reacher's measure: D4RL-recipe umaze episodes
   umaze.task = "antmaze-umaze";
   umaze.size = int64_t{config.episodes} * (umaze.max_episode_steps + 1);
@@ -337,10 +340,11 @@ ExpertSelectResult SelectExpert(const ExpertSelectConfig& config) {
       MakeAntMazeDataset(umaze, &st);
       c.success_rate = static_cast<double>(st.reached_target) / st.episodes;
       cj["umaze_success_rate"] = c.success_rate;
+      cj["umaze_reached_target"] = st.reached_target;
     } else {
       BehaviorPolicy policy(env, s.policy);
       Rng noise(SeedFor(SeedFor(config.seed, "behavior/select/noise"), uint64_t(s.step)));
-      ev = online::Evaluate(eval_env, env_seed, [&](nn::CMatRef<float> o, nn::MatRef<float> a) {
+      ev = online::Evaluate(*eval_env, env_seed, [&](nn::CMatRef<float> o, nn::MatRef<float> a) {
         policy.Act(o, false, noise, a);
       });
       c.mean_return = ev.mean_return;
@@ -356,6 +360,7 @@ ExpertSelectResult SelectExpert(const ExpertSelectConfig& config) {
     if (!b || (reacher ? c.success_rate > b->success_rate : c.mean_return > b->mean_return)) {
       best = k;
       best_eval = ev;
+      if (reacher) best_reached = cj["umaze_reached_target"].get<int64_t>();
     }
   }
   result.chosen = result.candidates[best];
@@ -368,7 +373,7 @@ ExpertSelectResult SelectExpert(const ExpertSelectConfig& config) {
     u["task"] = umaze.task;
     u["episodes"] = config.episodes;
     u["success_rate"] = result.chosen.success_rate;
-    u["reached_target"] = std::lround(result.chosen.success_rate * config.episodes);
+    u["reached_target"] = best_reached;
     u["how"] = "sampled actions + N(0, 0.2^2) noise, the D4RL recipe of `afbench dataset make`";
     info["umaze_eval"] = u;
     info["selection"] = fmt::format(

@@ -7,9 +7,11 @@
 #include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <span>
 #include <variant>
 #include <vector>
 
+#include "datasets/action_free_view.h"
 #include "datasets/cache.h"
 #include "datasets/gen/behavior_train.h"
 #include "datasets/gen/locomotion_recipe.h"
@@ -146,21 +148,6 @@ std::string BehaviorSection() {
   return md + rows;
 }
 
-// Returns of the episodes inside rows [begin, end) by D4RL's split rule (an episode ends at a
-// terminal or a timeout; a tail without one is dropped).
-std::vector<double> EpisodeReturns(const OfflineDataset& d, int64_t begin, int64_t end) {
-  std::vector<double> out;
-  double ret = 0;
-  for (int64_t t = begin; t < end; ++t) {
-    ret += d.rewards[t];
-    if (d.terminals[t] || d.timeouts[t]) {
-      out.push_back(ret);
-      ret = 0;
-    }
-  }
-  return out;
-}
-
 // medium-expert: one row for each part (generation records the medium rows), so the expert
 // level (issue 5: at least 85) is checked on the data itself.
 std::string PartRows(const std::string& path, const TaskSpec& t) {
@@ -175,12 +162,16 @@ std::string PartRows(const std::string& path, const TaskSpec& t) {
   const double range = t.ref_max - t.ref_min;
   std::string rows;
   for (const bool expert : {false, true}) {
-    const std::vector<double> r =
-        expert ? EpisodeReturns(d, keep, d.size) : EpisodeReturns(d, 0, keep);
+    // D4RL's split rule inside the part (its unfinished tail dropped)
+    const int64_t begin = expert ? keep : 0, len = expert ? d.size - keep : keep;
+    int64_t kept = 0;
+    const std::vector<Trajectory> r = FindTrajectories(
+        std::span(d.terminals).subspan(begin, len), std::span(d.timeouts).subspan(begin, len),
+        std::span(d.rewards).subspan(begin, len), &kept);
     const double n = static_cast<double>(std::max<size_t>(r.size(), 1));
     double mean = 0, sq = 0;
-    for (const double x : r) mean += x / n;
-    for (const double x : r) sq += (x - mean) * (x - mean) / n;
+    for (const Trajectory& x : r) mean += x.episode_return / n;
+    for (const Trajectory& x : r) sq += (x.episode_return - mean) * (x.episode_return - mean) / n;
     const double sd = std::sqrt(sq), score = 100.0 * (mean - t.ref_min) / range;
     const std::string mark = !expert ? "" : score >= 85.0 ? " (≥ 85)" : " (BELOW 85)";
     rows += fmt::format("| ↳ {} part | {} | {} | {:.1f} ± {:.1f} | {:.1f} ± {:.1f}{} | | | {} | |\n",

@@ -303,12 +303,17 @@ TEST_F(AntMazeRecipeTest, SelectKeepsTheSnapshotWithTheBestUmazeSuccess) {
     best = std::max(best, k.success_rate);
   }
   EXPECT_EQ(r.chosen.success_rate, best);
+  // ties go to the better training evaluation: the first candidate
+  if (r.candidates[0].success_rate == r.candidates[1].success_rate)
+    EXPECT_EQ(r.chosen.step, r.candidates[0].step);
+  EXPECT_GE(r.candidates[0].training_return, r.candidates[1].training_return);
   EXPECT_TRUE(r.training_finished);
   EXPECT_EQ(ReadFile(c.out),
             ReadFile(t.out + "/snapshots/step-" + std::to_string(r.chosen.step) + ".policy"));
   const nlohmann::json j = ReadPolicySidecar(c.out);
   EXPECT_EQ(j["umaze_eval"]["episodes"], 2);
   EXPECT_EQ(j["umaze_eval"]["success_rate"].get<double>(), best);
+  EXPECT_EQ(j["umaze_eval"]["reached_target"].get<int>() / 2.0, best);
   EXPECT_EQ(j["label"], "goal reacher (antmaze datasets)");
   // the selected reacher drives the recipe like any reacher
   AntMazeRecipe small = Small("antmaze-umaze");
