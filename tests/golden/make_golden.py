@@ -1,13 +1,16 @@
 #!/usr/bin/python3
 """Writes the PyTorch golden files the C++ nn and sac tests read (they never need torch).
 
-Run with Debian's python3-torch:  /usr/bin/python3 tests/golden/make_golden.py
+Run with Debian's python3-torch:  env -u OPENBLAS_CORETYPE /usr/bin/python3 tests/golden/make_golden.py
+(this VM sets OPENBLAS_CORETYPE=Haswell machine-wide; the committed files were made with
+OpenBLAS's own AVX-512 kernels, and are reproduced byte for byte that way.)
 Files (float32, our layout: matrices column-major with columns = samples, Linear weights
 (out x in), flat parameter vectors in ParamStore order: layer 0 weight, layer 0 bias, ...):
   mlp.bin    forward and backward of a small ReLU MLP
   gpt.bin    forward and backward of one post-LN GPT block (causal attention, GELU MLP)
   sac.bin    one SB3-v1.3.0-style SAC update (twin critics, auto entropy, Polyak)
   gsac.bin   one Guided SAC update (AF-Guide: extra critic Q_g, beta = 3)
+  sac25.bin, gsac25.bin  25 successive updates of each, a fresh batch and noise per step
 Format: b"AFBGOLD1", u32 count, then per tensor: u32 name length, name, u32 rows, u32 cols,
 rows*cols float32 (column-major).
 """
@@ -158,9 +161,15 @@ def params(layers):
     return [p for l in layers for p in l.parameters()]
 
 
-def make_sac(path, guided):
-    """One SAC gradient step as SB3 v1.3.0 SAC.train() does it (AF-Guide order if guided)."""
-    torch.manual_seed(3 if not guided else 4)
+def make_sac(path, guided, steps=1, seed=None):
+    """SAC gradient steps as SB3 v1.3.0 SAC.train() does them (AF-Guide order if guided).
+
+    steps == 1 writes one batch and the weights after it; steps > 1 draws a fresh batch and
+    noise for every step (keys suffixed _k) and writes the stats of every step (5 x steps) and
+    the weights after the last, so Adam's bias correction, the entropy coefficient's optimizer
+    and the Polyak averages are checked over many steps, not just the first.
+    """
+    torch.manual_seed(seed if seed is not None else (3 if not guided else 4))
     obs_dim, act_dim, H, B = 17, 6, 64, 64
     gamma, tau, lr, beta = 0.99, 0.005, 3e-4, 3.0
     trunk = mlp([obs_dim, H, H])
@@ -185,14 +194,6 @@ def make_sac(path, guided):
         head_b = torch.cat([mu.bias, log_std_head.bias], 0).detach()
         return torch.cat([flat(trunk), head_w.t().reshape(-1), head_b])
 
-    obs = torch.randn(B, obs_dim)
-    act = torch.rand(B, act_dim) * 2 - 1
-    rew = torch.randn(B, 1)
-    next_obs = torch.randn(B, obs_dim)
-    term = (torch.rand(B, 1) < 0.2).float()
-    r_g = -torch.rand(B, 1) * 3
-    eps_pi = torch.randn(B, act_dim)
-    eps_next = torch.randn(B, act_dim)
     init = [("actor_init", actor_flat()), ("q1_init", flat(q1)), ("q2_init", flat(q2)),
             ("qg_init", flat(qg))]
 
@@ -207,54 +208,71 @@ def make_sac(path, guided):
         logp = logp - torch.sum(torch.log(1 - a ** 2 + 1e-6), dim=1)
         return a, logp
 
-    # 1. entropy coefficient, with the pre-update alpha used below
-    actions_pi, log_prob = sample(obs, eps_pi)
-    log_prob = log_prob.reshape(-1, 1)
-    ent_coef = torch.exp(log_ent_coef.detach())
-    ent_coef_loss = -(log_ent_coef * (log_prob + target_entropy).detach()).mean()
-    ent_opt.zero_grad()
-    ent_coef_loss.backward()
-    ent_opt.step()
-    # 2. critics
-    with torch.no_grad():
-        next_a, next_logp = sample(next_obs, eps_next)
-        xn = torch.cat([next_obs, next_a], 1)
-        next_q = torch.min(torch.cat([run(qt1, xn), run(qt2, xn)], 1), dim=1, keepdim=True)[0]
-        next_q = next_q - ent_coef * next_logp.reshape(-1, 1)
-        target_q = rew + (1 - term) * gamma * next_q
-    xsa = torch.cat([obs, act], 1)
-    critic_loss = 0.5 * sum(F.mse_loss(run(q, xsa), target_q) for q in (q1, q2))
-    critic_opt.zero_grad()
-    critic_loss.backward()
-    critic_opt.step()
-    # 3. guiding critic (gamma = 0, no target network)
-    qg_loss = torch.zeros(())
-    if guided:
-        qg_loss = F.mse_loss(run(qg, xsa), r_g)
-        qg_opt.zero_grad()
-        qg_loss.backward()
-        qg_opt.step()
-    # 4. actor against the updated critics
-    xpi = torch.cat([obs, actions_pi], 1)
-    min_q = torch.min(torch.cat([run(q1, xpi), run(q2, xpi)], 1), dim=1, keepdim=True)[0]
-    if guided:
-        min_q = min_q + beta * run(qg, xpi)
-    actor_loss = (ent_coef * log_prob - min_q).mean()
-    actor_opt.zero_grad()
-    actor_loss.backward()
-    actor_opt.step()
-    # 5. Polyak
-    with torch.no_grad():
-        for t, s in ((qt1, q1), (qt2, q2)):
-            for a, b in zip(params(t), params(s)):
-                a.data.mul_(1 - tau)
-                torch.add(a.data, b.data, alpha=tau, out=a.data)
-    stats = torch.tensor([actor_loss.item(), critic_loss.item(), ent_coef_loss.item(),
-                          ent_coef.item(), qg_loss.item()])
-    write(path, init + [
-        ("obs", obs.t()), ("act", act.t()), ("reward", rew.t()), ("next_obs", next_obs.t()),
-        ("terminated", term.t()), ("r_g", r_g.t()), ("eps_pi", eps_pi.t()),
-        ("eps_next", eps_next.t()), ("stats", stats),
+    def update(obs, act, rew, next_obs, term, r_g, eps_pi, eps_next):
+        # 1. entropy coefficient, with the pre-update alpha used below
+        actions_pi, log_prob = sample(obs, eps_pi)
+        log_prob = log_prob.reshape(-1, 1)
+        ent_coef = torch.exp(log_ent_coef.detach())
+        ent_coef_loss = -(log_ent_coef * (log_prob + target_entropy).detach()).mean()
+        ent_opt.zero_grad()
+        ent_coef_loss.backward()
+        ent_opt.step()
+        # 2. critics
+        with torch.no_grad():
+            next_a, next_logp = sample(next_obs, eps_next)
+            xn = torch.cat([next_obs, next_a], 1)
+            next_q = torch.min(torch.cat([run(qt1, xn), run(qt2, xn)], 1), dim=1, keepdim=True)[0]
+            next_q = next_q - ent_coef * next_logp.reshape(-1, 1)
+            target_q = rew + (1 - term) * gamma * next_q
+        xsa = torch.cat([obs, act], 1)
+        critic_loss = 0.5 * sum(F.mse_loss(run(q, xsa), target_q) for q in (q1, q2))
+        critic_opt.zero_grad()
+        critic_loss.backward()
+        critic_opt.step()
+        # 3. guiding critic (gamma = 0, no target network)
+        qg_loss = torch.zeros(())
+        if guided:
+            qg_loss = F.mse_loss(run(qg, xsa), r_g)
+            qg_opt.zero_grad()
+            qg_loss.backward()
+            qg_opt.step()
+        # 4. actor against the updated critics
+        xpi = torch.cat([obs, actions_pi], 1)
+        min_q = torch.min(torch.cat([run(q1, xpi), run(q2, xpi)], 1), dim=1, keepdim=True)[0]
+        if guided:
+            min_q = min_q + beta * run(qg, xpi)
+        actor_loss = (ent_coef * log_prob - min_q).mean()
+        actor_opt.zero_grad()
+        actor_loss.backward()
+        actor_opt.step()
+        # 5. Polyak
+        with torch.no_grad():
+            for t, s in ((qt1, q1), (qt2, q2)):
+                for a, b in zip(params(t), params(s)):
+                    a.data.mul_(1 - tau)
+                    torch.add(a.data, b.data, alpha=tau, out=a.data)
+        return torch.tensor([actor_loss.item(), critic_loss.item(), ent_coef_loss.item(),
+                             ent_coef.item(), qg_loss.item()])
+
+    batches, all_stats = [], []
+    for k in range(steps):
+        obs = torch.randn(B, obs_dim)
+        act = torch.rand(B, act_dim) * 2 - 1
+        rew = torch.randn(B, 1)
+        next_obs = torch.randn(B, obs_dim)
+        term = (torch.rand(B, 1) < 0.2).float()
+        r_g = -torch.rand(B, 1) * 3
+        eps_pi = torch.randn(B, act_dim)
+        eps_next = torch.randn(B, act_dim)
+        all_stats.append(update(obs, act, rew, next_obs, term, r_g, eps_pi, eps_next))
+        suffix = "" if steps == 1 else f"_{k}"
+        batches += [
+            ("obs" + suffix, obs.t()), ("act" + suffix, act.t()), ("reward" + suffix, rew.t()),
+            ("next_obs" + suffix, next_obs.t()), ("terminated" + suffix, term.t()),
+            ("r_g" + suffix, r_g.t()), ("eps_pi" + suffix, eps_pi.t()),
+            ("eps_next" + suffix, eps_next.t())]
+    stats = all_stats[0] if steps == 1 else torch.stack(all_stats, 1)
+    write(path, init + batches + [("stats", stats),
         ("actor_after", actor_flat()), ("q1_after", flat(q1)), ("q2_after", flat(q2)),
         ("qg_after", flat(qg)), ("qt1_after", flat(qt1)), ("qt2_after", flat(qt2)),
         ("log_alpha_after", log_ent_coef.detach())])
@@ -265,3 +283,5 @@ if __name__ == "__main__":
     make_gpt()
     make_sac(os.path.join(HERE, "sac.bin"), guided=False)
     make_sac(os.path.join(HERE, "gsac.bin"), guided=True)
+    make_sac(os.path.join(HERE, "sac25.bin"), guided=False, steps=25, seed=5)
+    make_sac(os.path.join(HERE, "gsac25.bin"), guided=True, steps=25, seed=6)

@@ -94,6 +94,85 @@ void CheckGolden(const char* file, GuideMode guide) {
 TEST(SacGoldenTest, OneUpdateMatchesPytorch) { CheckGolden("sac.bin", GuideMode::kNone); }
 TEST(SacGoldenTest, OneGuidedUpdateMatchesPytorch) { CheckGolden("gsac.bin", GuideMode::kCritic); }
 
+// 25 successive updates, a fresh batch and noise each (sac25.bin / gsac25.bin): checks what one
+// update cannot, i.e. Adam's bias correction and moments after the first step, the entropy
+// coefficient's own Adam, and Polyak averages compounding. Float rounding compounds too: a weight
+// whose first-step gradient is within rounding of zero may take a step of the other sign, and
+// Adam keeps that difference, so weights are compared with a bound of a few lr (the step size),
+// and the per-step losses with a relative bound that still catches any off-by-one in the step
+// count (Adam's bias correction changes step k's update by tens of percent for small k).
+void CheckGoldenSteps(const char* file, GuideMode guide, int steps) {
+  const GoldenFile g(file);
+  SacConfig cfg;
+  cfg.obs_dim = 17;
+  cfg.act_dim = 6;
+  cfg.hidden = {64, 64};
+  cfg.batch_size = 64;
+  cfg.buffer_size = 64;
+  cfg.guide = guide;
+  SacAgent agent(cfg);
+  LoadFlat(g["actor_init"], &agent.actor());
+  LoadFlat(g["q1_init"], &agent.critic(0));
+  LoadFlat(g["q2_init"], &agent.critic(1));
+  LoadFlat(g["q1_init"], &agent.target(0));
+  LoadFlat(g["q2_init"], &agent.target(1));
+  if (guide == GuideMode::kCritic) LoadFlat(g["qg_init"], &agent.guide());
+  const MatF& want = g["stats"];  // 5 x steps: actor, critic, alpha loss, alpha, guide loss
+  ASSERT_EQ(want.cols(), steps);
+  SacBatch batch;
+  batch.Allocate(17, 6, 64);
+  for (int k = 0; k < steps; ++k) {
+    const std::string s = "_" + std::to_string(k);
+    batch.obs = g["obs" + s];
+    batch.act = g["act" + s];
+    batch.reward = g["reward" + s];
+    batch.next_obs = g["next_obs" + s];
+    batch.terminated = g["terminated" + s];
+    batch.r_g = g["r_g" + s];
+    const SacStats st = agent.UpdateWithNoise(batch, g["eps_pi" + s], g["eps_next" + s]);
+    EXPECT_NEAR(st.actor_loss, want(0, k), 1e-4 * std::abs(want(0, k)) + 1e-5) << "step " << k;
+    EXPECT_NEAR(st.critic_loss, want(1, k), 1e-4 * std::abs(want(1, k)) + 1e-5) << "step " << k;
+    EXPECT_NEAR(st.alpha_loss, want(2, k), 1e-4 * std::abs(want(2, k)) + 1e-6) << "step " << k;
+    EXPECT_NEAR(st.alpha, want(3, k), 1e-6 * want(3, k)) << "step " << k;
+    EXPECT_NEAR(st.guide_loss, want(4, k), 1e-4 * std::abs(want(4, k)) + 1e-6) << "step " << k;
+  }
+  EXPECT_NEAR(agent.log_alpha(), g["log_alpha_after"](0), 1e-7);
+  // Measured at commit time: at most 19 of 5,761 weights of one critic beyond rounding, the worst
+  // by 0.22 lr; everything else within 1.2e-7.
+  auto expect_close = [&](const std::string& what, const nn::ParamStore<float>& ps,
+                          const MatF& w) {
+    ASSERT_EQ(w.size(), ps.size()) << what;
+    int64_t loose = 0, bad = 0, first_bad = -1;
+    for (int64_t i = 0; i < ps.size(); ++i) {
+      const double d = std::abs(double(ps.params()[i]) - w.data()[i]);
+      if (d <= 1e-5 + 1e-4 * std::abs(w.data()[i])) continue;
+      if (d <= cfg.lr) {
+        ++loose;
+      } else {
+        if (first_bad < 0) first_bad = i;
+        ++bad;
+      }
+    }
+    EXPECT_EQ(bad, 0) << what << ": " << bad << " weights differ by more than lr after " << steps
+                      << " steps; first at " << first_bad << ": " << ps.params()[first_bad]
+                      << " vs " << w.data()[first_bad];
+    EXPECT_LE(loose, ps.size() / 100) << what << ": " << loose << " weights beyond rounding";
+  };
+  expect_close("actor", agent.actor(), g["actor_after"]);
+  expect_close("critic 1", agent.critic(0), g["q1_after"]);
+  expect_close("critic 2", agent.critic(1), g["q2_after"]);
+  expect_close("target 1", agent.target(0), g["qt1_after"]);
+  expect_close("target 2", agent.target(1), g["qt2_after"]);
+  if (guide == GuideMode::kCritic) expect_close("guide critic", agent.guide(), g["qg_after"]);
+}
+
+TEST(SacGoldenTest, TwentyFiveUpdatesMatchPytorch) {
+  CheckGoldenSteps("sac25.bin", GuideMode::kNone, 25);
+}
+TEST(SacGoldenTest, TwentyFiveGuidedUpdatesMatchPytorch) {
+  CheckGoldenSteps("gsac25.bin", GuideMode::kCritic, 25);
+}
+
 SacConfig SmallConfig(GuideMode guide = GuideMode::kNone) {
   SacConfig cfg;
   cfg.obs_dim = 5;
