@@ -1,0 +1,108 @@
+#!/usr/bin/python3
+"""Compares afbench's SAC curves in reports/sac-learning/ with published SAC curves
+(published/sac-curves.csv: per-seed evaluation returns read from two public repositories; the
+repo, path and commit of every value are in the file). Prints Markdown:
+  1. per group, the mean ± std over seeds of the evaluation return at 50k-100k env steps;
+  2. per seed-level statistic (return at 100k; mean of the 80k, 90k and 100k evaluations), the
+     pooled afbench runs against the pooled published runs of the same settings family, with a
+     Welch t statistic and its degrees of freedom.
+  /usr/bin/python3 reports/sac-learning/published_compare.py
+"""
+import csv
+import glob
+import math
+import os
+import statistics
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+STEPS = [50000, 60000, 70000, 80000, 90000, 100000]
+WINDOW = [80000, 90000, 100000]
+
+
+def our_curve(path):
+    with open(path) as f:
+        rows = [r for r in csv.DictReader(f) if r["metric"] == "eval/return"]
+    return {int(r["env_step"]): float(r["value"]) for r in rows}
+
+
+def our_group(pattern):
+    curves = []
+    for d in sorted(glob.glob(os.path.join(HERE, pattern))):
+        c = our_curve(os.path.join(d, "progress.csv"))
+        if c.get(100000) is not None:
+            curves.append(c)
+    return curves
+
+
+published = {}
+with open(os.path.join(HERE, "published", "sac-curves.csv")) as f:
+    for r in csv.DictReader(f):
+        key = (r["source"], r["env"], r["version"])
+        published.setdefault(key, {}).setdefault(int(r["seed"]), {})[int(r["env_step"])] = float(
+            r["eval_return"])
+
+
+def pub_group(source, env, version):
+    return list(published[(source, env, version)].values())
+
+
+# (label, settings, curves)
+groups = {
+    "hopper": [
+        ("afbench, runs/ (Eigen build)", "SB3 defaults, learning_starts 100", our_group("runs/hopper/sac/seed-*")),
+        ("afbench, runs-inertia/exact", "SB3 defaults, learning_starts 100", our_group("runs-inertia/exact/hopper/sac/seed-*")),
+        ("afbench, runs-inertia/legacy", "same, MuJoCo-2.0 capsule inertia", our_group("runs-inertia/legacy/hopper/sac/seed-*")),
+        ("afbench, runs-ls10k", "SB3 defaults, learning_starts 10k", our_group("runs-ls10k/hopper/sac/seed-*")),
+        ("jrlzoo, Hopper-v2", "SB3-like, orthogonal init, 10k random steps", pub_group("jrlzoo", "hopper", "v2")),
+        ("jrlzoo, Hopper-v4", "SB3-like, orthogonal init, 10k random steps", pub_group("jrlzoo", "hopper", "v4")),
+        ("tianshou, Hopper-v3", "lr 1e-3 (not 3e-4), 10k random steps", pub_group("tianshou", "hopper", "v3")),
+    ],
+    "halfcheetah": [
+        ("afbench, runs/ (Eigen build)", "SB3 defaults, learning_starts 100", our_group("runs/halfcheetah/sac/seed-*")),
+        ("jrlzoo, HalfCheetah-v2", "SB3-like, orthogonal init, 10k random steps", pub_group("jrlzoo", "halfcheetah", "v2")),
+        ("jrlzoo, HalfCheetah-v4", "SB3-like, orthogonal init, 10k random steps", pub_group("jrlzoo", "halfcheetah", "v4")),
+        ("tianshou, HalfCheetah-v3", "lr 1e-3 (not 3e-4), 10k random steps", pub_group("tianshou", "halfcheetah", "v3")),
+    ],
+}
+
+
+def mean_sd(x):
+    return statistics.mean(x), (statistics.stdev(x) if len(x) > 1 else 0.0)
+
+
+def welch(a, b):
+    ma, sa = mean_sd(a)
+    mb, sb = mean_sd(b)
+    va, vb = sa * sa / len(a), sb * sb / len(b)
+    t = (ma - mb) / math.sqrt(va + vb)
+    df = (va + vb) ** 2 / (va * va / (len(a) - 1) + vb * vb / (len(b) - 1))
+    return t, df
+
+
+for env, rows in groups.items():
+    print(f"### {env}: evaluation return, mean ± std over seeds\n")
+    print("| group | settings | seeds | " + " | ".join(f"{s // 1000}k" for s in STEPS) + " |")
+    print("|---|---|---:|" + "---:|" * len(STEPS))
+    for label, settings, curves in rows:
+        cells = []
+        for s in STEPS:
+            v = [c[s] for c in curves if s in c]
+            m, sd = mean_sd(v)
+            cells.append(f"{m:.0f} ± {sd:.0f}")
+        print(f"| {label} | {settings} | {len(curves)} | " + " | ".join(cells) + " |")
+    print()
+
+print("### Pooled comparison (Welch t; |t| < 2 means no difference this sample can show)\n")
+print("| env | statistic | afbench (SB3 defaults, all builds) | jrlzoo (v2 + v4) | Welch t (df) |")
+print("|---|---|---|---|---|")
+for env, ours_idx, theirs_idx in (("hopper", [0, 1, 2, 3], [4, 5]), ("halfcheetah", [0], [1, 2])):
+    ours = [c for i in ours_idx for c in groups[env][i][2]]
+    theirs = [c for i in theirs_idx for c in groups[env][i][2]]
+    for name, stat in (("return at 100k", lambda c: c[100000]),
+                       ("mean of 80k, 90k, 100k", lambda c: statistics.mean(c[s] for s in WINDOW))):
+        a = [stat(c) for c in ours]
+        b = [stat(c) for c in theirs]
+        (ma, sa), (mb, sb) = mean_sd(a), mean_sd(b)
+        t, df = welch(a, b)
+        print(f"| {env} | {name} | {ma:.0f} ± {sa:.0f} (n = {len(a)}) | {mb:.0f} ± {sb:.0f} "
+              f"(n = {len(b)}) | {t:.2f} ({df:.1f}) |")
