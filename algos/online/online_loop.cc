@@ -313,6 +313,9 @@ void OnlineConfig::Validate() const {
   AFB_CHECK_GE(checkpoint_every, 0, "--checkpoint-every");
   AFB_CHECK_GE(buffer_size, 0, "--buffer-size");
   AFB_CHECK_GT(batch_size, 0, "--batch-size");
+  AFB_CHECK(std::isnan(target_entropy) || (std::isfinite(target_entropy) && target_entropy != 0),
+            "--target-entropy must be a finite, non-zero number (got {}; leave it out for -|A|)",
+            target_entropy);
   AFB_CHECK_GT(threads, 0, "--threads");
   AFB_CHECK_GE(planner_updates, 0, "--planner-updates");
   AFB_CHECK_GE(planner_checkpoint, 0, "--planner-checkpoint");
@@ -350,6 +353,7 @@ std::string OnlineConfig::ToJson() const {
   j["buffer_size"] = buffer_size;
   j["batch_size"] = batch_size;
   if (capsule_inertia == envs::CapsuleInertia::kLegacy) j["capsule_inertia"] = "legacy";
+  if (!std::isnan(target_entropy)) j["target_entropy"] = target_entropy;
   j["ref_min"] = ref_min;
   j["ref_max"] = ref_max;
   j["planner"] = PlannerName(m.planner);
@@ -474,6 +478,7 @@ OnlineResult RunOnline(const OnlineConfig& config) {
   sc.buffer_size = config.buffer_size > 0 ? config.buffer_size : config.total_steps;
   sc.guide = method.guide;
   sc.beta = config.EffectiveBeta();
+  if (!std::isnan(config.target_entropy)) sc.target_entropy = config.target_entropy;
   sc.num_threads = config.threads;
   sc.seed = SeedFor(config.seed, "sac");
   sac::SacAgent agent(sc);

@@ -100,6 +100,9 @@ struct OnlineConfig {
   int64_t checkpoint_every = 50000;  // rounded up to a multiple of eval_every; 0 = end only
   int64_t buffer_size = 0;           // 0 = total_steps
   int batch_size = 256;
+  // Entropy target of the automatic alpha tuning; NaN = SB3's -|A|. Recorded in config.json
+  // ("target_entropy") only when set, so other files are unchanged.
+  double target_entropy = std::numeric_limits<double>::quiet_NaN();
   int threads = 1;                  // learner and env threads (results do not depend on it)
   // Env dynamics: MuJoCo 2.2's capsule inertias, or the older ones D4RL's data was made with.
   // Recorded in config.json ("capsule_inertia") only when legacy, so other files are unchanged.

@@ -53,15 +53,17 @@ groups = {
         ("afbench, runs-inertia/exact", "SB3 defaults, learning_starts 100", our_group("runs-inertia/exact/hopper/sac/seed-*")),
         ("afbench, runs-inertia/legacy", "same, MuJoCo-2.0 capsule inertia", our_group("runs-inertia/legacy/hopper/sac/seed-*")),
         ("afbench, runs-ls10k", "SB3 defaults, learning_starts 10k", our_group("runs-ls10k/hopper/sac/seed-*")),
-        ("jrlzoo, Hopper-v2", "SB3-like, orthogonal init, 10k random steps", pub_group("jrlzoo", "hopper", "v2")),
-        ("jrlzoo, Hopper-v4", "SB3-like, orthogonal init, 10k random steps", pub_group("jrlzoo", "hopper", "v4")),
-        ("tianshou, Hopper-v3", "lr 1e-3 (not 3e-4), 10k random steps", pub_group("tianshou", "hopper", "v3")),
+        ("jrlzoo, Hopper-v2", "JAX; lr 3e-4, target entropy -|A|/2, orthogonal init, 10k random steps", pub_group("jrlzoo", "hopper", "v2")),
+        ("jrlzoo, Hopper-v4", "JAX; lr 3e-4, target entropy -|A|/2, orthogonal init, 10k random steps", pub_group("jrlzoo", "hopper", "v4")),
+        ("tianshou, Hopper-v3", "lr 1e-3, 10k random steps", pub_group("tianshou", "hopper", "v3")),
     ],
     "halfcheetah": [
         ("afbench, runs/ (Eigen build)", "SB3 defaults, learning_starts 100", our_group("runs/halfcheetah/sac/seed-*")),
-        ("jrlzoo, HalfCheetah-v2", "SB3-like, orthogonal init, 10k random steps", pub_group("jrlzoo", "halfcheetah", "v2")),
-        ("jrlzoo, HalfCheetah-v4", "SB3-like, orthogonal init, 10k random steps", pub_group("jrlzoo", "halfcheetah", "v4")),
-        ("tianshou, HalfCheetah-v3", "lr 1e-3 (not 3e-4), 10k random steps", pub_group("tianshou", "halfcheetah", "v3")),
+        ("afbench, runs-hc/ls100", "SB3 defaults, learning_starts 100", our_group("runs-hc/ls100/halfcheetah/sac/seed-*")),
+        ("afbench, runs-hc/ls10000", "SB3 defaults, learning_starts 10k", our_group("runs-hc/ls10000/halfcheetah/sac/seed-*")),
+        ("jrlzoo, HalfCheetah-v2", "JAX; lr 3e-4, target entropy -|A|/2, orthogonal init, 10k random steps", pub_group("jrlzoo", "halfcheetah", "v2")),
+        ("jrlzoo, HalfCheetah-v4", "JAX; lr 3e-4, target entropy -|A|/2, orthogonal init, 10k random steps", pub_group("jrlzoo", "halfcheetah", "v4")),
+        ("tianshou, HalfCheetah-v3", "lr 1e-3, 10k random steps", pub_group("tianshou", "halfcheetah", "v3")),
     ],
 }
 
@@ -84,6 +86,8 @@ for env, rows in groups.items():
     print("| group | settings | seeds | " + " | ".join(f"{s // 1000}k" for s in STEPS) + " |")
     print("|---|---|---:|" + "---:|" * len(STEPS))
     for label, settings, curves in rows:
+        if not curves:
+            continue  # no finished run yet
         cells = []
         for s in STEPS:
             v = [c[s] for c in curves if s in c]
@@ -93,9 +97,14 @@ for env, rows in groups.items():
     print()
 
 print("### Pooled comparison (Welch t; |t| < 2 means no difference this sample can show)\n")
-print("| env | statistic | afbench (SB3 defaults, all builds) | jrlzoo (v2 + v4) | Welch t (df) |")
-print("|---|---|---|---|---|")
-for env, ours_idx, theirs_idx in (("hopper", [0, 1, 2, 3], [4, 5]), ("halfcheetah", [0], [1, 2])):
+print("| env | afbench runs | statistic | afbench | jrlzoo (v2 + v4) | Welch t (df) |")
+print("|---|---|---|---|---|---|")
+# (env, label, afbench group indices, jrlzoo group indices)
+pairs = (("hopper", "learning_starts 10k (as jrlzoo)", [3], [4, 5]),
+         ("hopper", "all (learning_starts 100 and 10k)", [0, 1, 2, 3], [4, 5]),
+         ("halfcheetah", "learning_starts 10k (as jrlzoo)", [2], [3, 4]),
+         ("halfcheetah", "learning_starts 100", [0, 1], [3, 4]))
+for env, label, ours_idx, theirs_idx in pairs:
     ours = [c for i in ours_idx for c in groups[env][i][2]]
     theirs = [c for i in theirs_idx for c in groups[env][i][2]]
     for name, stat in (("return at 100k", lambda c: c[100000]),
@@ -104,5 +113,5 @@ for env, ours_idx, theirs_idx in (("hopper", [0, 1, 2, 3], [4, 5]), ("halfcheeta
         b = [stat(c) for c in theirs]
         (ma, sa), (mb, sb) = mean_sd(a), mean_sd(b)
         t, df = welch(a, b)
-        print(f"| {env} | {name} | {ma:.0f} ± {sa:.0f} (n = {len(a)}) | {mb:.0f} ± {sb:.0f} "
+        print(f"| {env} | {label} | {name} | {ma:.0f} ± {sa:.0f} (n = {len(a)}) | {mb:.0f} ± {sb:.0f} "
               f"(n = {len(b)}) | {t:.2f} ({df:.1f}) |")

@@ -63,6 +63,8 @@ void AddTrainCommand(CLI::App& app) {
   cmd->add_option("--batch-size", c.batch_size, "SAC batch size")->capture_default_str();
   cmd->add_option("--buffer-size", c.buffer_size, "Replay capacity (0: --steps)")
       ->capture_default_str();
+  cmd->add_option("--target-entropy", c.target_entropy,
+                  "Entropy target of the automatic alpha tuning (default: SB3's -|A|)");
   cmd->add_option("--threads", c.threads, "Learner and env threads")->capture_default_str();
   cmd->add_option("--capsule-inertia", a->capsule_inertia,
                   "exact (MuJoCo 2.2's) | legacy (MuJoCo <= 2.1.1's, as D4RL's data had)")

@@ -204,6 +204,43 @@ TEST(OnlineLoopTest, ExtendingARunSizedByItsStepsIsOneClearError) {
   fs::remove_all(dir);
 }
 
+// --target-entropy reaches the agent (alpha follows it), is recorded in config.json only when
+// set, and a value the tuning cannot use is one clear error.
+TEST(OnlineLoopTest, TargetEntropyIsRecordedAndUsed) {
+  const std::string a = TempDir("entropy_default"), b = TempDir("entropy_set");
+  RunOnline(Small(a));
+  OnlineConfig set = Small(b);
+  set.target_entropy = 5.0;  // hopper's default is -3; early logp is well above -5
+  RunOnline(set);
+  EXPECT_EQ(ReadFile(a + "/config.json").find("target_entropy"), std::string::npos);
+  EXPECT_NE(ReadFile(b + "/config.json").find("\"target_entropy\": 5.0"), std::string::npos);
+  auto last_alpha = [](const std::string& dir) {
+    double alpha = 0;
+    for (const auto& r : reports::ReadMetrics(dir + "/progress.csv"))
+      if (r.metric == kTrainAlpha) alpha = r.value;
+    return alpha;
+  };
+  // log_alpha's gradient is -(logp + target), and Adam moves it by about lr per update whatever
+  // the gradient's size: alpha falls from 1 while logp + target < 0 (the default) and rises while
+  // it is > 0 (target 5).
+  EXPECT_LT(last_alpha(a), 1.0);
+  EXPECT_GT(last_alpha(b), 1.0);
+  // Resuming with another target is a config mismatch, not a silent change.
+  OnlineConfig other = Small(b);
+  other.target_entropy = -2.0;
+  other.total_steps = 600;
+  EXPECT_NE(RunError(other).find("different config"), std::string::npos) << RunError(other);
+  for (double bad : {0.0, std::numeric_limits<double>::infinity()}) {
+    OnlineConfig c = Small(TempDir("entropy_bad"));
+    c.target_entropy = bad;
+    EXPECT_NE(RunError(c).find("--target-entropy must be a finite, non-zero number"),
+              std::string::npos)
+        << RunError(c);
+  }
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
 TEST(OnlineLoopTest, CorruptCheckpointIsOneClearError) {
   const std::string dir = TempDir("corrupt");
   OnlineConfig c = Small(dir);
