@@ -13,6 +13,8 @@
 #include <cstdint>
 #include <string>
 
+#include <Eigen/QR>
+
 #include "algos/nn/gemm.h"
 #include "algos/nn/param_store.h"
 #include "suite/core/error.h"
@@ -43,6 +45,30 @@ class Linear {
       auto b = ps->Param(b_);
       for (int o = 0; o < out_; ++o) b(o, 0) = T(rng.Uniform(-bound, bound));
     }
+  }
+
+  // Orthogonal initialisation (Saxe et al.; flax's and many JAX/TF agents' default), biases
+  // zero: rows [row0, row0 + rows) of W become gain * (orthonormal rows if rows <= in, else
+  // orthonormal columns), from the QR factorisation of a standard normal matrix with R's
+  // diagonal made positive. Several row blocks (fused heads) are initialised independently.
+  void InitOrthogonal(ParamStore<T>* ps, Rng& rng, double gain, int row0 = 0,
+                      int rows = -1) const {
+    if (rows < 0) rows = out_ - row0;
+    AFB_CHECK(row0 >= 0 && rows > 0 && row0 + rows <= out_, "InitOrthogonal: rows out of range");
+    const int big = std::max(rows, in_), small = std::min(rows, in_);
+    Eigen::MatrixXd a(big, small);
+    for (int j = 0; j < small; ++j)
+      for (int i = 0; i < big; ++i) a(i, j) = rng.Normal();
+    Eigen::HouseholderQR<Eigen::MatrixXd> qr(a);
+    Eigen::MatrixXd q = qr.householderQ() * Eigen::MatrixXd::Identity(big, small);
+    const Eigen::MatrixXd r = qr.matrixQR().topRows(small).template triangularView<Eigen::Upper>();
+    for (int j = 0; j < small; ++j)
+      if (r(j, j) < 0) q.col(j) *= -1.0;
+    auto w = ps->Param(w_);
+    for (int o = 0; o < rows; ++o)
+      for (int i = 0; i < in_; ++i)
+        w(row0 + o, i) = T(gain * (rows >= in_ ? q(o, i) : q(i, o)));
+    if (has_bias_) ps->Param(b_).middleRows(row0, rows).setZero();
   }
 
   // x (in x N) -> y (out x N)

@@ -37,6 +37,27 @@ class Mlp {
     for (const auto& layer : layers_) layer.Init(ps, rng);
   }
 
+  // Orthogonal weights and zero biases: gain `hidden_gain` for the hidden layers; the output
+  // layer's rows split into blocks (out_blocks[k] rows with gain out_gains[k]), each its own
+  // orthogonal matrix (fused heads). Empty blocks: one block of all rows with gain 1.
+  void InitOrthogonal(ParamStore<T>* ps, Rng& rng, double hidden_gain,
+                      const std::vector<int>& out_blocks = {},
+                      const std::vector<double>& out_gains = {}) const {
+    for (size_t l = 0; l + 1 < layers_.size(); ++l)
+      layers_[l].InitOrthogonal(ps, rng, hidden_gain);
+    if (out_blocks.empty()) {
+      layers_.back().InitOrthogonal(ps, rng, 1.0);
+      return;
+    }
+    AFB_CHECK_EQ(out_blocks.size(), out_gains.size(), "InitOrthogonal: blocks vs gains");
+    int row = 0;
+    for (size_t k = 0; k < out_blocks.size(); ++k) {
+      layers_.back().InitOrthogonal(ps, rng, out_gains[k], row, out_blocks[k]);
+      row += out_blocks[k];
+    }
+    AFB_CHECK_EQ(row, sizes_.back(), "InitOrthogonal: blocks must cover the output rows");
+  }
+
   // Sizes every buffer for N samples (the only allocation).
   void AllocateCache(MlpCache<T>* c, int N) const {
     const size_t L = layers_.size();

@@ -43,6 +43,8 @@ void SacConfig::Validate() const {
   AFB_CHECK_GT(batch_size, 0, "batch size");
   AFB_CHECK_GT(buffer_size, int64_t{0}, "buffer size");
   AFB_CHECK_GE(num_threads, 1, "learner threads");
+  AFB_CHECK(init == "torch" || init == "orthogonal", "init must be torch or orthogonal (got '{}')",
+            init);
 }
 
 std::string SacConfig::Describe() const {
@@ -52,7 +54,8 @@ std::string SacConfig::Describe() const {
       "sac obs={} act={} hidden={} gamma={} tau={} lr={} eps={} batch={} buffer={} "
       "auto_entropy={} init_log_alpha={} target_entropy={} guide={} beta={}",
       obs_dim, act_dim, h, gamma, tau, lr, adam_eps, batch_size, buffer_size, auto_entropy,
-      init_log_alpha, target_entropy, GuideModeName(guide), beta);
+      init_log_alpha, target_entropy, GuideModeName(guide), beta) +
+         (init == "torch" ? "" : " init=" + init);  // old checkpoints keep their line
 }
 
 SacAgent::SacAgent(const SacConfig& config)
@@ -90,12 +93,20 @@ void SacAgent::Build() {
     nn::Mlp<float>(&guide_ps_, "qf", critic_sizes, nn::Activation::kRelu);
     guide_ps_.Allocate();
   }
-  // PyTorch default initialisation, one stream per network
+  // PyTorch default initialisation (or orthogonal), one stream for all networks
   Rng init(SeedFor(config_.seed, "sac/init"));
-  actor_net_.Init(&actor_ps_, init);
-  critic_net_.Init(&critic_ps_[0], init);
-  critic_net_.Init(&critic_ps_[1], init);
-  if (config_.guide == GuideMode::kCritic) critic_net_.Init(&guide_ps_, init);
+  if (config_.init == "orthogonal") {
+    const double relu_gain = std::sqrt(2.0);
+    actor_net_.InitOrthogonal(&actor_ps_, init, relu_gain, {A, A}, {5.0 / 3.0, 1.0});
+    critic_net_.InitOrthogonal(&critic_ps_[0], init, relu_gain);
+    critic_net_.InitOrthogonal(&critic_ps_[1], init, relu_gain);
+    if (config_.guide == GuideMode::kCritic) critic_net_.InitOrthogonal(&guide_ps_, init, relu_gain);
+  } else {
+    actor_net_.Init(&actor_ps_, init);
+    critic_net_.Init(&critic_ps_[0], init);
+    critic_net_.Init(&critic_ps_[1], init);
+    if (config_.guide == GuideMode::kCritic) critic_net_.Init(&guide_ps_, init);
+  }
   target_ps_[0].CopyParamsFrom(critic_ps_[0]);
   target_ps_[1].CopyParamsFrom(critic_ps_[1]);
   // Adam (betas 0.9/0.999) for actor, each critic, the guide critic and log_alpha

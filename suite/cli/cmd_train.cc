@@ -65,6 +65,9 @@ void AddTrainCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--target-entropy", c.target_entropy,
                   "Entropy target of the automatic alpha tuning (default: SB3's -|A|)");
+  cmd->add_option("--init", c.init,
+                  "Weight initialisation: torch (PyTorch's default, as SB3) | orthogonal "
+                  "(default: torch)");
   cmd->add_option("--threads", c.threads, "Learner and env threads")->capture_default_str();
   cmd->add_option("--capsule-inertia", a->capsule_inertia,
                   "exact (MuJoCo 2.2's) | legacy (MuJoCo <= 2.1.1's, as D4RL's data had)")

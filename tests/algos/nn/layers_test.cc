@@ -47,6 +47,33 @@ TEST(LinearTest, DefaultInitBound) {
   EXPECT_GT(ps.Param(lin.weight()).cwiseAbs().maxCoeff(), 0.9f * bound);
 }
 
+// Orthogonal init: W W^T = gain^2 I when out <= in (orthonormal rows), W^T W = gain^2 I when
+// out > in (orthonormal columns); biases zero; fused row blocks are orthogonal each on their own.
+TEST(LinearTest, OrthogonalInit) {
+  Rng rng(4);
+  ParamStore<double> ps;
+  Linear<double> wide(&ps, "wide", 64, 16), tall(&ps, "tall", 16, 64), fused(&ps, "fused", 32, 8);
+  ps.Allocate();
+  ps.Param(wide.bias()).setOnes();
+  wide.InitOrthogonal(&ps, rng, 2.0);
+  tall.InitOrthogonal(&ps, rng, std::sqrt(2.0));
+  fused.InitOrthogonal(&ps, rng, 5.0 / 3.0, 0, 4);
+  fused.InitOrthogonal(&ps, rng, 1.0, 4, 4);
+  const Mat<double> w = ps.Param(wide.weight()), t = ps.Param(tall.weight());
+  EXPECT_LT((w * w.transpose() - 4.0 * Mat<double>::Identity(16, 16)).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((t.transpose() * t - 2.0 * Mat<double>::Identity(16, 16)).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_EQ(ps.Param(wide.bias()).cwiseAbs().maxCoeff(), 0.0);
+  const Mat<double> f = ps.Param(fused.weight());
+  const Mat<double> mean = f.topRows(4), log_std = f.bottomRows(4);
+  EXPECT_LT((mean * mean.transpose() - 25.0 / 9.0 * Mat<double>::Identity(4, 4)).cwiseAbs().maxCoeff(),
+            1e-12);
+  EXPECT_LT((log_std * log_std.transpose() - Mat<double>::Identity(4, 4)).cwiseAbs().maxCoeff(), 1e-12);
+  // Not a fixed matrix: another stream gives another one.
+  Rng other(5);
+  wide.InitOrthogonal(&ps, other, 2.0);
+  EXPECT_GT((ps.Param(wide.weight()) - w).cwiseAbs().maxCoeff(), 0.1);
+}
+
 // Two backwards add: the gradient doubles.
 TEST(LinearTest, BackwardAccumulates) {
   Rng rng(3);

@@ -241,6 +241,29 @@ TEST(OnlineLoopTest, TargetEntropyIsRecordedAndUsed) {
   fs::remove_all(b);
 }
 
+// --init orthogonal reaches the agent (other numbers), is recorded only when not the default,
+// and "torch" is the default spelled out.
+TEST(OnlineLoopTest, InitIsRecordedAndUsed) {
+  const std::string a = TempDir("init_default"), b = TempDir("init_orth"), c = TempDir("init_torch");
+  RunOnline(Small(a));
+  OnlineConfig orth = Small(b);
+  orth.init = "orthogonal";
+  RunOnline(orth);
+  OnlineConfig torch = Small(c);
+  torch.init = "torch";
+  RunOnline(torch);
+  EXPECT_EQ(ReadFile(a + "/config.json").find("\"init\""), std::string::npos);
+  EXPECT_NE(ReadFile(b + "/config.json").find("\"init\": \"orthogonal\""), std::string::npos);
+  EXPECT_EQ(ReadFile(a + "/config.json"), ReadFile(c + "/config.json"));
+  EXPECT_EQ(Values(a), Values(c));
+  EXPECT_NE(Values(a), Values(b));
+  OnlineConfig bad = Small(TempDir("init_bad"));
+  bad.init = "xavier";
+  EXPECT_NE(RunError(bad).find("--init must be torch or orthogonal"), std::string::npos)
+      << RunError(bad);
+  for (const auto& d : {a, b, c}) fs::remove_all(d);
+}
+
 TEST(OnlineLoopTest, CorruptCheckpointIsOneClearError) {
   const std::string dir = TempDir("corrupt");
   OnlineConfig c = Small(dir);
