@@ -48,8 +48,8 @@ void ExpectWeightsClose(const std::string& what, const nn::ParamStore<float>& ps
       << what << ": " << loose << " weights differ by more than float rounding";
 }
 
-void CheckGolden(const char* file, GuideMode guide) {
-  const GoldenFile g(file);
+// The golden files' agent (obs 17, act 6, 64-64, batch 64) with their initial weights.
+SacConfig GoldenConfig(GuideMode guide) {
   SacConfig cfg;
   cfg.obs_dim = 17;
   cfg.act_dim = 6;
@@ -57,13 +57,23 @@ void CheckGolden(const char* file, GuideMode guide) {
   cfg.batch_size = 64;
   cfg.buffer_size = 64;
   cfg.guide = guide;
+  return cfg;
+}
+
+void LoadGoldenInit(const GoldenFile& g, GuideMode guide, SacAgent* agent) {
+  LoadFlat(g["actor_init"], &agent->actor());
+  LoadFlat(g["q1_init"], &agent->critic(0));
+  LoadFlat(g["q2_init"], &agent->critic(1));
+  LoadFlat(g["q1_init"], &agent->target(0));
+  LoadFlat(g["q2_init"], &agent->target(1));
+  if (guide == GuideMode::kCritic) LoadFlat(g["qg_init"], &agent->guide());
+}
+
+void CheckGolden(const char* file, GuideMode guide) {
+  const GoldenFile g(file);
+  const SacConfig cfg = GoldenConfig(guide);
   SacAgent agent(cfg);
-  LoadFlat(g["actor_init"], &agent.actor());
-  LoadFlat(g["q1_init"], &agent.critic(0));
-  LoadFlat(g["q2_init"], &agent.critic(1));
-  LoadFlat(g["q1_init"], &agent.target(0));
-  LoadFlat(g["q2_init"], &agent.target(1));
-  if (guide == GuideMode::kCritic) LoadFlat(g["qg_init"], &agent.guide());
+  LoadGoldenInit(g, guide, &agent);
   SacBatch batch;
   batch.Allocate(17, 6, 64);
   batch.obs = g["obs"];
@@ -103,20 +113,9 @@ TEST(SacGoldenTest, OneGuidedUpdateMatchesPytorch) { CheckGolden("gsac.bin", Gui
 // count (Adam's bias correction changes step k's update by tens of percent for small k).
 void CheckGoldenSteps(const char* file, GuideMode guide, int steps) {
   const GoldenFile g(file);
-  SacConfig cfg;
-  cfg.obs_dim = 17;
-  cfg.act_dim = 6;
-  cfg.hidden = {64, 64};
-  cfg.batch_size = 64;
-  cfg.buffer_size = 64;
-  cfg.guide = guide;
+  const SacConfig cfg = GoldenConfig(guide);
   SacAgent agent(cfg);
-  LoadFlat(g["actor_init"], &agent.actor());
-  LoadFlat(g["q1_init"], &agent.critic(0));
-  LoadFlat(g["q2_init"], &agent.critic(1));
-  LoadFlat(g["q1_init"], &agent.target(0));
-  LoadFlat(g["q2_init"], &agent.target(1));
-  if (guide == GuideMode::kCritic) LoadFlat(g["qg_init"], &agent.guide());
+  LoadGoldenInit(g, guide, &agent);
   const MatF& want = g["stats"];  // 5 x steps: actor, critic, alpha loss, alpha, guide loss
   ASSERT_EQ(want.cols(), steps);
   SacBatch batch;
