@@ -53,16 +53,18 @@ groups = {
         ("afbench, runs-inertia/exact", "SB3 defaults, learning_starts 100", our_group("runs-inertia/exact/hopper/sac/seed-*")),
         ("afbench, runs-inertia/legacy", "same, MuJoCo-2.0 capsule inertia", our_group("runs-inertia/legacy/hopper/sac/seed-*")),
         ("afbench, runs-ls10k", "SB3 defaults, learning_starts 10k", our_group("runs-ls10k/hopper/sac/seed-*")),
-        ("jrlzoo, Hopper-v2", "JAX; lr 3e-4, target entropy -|A|/2, orthogonal init, 10k random steps", pub_group("jrlzoo", "hopper", "v2")),
-        ("jrlzoo, Hopper-v4", "JAX; lr 3e-4, target entropy -|A|/2, orthogonal init, 10k random steps", pub_group("jrlzoo", "hopper", "v4")),
+        ("jrlzoo, Hopper-v2", "JAX; lr 3e-4, target entropy -dim(A)/2, orthogonal init, 10k random steps", pub_group("jrlzoo", "hopper", "v2")),
+        ("jrlzoo, Hopper-v4", "JAX; lr 3e-4, target entropy -dim(A)/2, orthogonal init, 10k random steps", pub_group("jrlzoo", "hopper", "v4")),
         ("tianshou, Hopper-v3", "lr 1e-3, 10k random steps", pub_group("tianshou", "hopper", "v3")),
+        ("afbench, runs-te/ls10k-te1.5", "SB3 defaults but jrlzoo's target entropy -dim(A)/2, learning_starts 10k", our_group("runs-te/ls10k-te1.5/hopper/sac/seed-*")),
+        ("afbench, runs-te/ls10k-te1.5-orth", "as above, and orthogonal init", our_group("runs-te/ls10k-te1.5-orth/hopper/sac/seed-*")),
     ],
     "halfcheetah": [
         ("afbench, runs/ (Eigen build)", "SB3 defaults, learning_starts 100", our_group("runs/halfcheetah/sac/seed-*")),
         ("afbench, runs-hc/ls100", "SB3 defaults, learning_starts 100", our_group("runs-hc/ls100/halfcheetah/sac/seed-*")),
         ("afbench, runs-hc/ls10000", "SB3 defaults, learning_starts 10k", our_group("runs-hc/ls10000/halfcheetah/sac/seed-*")),
-        ("jrlzoo, HalfCheetah-v2", "JAX; lr 3e-4, target entropy -|A|/2, orthogonal init, 10k random steps", pub_group("jrlzoo", "halfcheetah", "v2")),
-        ("jrlzoo, HalfCheetah-v4", "JAX; lr 3e-4, target entropy -|A|/2, orthogonal init, 10k random steps", pub_group("jrlzoo", "halfcheetah", "v4")),
+        ("jrlzoo, HalfCheetah-v2", "JAX; lr 3e-4, target entropy -dim(A)/2, orthogonal init, 10k random steps", pub_group("jrlzoo", "halfcheetah", "v2")),
+        ("jrlzoo, HalfCheetah-v4", "JAX; lr 3e-4, target entropy -dim(A)/2, orthogonal init, 10k random steps", pub_group("jrlzoo", "halfcheetah", "v4")),
         ("tianshou, HalfCheetah-v3", "lr 1e-3, 10k random steps", pub_group("tianshou", "halfcheetah", "v3")),
     ],
 }
@@ -100,13 +102,17 @@ print("### Pooled comparison (Welch t; |t| < 2 means no difference this sample c
 print("| env | afbench runs | statistic | afbench | jrlzoo (v2 + v4) | Welch t (df) |")
 print("|---|---|---|---|---|---|")
 # (env, label, afbench group indices, jrlzoo group indices)
-pairs = (("hopper", "learning_starts 10k (as jrlzoo)", [3], [4, 5]),
-         ("hopper", "all (learning_starts 100 and 10k)", [0, 1, 2, 3], [4, 5]),
-         ("halfcheetah", "learning_starts 10k (as jrlzoo)", [2], [3, 4]),
-         ("halfcheetah", "learning_starts 100", [0, 1], [3, 4]))
+pairs = (("hopper", "jrlzoo's warm-up, entropy target and init", [8], [4, 5]),
+         ("hopper", "jrlzoo's warm-up and entropy target", [7], [4, 5]),
+         ("hopper", "jrlzoo's warm-up (learning_starts 10k)", [3], [4, 5]),
+         ("hopper", "SB3 defaults, learning_starts 100 or 10k", [0, 1, 2, 3], [4, 5]),
+         ("halfcheetah", "jrlzoo's warm-up (learning_starts 10k)", [2], [3, 4]),
+         ("halfcheetah", "SB3 defaults, learning_starts 100", [0, 1], [3, 4]))
 for env, label, ours_idx, theirs_idx in pairs:
     ours = [c for i in ours_idx for c in groups[env][i][2]]
     theirs = [c for i in theirs_idx for c in groups[env][i][2]]
+    if len(ours) < 2:
+        continue  # not enough finished runs yet
     for name, stat in (("return at 100k", lambda c: c[100000]),
                        ("mean of 80k, 90k, 100k", lambda c: statistics.mean(c[s] for s in WINDOW))):
         a = [stat(c) for c in ours]
