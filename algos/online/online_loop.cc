@@ -316,7 +316,7 @@ void OnlineConfig::Validate() const {
   AFB_CHECK(std::isnan(target_entropy) || (std::isfinite(target_entropy) && target_entropy != 0),
             "--target-entropy must be a finite, non-zero number (got {}; leave it out for -|A|)",
             target_entropy);
-  AFB_CHECK(init.empty() || init == "torch" || init == "orthogonal",
+  AFB_CHECK(init == "torch" || init == "orthogonal",
             "--init must be torch or orthogonal (got '{}')", init);
   AFB_CHECK_GT(threads, 0, "--threads");
   AFB_CHECK_GE(planner_updates, 0, "--planner-updates");
@@ -356,7 +356,7 @@ std::string OnlineConfig::ToJson() const {
   j["batch_size"] = batch_size;
   if (capsule_inertia == envs::CapsuleInertia::kLegacy) j["capsule_inertia"] = "legacy";
   if (!std::isnan(target_entropy)) j["target_entropy"] = target_entropy;
-  if (!init.empty() && init != "torch") j["init"] = init;
+  if (init != "torch") j["init"] = init;
   j["ref_min"] = ref_min;
   j["ref_max"] = ref_max;
   j["planner"] = PlannerName(m.planner);
@@ -482,7 +482,7 @@ OnlineResult RunOnline(const OnlineConfig& config) {
   sc.guide = method.guide;
   sc.beta = config.EffectiveBeta();
   if (!std::isnan(config.target_entropy)) sc.target_entropy = config.target_entropy;
-  if (!config.init.empty()) sc.init = config.init;
+  sc.init = config.init;
   sc.num_threads = config.threads;
   sc.seed = SeedFor(config.seed, "sac");
   sac::SacAgent agent(sc);

@@ -103,8 +103,8 @@ struct OnlineConfig {
   // Entropy target of the automatic alpha tuning; NaN = SB3's -|A|. Recorded in config.json
   // ("target_entropy") only when set, so other files are unchanged.
   double target_entropy = std::numeric_limits<double>::quiet_NaN();
-  // Weight initialisation (sac::SacConfig::init); empty = "torch". Recorded only when set.
-  std::string init;
+  // Weight initialisation (sac::SacConfig::init). Recorded in config.json only when not "torch".
+  std::string init = "torch";
   int threads = 1;                  // learner and env threads (results do not depend on it)
   // Env dynamics: MuJoCo 2.2's capsule inertias, or the older ones D4RL's data was made with.
   // Recorded in config.json ("capsule_inertia") only when legacy, so other files are unchanged.

@@ -102,15 +102,27 @@ print("### Pooled comparison (Welch t; |t| < 2 means no difference this sample c
 print("| env | afbench runs | statistic | afbench | jrlzoo (v2 + v4) | Welch t (df) |")
 print("|---|---|---|---|---|---|")
 # (env, label, afbench group indices, jrlzoo group indices)
-pairs = (("hopper", "jrlzoo's warm-up, entropy target and init", [8], [4, 5]),
-         ("hopper", "jrlzoo's warm-up and entropy target", [7], [4, 5]),
-         ("hopper", "jrlzoo's warm-up (learning_starts 10k)", [3], [4, 5]),
-         ("hopper", "SB3 defaults, learning_starts 100 or 10k", [0, 1, 2, 3], [4, 5]),
-         ("halfcheetah", "jrlzoo's warm-up (learning_starts 10k)", [2], [3, 4]),
-         ("halfcheetah", "SB3 defaults, learning_starts 100", [0, 1], [3, 4]))
-for env, label, ours_idx, theirs_idx in pairs:
-    ours = [c for i in ours_idx for c in groups[env][i][2]]
-    theirs = [c for i in theirs_idx for c in groups[env][i][2]]
+# (env, label, afbench groups, jrlzoo groups), groups named by their table label
+JRLZOO = {"hopper": ["jrlzoo, Hopper-v2", "jrlzoo, Hopper-v4"],
+          "halfcheetah": ["jrlzoo, HalfCheetah-v2", "jrlzoo, HalfCheetah-v4"]}
+pairs = (("hopper", "jrlzoo's warm-up, entropy target and init", ["afbench, runs-te/ls10k-te1.5-orth"]),
+         ("hopper", "jrlzoo's warm-up and entropy target", ["afbench, runs-te/ls10k-te1.5"]),
+         ("hopper", "jrlzoo's warm-up (learning_starts 10k)", ["afbench, runs-ls10k"]),
+         ("hopper", "SB3 defaults, learning_starts 100 or 10k",
+          ["afbench, runs/ (Eigen build)", "afbench, runs-inertia/exact", "afbench, runs-inertia/legacy",
+           "afbench, runs-ls10k"]),
+         ("halfcheetah", "jrlzoo's warm-up (learning_starts 10k)", ["afbench, runs-hc/ls10000"]),
+         ("halfcheetah", "SB3 defaults, learning_starts 100",
+          ["afbench, runs/ (Eigen build)", "afbench, runs-hc/ls100"]))
+
+
+def pick(env, labels):
+    by_label = {label: curves for label, _, curves in groups[env]}
+    return [c for label in labels for c in by_label[label]]
+
+
+for env, label, ours_labels in pairs:
+    ours, theirs = pick(env, ours_labels), pick(env, JRLZOO[env])
     if len(ours) < 2:
         continue  # not enough finished runs yet
     for name, stat in (("return at 100k", lambda c: c[100000]),

@@ -2,6 +2,8 @@
 // `sweep` schedule. Resumes from the run folder's checkpoint when there is one.
 #include <fmt/format.h>
 
+#include <cmath>
+#include <cstdlib>
 #include <memory>
 
 #include "algos/online/methods.h"
@@ -64,10 +66,16 @@ void AddTrainCommand(CLI::App& app) {
   cmd->add_option("--buffer-size", c.buffer_size, "Replay capacity (0: --steps)")
       ->capture_default_str();
   cmd->add_option("--target-entropy", c.target_entropy,
-                  "Entropy target of the automatic alpha tuning (default: SB3's -|A|)");
+                  "Entropy target of the automatic alpha tuning (default: SB3's -|A|)")
+      ->check([](const std::string& v) {
+        const double x = std::strtod(v.c_str(), nullptr);
+        return std::isfinite(x) && x != 0 ? std::string()
+                                          : "must be a finite, non-zero number (leave it out for -|A|)";
+      });
   cmd->add_option("--init", c.init,
-                  "Weight initialisation: torch (PyTorch's default, as SB3) | orthogonal "
-                  "(default: torch)");
+                  "Weight initialisation: torch (PyTorch's default, as SB3) | orthogonal")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"torch", "orthogonal"}));
   cmd->add_option("--threads", c.threads, "Learner and env threads")->capture_default_str();
   cmd->add_option("--capsule-inertia", a->capsule_inertia,
                   "exact (MuJoCo 2.2's) | legacy (MuJoCo <= 2.1.1's, as D4RL's data had)")

@@ -241,27 +241,23 @@ TEST(OnlineLoopTest, TargetEntropyIsRecordedAndUsed) {
   fs::remove_all(b);
 }
 
-// --init orthogonal reaches the agent (other numbers), is recorded only when not the default,
-// and "torch" is the default spelled out.
+// --init orthogonal reaches the agent (other numbers) and is recorded in config.json; the
+// default, torch, is not recorded (run folders from before the flag are unchanged).
 TEST(OnlineLoopTest, InitIsRecordedAndUsed) {
-  const std::string a = TempDir("init_default"), b = TempDir("init_orth"), c = TempDir("init_torch");
+  const std::string a = TempDir("init_default"), b = TempDir("init_orth");
   RunOnline(Small(a));
   OnlineConfig orth = Small(b);
   orth.init = "orthogonal";
   RunOnline(orth);
-  OnlineConfig torch = Small(c);
-  torch.init = "torch";
-  RunOnline(torch);
   EXPECT_EQ(ReadFile(a + "/config.json").find("\"init\""), std::string::npos);
   EXPECT_NE(ReadFile(b + "/config.json").find("\"init\": \"orthogonal\""), std::string::npos);
-  EXPECT_EQ(ReadFile(a + "/config.json"), ReadFile(c + "/config.json"));
-  EXPECT_EQ(Values(a), Values(c));
   EXPECT_NE(Values(a), Values(b));
   OnlineConfig bad = Small(TempDir("init_bad"));
   bad.init = "xavier";
   EXPECT_NE(RunError(bad).find("--init must be torch or orthogonal"), std::string::npos)
       << RunError(bad);
-  for (const auto& d : {a, b, c}) fs::remove_all(d);
+  fs::remove_all(a);
+  fs::remove_all(b);
 }
 
 TEST(OnlineLoopTest, CorruptCheckpointIsOneClearError) {
