@@ -8,6 +8,8 @@
 #   4. one cell is cancelled (scancel) once it has a checkpoint: `sweep status` shows it not done
 #   5. `sweep resubmit --wait` runs only that cell; it resumes from its checkpoint; the report
 #      covers all 8 cells
+#   6. a one-cell sweep whose --out folder and --name hold a space, a quote, `#`, `$` and `%`:
+#      sbatch reads the scripts' #SBATCH lines whole (the cell log is where --output says)
 # Everything is stopped by PID on exit (trap) and the folder removed.
 # Usage: ci/slurm_smoke.sh [path to afbench] (default build/release/suite/afbench)
 set -euo pipefail
@@ -104,3 +106,15 @@ summary="$sweep/report/summary.md"
 runs="$(grep -Ec '^\| maze2d-(medium|large) \| (SAC|AF-Guide) \| [01] \| 2000 \| 2000 \| yes \|' "$summary")"
 [ "$runs" -eq 8 ] || fail "the report lists $runs finished runs, not 8"
 afb_log "slurm smoke: report covers all 8 cells; cell $victim resumed at step $resumed_at"
+
+# --- 6. a sweep folder and name that sbatch's and bash's parsers must both keep whole ---
+odd="$work/odd sweep #1 \$HOME it's 50%a"
+out="$("$AFB" sweep --backend slurm --tasks maze2d-umaze --methods sac --seeds 0 --preset smoke \
+  --steps 1000 --name "odd #1 \$name" --out "$odd" --wait 2>&1)" ||
+  { echo "$out"; fail "the sweep in '$odd' did not finish"; }
+echo "$out"
+echo "$out" | grep -q "^1 cells: 1 done" || fail "the cell of the sweep in '$odd' is not done"
+grep -q "cell 0 (maze2d-umaze SAC seed 0): done" "$odd/logs/cell-0.out" ||
+  fail "no cell log at '$odd/logs/cell-0.out' (sbatch did not read the --output path whole)"
+[ -s "$odd/report/summary.md" ] || fail "no report in '$odd'"
+afb_log "slurm smoke: a sweep in '$odd' ran through sbatch"

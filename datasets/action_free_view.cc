@@ -148,8 +148,9 @@ void ActionFreeView::Build(int64_t file_size) {
   content_hash_ = Checksum64(parts, sizeof(parts));
 }
 
-ActionFreeView ReadActionFreeView(const std::string& path) {
+ActionFreeView ReadActionFreeView(const std::string& path, int obs_dim) {
   ReadOptions options;
+  options.expect_obs_dim = obs_dim;
   options.actions = false;
   options.next_observations = false;
   options.infos = false;

@@ -94,6 +94,7 @@ class ActionFreeView {
 };
 
 // Reads a file straight into a view: actions, next observations and infos are never loaded.
-ActionFreeView ReadActionFreeView(const std::string& path);
+// obs_dim > 0: the task's observation size, checked from the file's header before reading.
+ActionFreeView ReadActionFreeView(const std::string& path, int obs_dim = 0);
 
 }  // namespace afb::data

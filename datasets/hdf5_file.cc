@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cstring>
+#include <filesystem>
+#include <limits>
 #include <utility>
 
 #include "suite/core/error.h"
@@ -139,6 +141,32 @@ bool ReadStringValue(hid_t file_type, ReadFn read, std::string* out) {
   return true;
 }
 
+// a * b for non-negative a and b, saturating at INT64_MAX.
+int64_t SaturatingMul(int64_t a, int64_t b) {
+  int64_t out = 0;
+  if (__builtin_mul_overflow(a, b, &out)) return std::numeric_limits<int64_t>::max();
+  return out;
+}
+
+// "2.5 KB", "46.4 GB": decimal units, as `ls -h --si` and file managers show sizes.
+std::string BytesText(int64_t bytes) {
+  if (bytes < 1000) return fmt::format("{} B", bytes);
+  static constexpr const char* kUnits[] = {"KB", "MB", "GB", "TB", "PB", "EB"};
+  double v = static_cast<double>(bytes) / 1000.0;
+  int unit = 0;
+  while (v >= 999.95 && unit + 1 < 6) {
+    v /= 1000.0;
+    ++unit;
+  }
+  return fmt::format("{:.1f} {}", v, kUnits[unit]);
+}
+
+// "400000000 x 29 float32", "scalar string".
+std::string DeclaredText(const H5DatasetInfo& info) {
+  if (info.shape.empty()) return fmt::format("scalar {}", info.dtype);
+  return fmt::format("{} {}", fmt::join(info.shape, " x "), info.dtype);
+}
+
 }  // namespace
 
 void InstallHdf5ErrorCapture() {
@@ -151,9 +179,11 @@ std::string LastHdf5Error() { return t_last_error; }
 
 int64_t H5DatasetInfo::num_elements() const {
   int64_t n = 1;
-  for (int64_t d : shape) n *= d;
+  for (int64_t d : shape) n = SaturatingMul(n, d);
   return n;
 }
+
+int64_t H5DatasetInfo::num_bytes() const { return SaturatingMul(num_elements(), element_bytes); }
 
 // --- H5Id ---
 
@@ -182,7 +212,13 @@ Hdf5File Hdf5File::OpenRead(const std::string& path) {
   ClearError();
   const hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   if (id < 0) afb::Fail("{}: cannot open HDF5 file: {}", path, Cause());
-  return Hdf5File(path, H5Id(id, H5Fclose));
+  H5Id file(id, H5Fclose);
+  // What the file really holds, from the OS: HDF5's own idea of its end is in the (untrusted)
+  // superblock.
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec) afb::Fail("{}: cannot read the file's size: {}", path, ec.message());
+  return Hdf5File(path, std::move(file), static_cast<int64_t>(size));
 }
 
 Hdf5File Hdf5File::Create(const std::string& path) {
@@ -190,7 +226,7 @@ Hdf5File Hdf5File::Create(const std::string& path) {
   ClearError();
   const hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
   if (id < 0) afb::Fail("{}: cannot create HDF5 file: {}", path, Cause());
-  return Hdf5File(path, H5Id(id, H5Fclose));
+  return Hdf5File(path, H5Id(id, H5Fclose), /*size_on_disk=*/-1);
 }
 
 void Hdf5File::Close() {
@@ -253,8 +289,14 @@ H5DatasetInfo Hdf5File::Describe(const std::string& key) const {
   if (rank < 0) Fail(fmt::format("cannot read the shape of '{}'", key));
   std::vector<hsize_t> dims(rank);
   H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
-  info.shape.assign(dims.begin(), dims.end());
-  info.chunked = H5Pget_layout(dcpl.get()) == H5D_CHUNKED;
+  for (const hsize_t d : dims)
+    info.shape.push_back(static_cast<int64_t>(
+        std::min<hsize_t>(d, static_cast<hsize_t>(std::numeric_limits<int64_t>::max()))));
+  info.element_bytes = static_cast<int64_t>(H5Tget_size(type.get()));
+  info.storage_bytes = static_cast<int64_t>(H5Dget_storage_size(ds.get()));
+  const H5D_layout_t layout = H5Pget_layout(dcpl.get());
+  info.chunked = layout == H5D_CHUNKED;
+  info.external = layout == H5D_VIRTUAL || H5Pget_external_count(dcpl.get()) > 0;
   const int nfilters = H5Pget_nfilters(dcpl.get());
   for (int i = 0; i < nfilters; ++i) {
     unsigned flags = 0;
@@ -264,8 +306,38 @@ H5DatasetInfo Hdf5File::Describe(const std::string& key) const {
         H5Pget_filter2(dcpl.get(), i, &flags, &nelem, nullptr, 0, nullptr, &filter_config);
     info.gzip |= f == H5Z_FILTER_DEFLATE;
     info.fletcher32 |= f == H5Z_FILTER_FLETCHER32;
+    info.compressed |= f != H5Z_FILTER_SHUFFLE && f != H5Z_FILTER_FLETCHER32;
   }
   return info;
+}
+
+int64_t Hdf5File::FileBytes() const {
+  if (size_on_disk_ >= 0) return size_on_disk_;
+  // A file being written: HDF5 knows its end.
+  hsize_t size = 0;
+  return H5Fget_filesize(file_.get(), &size) < 0 ? -1 : static_cast<int64_t>(size);
+}
+
+void Hdf5File::CheckSize(const H5DatasetInfo& info, int64_t memory_element_bytes) const {
+  const int64_t stored = info.num_bytes();
+  const std::string declared = fmt::format("{}: '{}' declares {} ({})", path_, info.key,
+                                           DeclaredText(info), BytesText(stored));
+  // What the file can hold: its raw bytes, or what its compressed chunks can expand to.
+  const int64_t file_bytes = FileBytes();
+  if (file_bytes >= 0 && !info.external) {
+    if (!info.compressed && stored > file_bytes)
+      afb::Fail("{} but the file holds {}", declared, BytesText(file_bytes));
+    const int64_t chunk_bytes = std::min(info.storage_bytes, file_bytes);
+    if (info.compressed && stored > SaturatingMul(chunk_bytes, kMaxCompressionRatio))
+      afb::Fail("{} but its compressed data in the file is {} (at most {}x that unpacked)",
+                declared, BytesText(chunk_bytes), kMaxCompressionRatio);
+  }
+  // What afbench allocates for it.
+  const int64_t memory = SaturatingMul(info.num_elements(), memory_element_bytes);
+  if (std::max(stored, memory) > kMaxDatasetBytes)
+    afb::Fail("{}{}, more than the {} GiB afbench reads per dataset", declared,
+              memory > stored ? fmt::format(", {} in memory", BytesText(memory)) : "",
+              kMaxDatasetBytes >> 30);
 }
 
 std::vector<std::string> Hdf5File::ListDatasets(const std::string& group) const {
@@ -299,6 +371,7 @@ void Hdf5File::ReadFloats(const std::string& key, float* out, int64_t count) con
   const H5DatasetInfo info = Describe(key);
   if (info.kind != H5Kind::kFloat)
     afb::Fail("{}: '{}' has dtype {}, expected float32 or float64", path_, key, info.dtype);
+  CheckSize(info, sizeof(float));
   AFB_CHECK_EQ(info.num_elements(), count, "{}: '{}'", path_, key);
   H5Id ds = OpenDataset(key);
   ClearError();
@@ -308,6 +381,8 @@ void Hdf5File::ReadFloats(const std::string& key, float* out, int64_t count) con
 
 void Hdf5File::ReadBools(const std::string& key, uint8_t* out, int64_t count) const {
   const H5DatasetInfo info = Describe(key);
+  // Integers and floats go through an 8-byte temporary.
+  CheckSize(info, info.kind == H5Kind::kInteger || info.kind == H5Kind::kFloat ? 8 : 1);
   AFB_CHECK_EQ(info.num_elements(), count, "{}: '{}'", path_, key);
   H5Id ds = OpenDataset(key);
   ClearError();
@@ -351,6 +426,7 @@ std::string Hdf5File::ReadString(const std::string& key) const {
   const H5DatasetInfo info = Describe(key);
   if (info.kind != H5Kind::kString || info.num_elements() != 1)
     afb::Fail("{}: '{}' is not a single string", path_, key);
+  CheckSize(info);
   H5Id ds = OpenDataset(key);
   H5Id ftype(H5Dget_type(ds.get()), H5Tclose);
   ClearError();
@@ -524,8 +600,18 @@ H5Id Hdf5File::OpenAttribute(const std::string& key, const std::string& name, H5
   H5Id attr(H5Aopen(obj.get(), name.c_str(), H5P_DEFAULT), H5Aclose);
   if (attr.get() < 0) Fail(fmt::format("cannot open attribute '{}'", name));
   H5Id type(H5Aget_type(attr.get()), H5Tclose);
+  H5Id space(H5Aget_space(attr.get()), H5Sclose);
+  if (type.get() < 0 || space.get() < 0)
+    Fail(fmt::format("cannot describe attribute '{}' of '{}'", name, ObjectPath(key)));
   if (H5Tget_class(type.get()) != cls)
     afb::Fail("{}: attribute '{}' of '{}' is not {}", path_, name, ObjectPath(key), kind);
+  // One value, of a size the file can hold: the reads below fill a single element.
+  const hssize_t points = H5Sget_simple_extent_npoints(space.get());
+  const int64_t file_bytes = FileBytes();
+  const auto size = static_cast<int64_t>(H5Tget_size(type.get()));
+  if (points != 1 || (file_bytes >= 0 && size > file_bytes))
+    afb::Fail("{}: attribute '{}' of '{}' declares {} values of {} bytes, expected one value",
+              path_, name, ObjectPath(key), points, size);
   return attr;
 }
 

@@ -8,6 +8,12 @@
 // Written arrays are chunked, byte-shuffled, gzip-compressed and Fletcher32-checksummed, so a
 // damaged chunk fails loudly at read time instead of returning wrong numbers. Booleans are
 // written as h5py writes numpy bool: an HDF5 enum over int8 with FALSE=0, TRUE=1.
+//
+// A file's declared shapes and dtypes are not trusted: every read first checks (CheckSize) that
+// the dataset's raw bytes fit in the file (or, for a compressed dataset, in what its stored
+// chunks can expand to) and stay under kMaxDatasetBytes, so a damaged or hostile header gives
+// one line "<file>: 'observations' declares 400000000 x 29 float32 (46.4 GB) but the file holds
+// 2.5 KB" instead of a multi-gigabyte allocation.
 #pragma once
 
 #include <hdf5.h>
@@ -21,6 +27,13 @@
 
 namespace afb::data {
 
+// The most afbench reads of one dataset (stored or in memory): 8 GiB, far above any D4RL
+// array (the largest are a few hundred MB).
+inline constexpr int64_t kMaxDatasetBytes = int64_t{8} << 30;
+// How far a compressed dataset may expand beyond its stored chunks. Deflate cannot exceed about
+// 1032x; this leaves room for other filters while still bounding a forged shape.
+inline constexpr int64_t kMaxCompressionRatio = 4096;
+
 // What kind of elements a stored dataset holds.
 enum class H5Kind { kFloat, kInteger, kBool, kEnum, kString, kOther };
 
@@ -32,8 +45,15 @@ struct H5DatasetInfo {
   bool chunked = false;
   bool gzip = false;
   bool fletcher32 = false;
+  int64_t element_bytes = 0;  // size of one stored element (H5Tget_size of the file type)
+  int64_t storage_bytes = 0;  // bytes allocated in the file (H5Dget_storage_size)
+  bool compressed = false;    // a filter that can shrink data (anything but shuffle, Fletcher32)
+  bool external = false;      // raw data outside this file (external or virtual storage)
 
+  // Product of the shape, saturating at INT64_MAX (a forged shape cannot overflow it).
   int64_t num_elements() const;
+  // num_elements() * element_bytes, saturating.
+  int64_t num_bytes() const;
 };
 
 // An owned HDF5 identifier, closed with the matching H5?close on destruction.
@@ -78,6 +98,12 @@ class Hdf5File {
   H5DatasetInfo Describe(const std::string& key) const;
   // Keys of every dataset below `group` (recursive, "a/b" paths, sorted), relative to the root.
   std::vector<std::string> ListDatasets(const std::string& group = "") const;
+  // Throws "<path>: '<key>' declares <shape> <dtype> (<size>) but ..." unless the declared
+  // shape fits in the file (raw bytes <= file size; compressed: <= stored chunks x
+  // kMaxCompressionRatio) and in kMaxDatasetBytes, counting memory_element_bytes per element if
+  // the reader converts to a wider type. Call it before allocating for a dataset; every
+  // Read* below does.
+  void CheckSize(const H5DatasetInfo& info, int64_t memory_element_bytes = 0) const;
 
   // --- reads; `count` must equal the dataset's element count ---
   // Any float dtype, converted to float32 by HDF5.
@@ -108,9 +134,12 @@ class Hdf5File {
   void Close();
 
  private:
-  Hdf5File(std::string path, H5Id file) : path_(std::move(path)), file_(std::move(file)) {}
+  Hdf5File(std::string path, H5Id file, int64_t size_on_disk)
+      : path_(std::move(path)), file_(std::move(file)), size_on_disk_(size_on_disk) {}
   H5Id OpenDataset(const std::string& key) const;
   H5Id OpenObject(const std::string& key) const;
+  // The file's size on disk (-1 if unknown).
+  int64_t FileBytes() const;
   [[noreturn]] void Fail(std::string_view what) const;
   // The attribute `name` of object `key` if it exists (else an invalid id), checked to be of
   // class cls ("an integer", "a string" name it in the error).
@@ -121,6 +150,7 @@ class Hdf5File {
 
   std::string path_;
   H5Id file_;
+  int64_t size_on_disk_ = -1;  // the file's size when opened for reading; -1 when created
 };
 
 // The message of the last HDF5 error on this thread ("" if none), e.g. "file signature not found".

@@ -120,6 +120,7 @@ void ReadMetadata(const Hdf5File& file, Metadata* out, std::vector<std::string>*
       } else if (info.kind == H5Kind::kFloat && info.shape.empty()) {
         (*out)[name] = file.ReadDouble(key);
       } else if (info.kind == H5Kind::kFloat) {
+        file.CheckSize(info, sizeof(float));  // before allocating for it
         FloatArray a;
         a.shape = info.shape;
         a.values.resize(info.num_elements());
@@ -219,12 +220,16 @@ OfflineDataset ReadDatasetCollecting(const std::string& path, const ReadOptions&
     return d;
   }
 
-  // Which known keys exist, with their shapes and dtypes.
+  // Which known keys exist, with their shapes and dtypes. A key whose declared shape the file
+  // cannot hold (a damaged or forged header) is reported and left out before anything is
+  // allocated for it.
   std::map<std::string, H5DatasetInfo> present;
   for (const KeySpec& spec : kKeys) {
     try {
       if (file->HasDataset(spec.key)) {
-        present[spec.key] = file->Describe(spec.key);
+        const H5DatasetInfo info = file->Describe(spec.key);
+        file->CheckSize(info, spec.element == Element::kFloat ? sizeof(float) : 1);
+        present[spec.key] = info;
       } else if (spec.required) {
         problem(fmt::format("missing key '{}'", spec.key));
       }
@@ -298,6 +303,20 @@ OfflineDataset ReadDatasetCollecting(const std::string& path, const ReadOptions&
   }
   if (cols.count("observations")) d.obs_dim = static_cast<int>(cols.at("observations"));
   if (cols.count("actions")) d.act_dim = static_cast<int>(cols.at("actions"));
+  // the task's sizes, from the header alone: a file for another task is not read at all
+  bool wrong_task = false;
+  if (options.expect_obs_dim > 0 && cols.count("observations") &&
+      d.obs_dim != options.expect_obs_dim) {
+    problem(fmt::format("'observations' has {} columns, the task's env has {}", d.obs_dim,
+                        options.expect_obs_dim));
+    wrong_task = true;
+  }
+  if (options.expect_act_dim > 0 && cols.count("actions") && d.act_dim != options.expect_act_dim) {
+    problem(fmt::format("'actions' has {} columns, the task's env has {}", d.act_dim,
+                        options.expect_act_dim));
+    wrong_task = true;
+  }
+  if (wrong_task) return d;
   if (cols.count("next_observations") && cols.count("observations") &&
       cols.at("next_observations") != d.obs_dim) {
     problem(fmt::format("'next_observations' has {} columns but 'observations' has {}",

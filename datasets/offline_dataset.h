@@ -80,6 +80,10 @@ struct ReadOptions {
   bool infos = true;  // infos/qpos, infos/qvel, infos/goal
   bool metadata = true;
   int max_episode_steps = 1000;  // only for files without timeouts
+  // The task's sizes, when the reader knows the task: a file whose columns differ is refused
+  // from its header, before anything is read (0: not checked).
+  int expect_obs_dim = 0;
+  int expect_act_dim = 0;
 };
 
 // Reads a file; throws one afb::Error line "<path>: <first problem>" if anything is wrong

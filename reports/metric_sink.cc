@@ -4,6 +4,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <sstream>
 
@@ -48,22 +50,31 @@ MetricSink::MetricSink(std::string path, std::string task, std::string method, i
   }
   WriteFileAtomic(path_, kept);
   file_ = std::fopen(path_.c_str(), "a");
-  if (!file_) Fail("cannot append to {}", path_);
+  if (!file_) Fail("cannot append to {}: {}", path_, std::strerror(errno));
 }
 
 MetricSink::~MetricSink() {
-  if (file_) std::fclose(file_);
+  if (file_) std::fclose(file_);  // Log already wrote every row out; nothing left to lose here
+}
+
+void MetricSink::FailAppend(int err) const {
+  afb::Fail("cannot append to {}: {}", path_, std::strerror(err != 0 ? err : EIO));
 }
 
 void MetricSink::Log(int64_t env_step, std::string_view metric, double value, double wall_s) {
   MetricRow r{task_, method_, seed_, env_step, std::string(metric), value, wall_s};
   const std::string line = RowLine(r);
-  std::fwrite(line.data(), 1, line.size(), file_);
+  // Each row goes to the kernel now (a few rows per evaluation), so a full disk (ENOSPC, EFBIG)
+  // fails the Log that lost the row instead of a later flush, or silently in the destructor.
+  errno = 0;
+  if (std::fwrite(line.data(), 1, line.size(), file_) != line.size()) FailAppend(errno);
+  if (std::fflush(file_) != 0) FailAppend(errno);
 }
 
 void MetricSink::Flush() {
-  std::fflush(file_);
-  ::fsync(fileno(file_));
+  errno = 0;
+  if (std::fflush(file_) != 0) FailAppend(errno);
+  if (::fsync(fileno(file_)) != 0) FailAppend(errno);
 }
 
 std::vector<MetricRow> ReadMetrics(const std::string& path) {

@@ -33,12 +33,17 @@ class MetricSink {
   MetricSink(const MetricSink&) = delete;
   MetricSink& operator=(const MetricSink&) = delete;
 
+  // Writes the row through to the file. Throws afb::Error "cannot append to <path>: <cause>"
+  // if it cannot be written (a full disk), as do the constructor and Flush.
   void Log(int64_t env_step, std::string_view metric, double value, double wall_s);
   // Flushes and fsyncs (called at checkpoints).
   void Flush();
   const std::string& path() const { return path_; }
 
  private:
+  // Throws "cannot append to <path>: <strerror(err)>" (EIO if err is 0).
+  [[noreturn]] void FailAppend(int err) const;
+
   std::string path_, task_, method_;
   int seed_;
   std::FILE* file_ = nullptr;

@@ -404,6 +404,15 @@ std::vector<std::string> FindRunFolders(const std::vector<std::string>& roots) {
 ReportData LoadRunFolders(const std::vector<std::string>& run_dirs) {
   ReportData d;
   for (const std::string& dir : run_dirs) {
+    if (fs::exists(dir + "/failed.json")) {  // a diverged run: its rows are not scores
+      const auto f = nlohmann::json::parse(ReadFile(dir + "/failed.json"), nullptr, false);
+      const bool ok = f.is_object();
+      d.diverged.push_back(fmt::format(
+          "{}: {} at env step {} ({} {})", dir, ok ? f.value("reason", "failed") : "failed",
+          ok ? f.value("step", int64_t{0}) : 0, ok ? f.value("quantity", "") : "",
+          ok ? f.value("value", "") : ""));
+      continue;
+    }
     std::vector<MetricRow> rows = ReadMetrics(dir + "/progress.csv");
     RunInfo run;
     run.dir = dir;
@@ -602,6 +611,13 @@ std::string SummaryMarkdown(const ReportData& d, const ReportOptions& o) {
       "percentile-bootstrap interval ({} resamples)\n",
       o.last_k, o.bootstrap_samples);
   md += "- computed from the run folders' progress.csv rows alone\n\n";
+  if (!d.diverged.empty()) {
+    md += fmt::format("**{} run(s) diverged and are not scored** (their folders hold "
+                      "failed.json):\n\n",
+                      d.diverged.size());
+    for (const std::string& line : d.diverged) md += "- " + line + "\n";
+    md += "\n";
+  }
 
   std::map<std::string, std::vector<MethodSummary>> per_task;
   for (const std::string& task : Tasks(d)) {

@@ -52,6 +52,9 @@ std::vector<std::string> FindRunFolders(const std::vector<std::string>& roots);
 struct ReportData {
   std::vector<RunInfo> runs;
   std::vector<MetricRow> rows;  // every row of every run folder
+  // Runs whose folder is marked failed (failed.json: a non-finite loss or parameter): never
+  // scored, listed instead ("<dir>: diverged at env step N (quantity)").
+  std::vector<std::string> diverged;
 };
 ReportData LoadRunFolders(const std::vector<std::string>& run_dirs);
 

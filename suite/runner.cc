@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/stat.h>
@@ -11,11 +12,13 @@
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <thread>
@@ -66,13 +69,7 @@ std::vector<int> ParseNumberList(const std::string& spec, const std::string& fla
   return {numbers.begin(), numbers.end()};
 }
 
-std::string Unavailable(const online::MethodSpec& m) {
-#if !__has_include("algos/planners/aftt_planner.h")
-  if (m.planner == online::PlannerKind::kTrajectory)
-    return "its AFTT planner (planner kind tt) is not built yet (issue 8)";
-#endif
-  return "";
-}
+std::string Unavailable(const online::MethodSpec& /*m*/) { return ""; }
 
 std::vector<const online::MethodSpec*> ParseMethods(const std::string& spec, const Preset& preset,
                                                     std::vector<std::string>* skipped) {
@@ -424,7 +421,78 @@ std::vector<std::string> TrainArgv(const CellSpec& c, int threads, const std::st
   if (c.method->planner == online::PlannerKind::kTrajectory)
     for (const TtSearchField& f : kTtSearchFields)
       argv.insert(argv.end(), {f.flag, std::to_string(c.tt_search.*f.member)});
+  for (const auto& [key, value] : c.train_settings) argv.insert(argv.end(), {"--" + key, value});
   return argv;
+}
+
+namespace {
+// key -> what `afbench train` accepts for --key, and whether only guided methods take it
+struct Settable {
+  const char* key;
+  const char* range;  // for the message
+  std::function<bool(const std::string&)> ok;
+};
+bool WholeIn(const std::string& s, int64_t lo, int64_t hi) {
+  size_t used = 0;
+  int64_t v = 0;
+  try {
+    v = std::stoll(s, &used);
+  } catch (const std::exception&) {
+    return false;
+  }
+  return used == s.size() && v >= lo && v <= hi;
+}
+bool Finite(const std::string& s, bool nonzero) {
+  size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(s, &used);
+  } catch (const std::exception&) {
+    return false;
+  }
+  return used == s.size() && std::isfinite(v) && (!nonzero || v != 0);
+}
+const std::vector<Settable>& SettableTable() {
+  static const std::vector<Settable> kTable = {
+      {"train-every", "a whole number from 1 to 1000",
+       [](const std::string& s) { return WholeIn(s, 1, 1000); }},
+      {"learning-starts", "a whole number from 0 to 10000000000",
+       [](const std::string& s) { return WholeIn(s, 0, 10000000000); }},
+      {"batch-size", "a whole number from 1 to 1000000",
+       [](const std::string& s) { return WholeIn(s, 1, 1000000); }},
+      {"buffer-size", "a whole number from 0 to 10000000000 (0: the run's steps)",
+       [](const std::string& s) { return WholeIn(s, 0, 10000000000); }},
+      {"num-envs", "a whole number from 1 to 4096",
+       [](const std::string& s) { return WholeIn(s, 1, 4096); }},
+      {"beta", "a finite number", [](const std::string& s) { return Finite(s, false); }},
+      {"target-entropy", "a finite, non-zero number",
+       [](const std::string& s) { return Finite(s, true); }},
+      {"init", "torch or orthogonal",
+       [](const std::string& s) { return s == "torch" || s == "orthogonal"; }},
+      {"planner-checkpoint", "a whole number from 0 (the best) to 100000000",
+       [](const std::string& s) { return WholeIn(s, 0, 100000000); }},
+      {"planner-seed", "a whole number from 0 to 1000000000",
+       [](const std::string& s) { return WholeIn(s, 0, 1000000000); }},
+  };
+  return kTable;
+}
+}  // namespace
+
+std::vector<std::string> SettableTrainKeys() {
+  std::vector<std::string> keys;
+  for (const Settable& s : SettableTable()) keys.push_back(s.key);
+  return keys;
+}
+
+void CheckTrainSetting(const std::string& key, const std::string& value) {
+  for (const Settable& s : SettableTable())
+    if (key == s.key) {
+      if (!s.ok(value)) Fail("--set {}={}: {} must be {} (--set)", key, value, key, s.range);
+      return;
+    }
+  Fail("--set {}: not a train setting a sweep can set (it can set: {}; steps, evaluation, "
+       "checkpoints and the planner budget are the preset's) (--set)",
+       key, fmt::format("{}", fmt::join(SettableTrainKeys(), ", ")));
 }
 
 pid_t StartTrain(const CellSpec& c, int threads, const std::string& commit, const std::string& self,

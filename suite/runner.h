@@ -19,6 +19,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "algos/online/methods.h"
@@ -104,6 +105,8 @@ struct CellSpec {
   std::string dir;          // run folder: <task dir>/<method>/seed-<k>
   std::string task_dir;     // holds pretrain-<kind>.json records
   TtSearch tt_search;       // af-guide-tt cells: the beam search (MakeCell: the preset's)
+  // train-level settings over the preset's (sweep --set key=value): `--key value` for the child
+  std::vector<std::pair<std::string, std::string>> train_settings;
 
   int64_t EvalEvery() const;
 };
@@ -126,6 +129,13 @@ FolderCheck InspectRunFolder(const CellSpec& c);
 int64_t LatestCheckpoint(const std::string& dir);
 // The last line of a log (its error message without the "afbench: error: " prefix).
 std::string LastLogLine(const std::string& path);
+
+// The train settings a sweep may set for its cells (`--set key=value`; the key is the train
+// flag without its dashes). The preset owns steps, evaluation, checkpoints and planner budget,
+// the sweep owns threads and folders, so those are not among them. Checks the value the way
+// `afbench train` checks the flag; afb::Error names the key and the valid range.
+std::vector<std::string> SettableTrainKeys();
+void CheckTrainSetting(const std::string& key, const std::string& value);
 
 // The `afbench train` command line of a cell (af-guide-tt: every --tt-* flag spelled out).
 std::vector<std::string> TrainArgv(const CellSpec& c, int threads, const std::string& commit,

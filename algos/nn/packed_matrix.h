@@ -33,14 +33,6 @@ enum class WeightFormat { kFp32, kBf16, kFp16 };
 inline const char* WeightFormatName(WeightFormat f) {
   return f == WeightFormat::kBf16 ? "bf16" : f == WeightFormat::kFp16 ? "fp16" : "fp32";
 }
-// "fp32", "bf16" or "fp16"; false for anything else.
-inline bool ParseWeightFormat(std::string_view s, WeightFormat* f) {
-  if (s == "fp32") *f = WeightFormat::kFp32;
-  else if (s == "bf16") *f = WeightFormat::kBf16;
-  else if (s == "fp16") *f = WeightFormat::kFp16;
-  else return false;
-  return true;
-}
 
 // fp32 <-> 16-bit conversions (round to nearest even), as the kernel stores and reads them.
 uint16_t FloatToBf16(float x);

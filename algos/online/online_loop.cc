@@ -11,13 +11,16 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <thread>
+#include <unistd.h>
 #include <utility>
 
 #include "algos/nn/gemm.h"
 #include "algos/online/methods.h"
+#include "algos/online/run_folder.h"
 #include "algos/planners/planner_cache.h"
 #include "algos/sac/sac.h"
 #include "envs/env.h"
+#include "envs/env_spec.h"
 #include "reports/metric_sink.h"
 #include "suite/core/atomic_file.h"
 #include "suite/core/binary_io.h"
@@ -32,7 +35,7 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr const char kLoopMagic[] = "AFBLOOP1";
-constexpr uint32_t kLoopVersion = 2;  // 2: planner state after the env states
+constexpr uint32_t kLoopVersion = 3;  // 2: planner state after the env states; 3: interval sums
 
 // Appends one line to events.log (best effort; never fails a run).
 void LogEvent(const std::string& run_dir, const std::string& line) {
@@ -44,6 +47,14 @@ void LogEvent(const std::string& run_dir, const std::string& line) {
 struct TrainStats {
   double critic = 0, actor = 0, alpha = 0, q = 0, guide = 0, guide_q = 0;
   int64_t n = 0;
+  void Save(BinaryWriter& w) const {
+    for (double v : {critic, actor, alpha, q, guide, guide_q}) w.Put<double>(v);
+    w.Put<int64_t>(n);
+  }
+  void Load(BinaryReader& r) {
+    for (double* v : {&critic, &actor, &alpha, &q, &guide, &guide_q}) *v = r.Get<double>();
+    n = r.Get<int64_t>();
+  }
   void Add(const sac::SacStats& s) {
     critic += s.critic_loss;
     actor += s.actor_loss;
@@ -60,7 +71,52 @@ struct IntervalStats {
   double guide_reward = 0, episode_return = 0;
   int64_t env_steps = 0, episodes = 0;
   double env_s = 0, planner_s = 0, planner_wait_s = 0, update_s = 0;
+  void Save(BinaryWriter& w) const {
+    for (double v : {guide_reward, episode_return, env_s, planner_s, planner_wait_s, update_s})
+      w.Put<double>(v);
+    w.Put<int64_t>(env_steps);
+    w.Put<int64_t>(episodes);
+  }
+  void Load(BinaryReader& r) {
+    for (double* v : {&guide_reward, &episode_return, &env_s, &planner_s, &planner_wait_s,
+                      &update_s})
+      *v = r.Get<double>();
+    env_steps = r.Get<int64_t>();
+    episodes = r.Get<int64_t>();
+  }
 };
+
+// The first non-finite quantity of an update, or nullptr.
+const char* NonFinite(const sac::SacStats& s) {
+  if (!std::isfinite(s.critic_loss)) return "critic loss";
+  if (!std::isfinite(s.actor_loss)) return "actor loss";
+  if (!std::isfinite(s.q_mean)) return "Q value";
+  if (!std::isfinite(s.alpha) || !std::isfinite(s.alpha_loss)) return "entropy coefficient";
+  if (!std::isfinite(s.guide_loss)) return "guide critic loss";
+  if (!std::isfinite(s.guide_q_mean)) return "guide Q value";
+  return nullptr;
+}
+
+double NonFiniteValue(const sac::SacStats& s) {
+  for (double v : {s.critic_loss, s.actor_loss, s.q_mean, s.alpha, s.alpha_loss, s.guide_loss,
+                   s.guide_q_mean})
+    if (!std::isfinite(v)) return v;
+  return 0;
+}
+
+// The first parameter block of the agent holding a non-finite value, or nullptr.
+const char* NonFiniteParams(sac::SacAgent& agent, bool guided) {
+  auto bad = [](const nn::ParamStore<float>& ps) {
+    const float* p = ps.params();
+    for (int64_t i = 0; i < ps.size(); ++i)
+      if (!std::isfinite(p[i])) return true;
+    return false;
+  };
+  if (bad(agent.actor())) return "actor parameters";
+  if (bad(agent.critic(0)) || bad(agent.critic(1))) return "critic parameters";
+  if (guided && bad(agent.guide())) return "guide critic parameters";
+  return nullptr;
+}
 
 // The same run: equal config.json contents except for the commit that wrote them.
 bool SameRunConfig(const std::string& old_json, const std::string& new_json,
@@ -102,6 +158,31 @@ int64_t ExtensionOf(const std::string& old_json, const std::string& new_json,
             "be extended to {} steps with the same numbers; start a new run with --buffer-size",
             config.run_dir, old_total, config.total_steps);
   return old_total;
+}
+
+std::string Hex64(uint64_t h) { return fmt::format("{:016x}", h); }
+
+// A run resumed (or extended) must train on the data it started with: its recorded dataset and
+// planner are compared with the ones the cache gives now, and a difference names both.
+void CheckSameData(const std::string& old_json, const RunData& now, const std::string& dir) {
+  const nlohmann::json old = nlohmann::json::parse(old_json, nullptr, false);
+  if (old.is_discarded()) return;  // not a config file: SameRunConfig reports it
+  if (!old.contains("data") || !old["data"].is_object())
+    Fail("run folder {} does not record the dataset and planner it trained on; pass --overwrite "
+         "to start it again (config.json)", dir);
+  const nlohmann::json& d = old["data"];
+  const auto text = [&](const char* k) { return d.value(k, std::string("?")); };
+  const bool same_data = text("dataset_hash") == Hex64(now.dataset_hash);
+  const bool same_planner = text("planner_key") == Hex64(now.planner_key) &&
+                            text("planner_file_hash") == Hex64(now.planner_file_hash) &&
+                            d.value("planner_checkpoint_update", int64_t{-1}) ==
+                                now.planner_checkpoint_update;
+  if (same_data && same_planner) return;
+  Fail("run folder {} trained on dataset {} {} with planner key {} file {} (update {}), but the "
+       "cache now gives {}; resuming would mix two runs (--overwrite starts it again) "
+       "(config.json)",
+       dir, text("dataset_file"), text("dataset_hash"), text("planner_key"),
+       text("planner_file_hash"), d.value("planner_checkpoint_update", int64_t{-1}), now.ToText());
 }
 
 // Runs the planner behind the env, on a thread of its own. Job t (one per env step, all N envs
@@ -325,6 +406,22 @@ void OnlineConfig::Validate() const {
   AFB_CHECK_GT(planner_lag, 0, "planner lag");
   AFB_CHECK(eval_every % num_envs == 0, "--eval-every ({}) must be a multiple of --num-envs ({})",
             eval_every, num_envs);
+  const int64_t capacity = buffer_size > 0 ? buffer_size : total_steps;
+  AFB_CHECK(batch_size <= capacity,
+            "--batch-size {} is larger than the replay capacity {} (--buffer-size, or --steps "
+            "when it is 0); it must be at most the capacity",
+            batch_size, capacity);
+  // The replay buffer is allocated whole: refuse one the machine cannot hold before anything is
+  // written (a float row per transition: obs, next obs, action, reward, r_g, done).
+  {
+    const envs::EnvSpec spec = envs::MakeEnvSpec(env);
+    const double bytes = double(capacity) * 4.0 * (2.0 * spec.obs_dim + spec.act_dim + 3.0);
+    const double ram = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
+    AFB_CHECK(ram <= 0 || bytes <= 0.8 * ram,
+              "a replay capacity of {} transitions needs {:.1f} GB, more than this machine's {:.1f} "
+              "GB of memory allows (--steps, or --buffer-size to cap the capacity)",
+              capacity, bytes / 1e9, ram / 1e9);
+  }
   const MethodSpec& m = FindMethod(method);
   if (m.planner == PlannerKind::kTrajectory) tt_search.Validate();
   if (!std::isnan(beta)) {
@@ -338,7 +435,13 @@ double OnlineConfig::EffectiveBeta() const {
   return std::isnan(beta) ? FindMethod(method).beta : beta;
 }
 
-std::string OnlineConfig::ToJson() const {
+std::string RunData::ToText() const {
+  return fmt::format("dataset {} {}, planner key {} file {} (update {})", dataset_file,
+                     Hex64(dataset_hash), Hex64(planner_key), Hex64(planner_file_hash),
+                     planner_checkpoint_update);
+}
+
+std::string OnlineConfig::ToJson(const RunData* data) const {
   const MethodSpec& m = FindMethod(method);
   nlohmann::ordered_json j;
   j["task"] = task;
@@ -370,6 +473,15 @@ std::string OnlineConfig::ToJson() const {
     for (const TtSearchField& f : kTtSearchFields) tt[f.key] = tt_search.*f.member;
     j["tt_search"] = tt;
   }
+  if (data != nullptr) {
+    nlohmann::ordered_json d;
+    d["dataset_file"] = data->dataset_file;
+    d["dataset_hash"] = Hex64(data->dataset_hash);
+    d["planner_key"] = Hex64(data->planner_key);
+    d["planner_file_hash"] = Hex64(data->planner_file_hash);
+    d["planner_checkpoint_update"] = data->planner_checkpoint_update;
+    j["data"] = d;
+  }
   j["preset"] = preset;
   j["commit"] = commit;
   j["gemm"] = RunGemm();
@@ -391,12 +503,16 @@ std::string OnlineConfig::RunGemm() const {
 
 OnlineResult RunOnline(const OnlineConfig& config) {
   config.Validate();
+  // SIGTERM / SIGINT from here on: the loop checkpoints the current step, then stops. First, so
+  // that every thread the run starts has them blocked (run_folder.h).
+  const StopSignals stop_signals;
   const MethodSpec& method = FindMethod(config.method);
   Stopwatch wall;
   OnlineResult result;
 
   // --- the planner (methods that have one): the cached, pretrained one for the task ---
   std::unique_ptr<planners::Planner> planner;
+  RunData run_data;
   if (method.planner != PlannerKind::kNone) {
     const TaskSpec* task = nullptr;
     for (const TaskSpec& t : AllTasks())
@@ -413,27 +529,47 @@ OnlineResult RunOnline(const OnlineConfig& config) {
     if (method.planner == PlannerKind::kTrajectory) {
       po.tt = TtPlannerOptionsFor(config.tt_search, config.seed);
     }
+    planners::PlannerProvenance prov;
     try {
-      planner = planners::LoadCachedPlanner(task->name, PlannerName(method.planner), po);
+      planner = planners::LoadCachedPlanner(task->name, PlannerName(method.planner), po, &prov);
     } catch (const Error& e) {
       Fail("{}: {}", method.report_name, e.what());
     }
+    run_data.dataset_file = fs::path(prov.dataset_path).filename().string();
+    run_data.dataset_hash = prov.dataset_hash;
+    run_data.planner_key = prov.planner_key;
+    run_data.planner_file_hash = prov.planner_file_hash;
+    run_data.planner_checkpoint_update = prov.checkpoint_update;
   }
+  const RunData* data = planner ? &run_data : nullptr;
 
   // --- run folder: a different config in it is an error, a finished run is not redone ---
   const std::string& dir = config.run_dir;
   const std::string ckpt_dir = dir + "/checkpoint";
-  const std::string config_json = config.ToJson();
+  const std::string config_json = config.ToJson(data);
   const std::string gemm_name = config.RunGemm();
   nn::GemmBackend gemm;
   if (!nn::ParseGemmBackend(gemm_name, &gemm) || !nn::GemmBackendAvailable(gemm))
     Fail("run {}: matrix kernel '{}' is not available in this build (it has: {})", dir,
          gemm_name, nn::GemmBackendsAvailable());
   const nn::ScopedGemmBackend gemm_scope(gemm);
-  if (config.overwrite) fs::remove_all(dir);
+  // The folder: one writer at a time; --overwrite clears only afbench's own run folder.
+  if (config.overwrite) {
+    std::error_code ec;
+    if (fs::exists(dir, ec) && !fs::is_empty(dir, ec) && !IsRunFolder(dir)) ClearRunFolder(dir);
+  }
+  MakeDirs(dir);
+  const RunLock lock(dir);
+  if (config.overwrite) {
+    ClearRunFolder(dir);
+  } else if (const std::optional<RunFailure> f = ReadFailure(dir)) {
+    Fail("run folder {} {} at env step {} ({} {}); --overwrite starts it again ({}/failed.json)",
+         dir, f->reason, f->step, f->quantity, f->value, dir);
+  }
   MakeDirs(ckpt_dir);
   if (fs::exists(dir + "/config.json")) {
     const std::string old_json = ReadFile(dir + "/config.json");
+    if (data != nullptr) CheckSameData(old_json, run_data, dir);
     const int64_t extend_from = ExtensionOf(old_json, config_json, config);
     if (extend_from > 0) {
       AFB_CHECK(config.extend,
@@ -503,16 +639,10 @@ OnlineResult RunOnline(const OnlineConfig& config) {
                                  : (config.checkpoint_every + config.eval_every - 1) /
                                        config.eval_every * config.eval_every;
   const std::string latest_path = ckpt_dir + "/LATEST";
-  if (fs::exists(latest_path)) {
-    const std::string latest = ReadFile(latest_path);
-    int64_t at = -1;
-    try {
-      at = std::stoll(latest);
-    } catch (const std::exception&) {
-    }
-    if (at < 0)
-      Fail("{}: corrupt checkpoint pointer '{}'; remove the run folder or pass --overwrite",
-           latest_path, latest);
+  TrainStats stats;
+  IntervalStats iv;
+  // Reads generation `at` (agent, then the loop's state) over everything above.
+  auto load_checkpoint = [&](int64_t at) {
     agent.Load(fmt::format("{}/agent-{}.bin", ckpt_dir, at));
     const std::string loop_path = fmt::format("{}/loop-{}.bin", ckpt_dir, at);
     const std::string payload = LoadBinaryFile(loop_path, kLoopMagic, kLoopVersion, "checkpoint");
@@ -533,8 +663,47 @@ OnlineResult RunOnline(const OnlineConfig& config) {
       Fail("{}: checkpoint {} planner state, method {} {} one", loop_path,
            had_planner ? "has" : "has no", method.report_name, planner ? "needs" : "has no");
     if (planner) planner->LoadState(r);
+    stats.Load(r);
+    iv.Load(r);
     if (r.Remaining()) Fail("{}: {} unexpected trailing bytes", loop_path, r.Remaining());
     AFB_CHECK_EQ(step, at, "checkpoint step");
+  };
+  // The newest generation LATEST names, else the one before it (two are kept).
+  std::vector<int64_t> candidates;
+  if (fs::exists(latest_path)) {
+    const std::string latest = ReadFile(latest_path);
+    int64_t at = -1;
+    try {
+      at = std::stoll(latest);
+    } catch (const std::exception&) {
+    }
+    if (at >= 0) candidates.push_back(at);
+    std::vector<int64_t> steps = CheckpointSteps(ckpt_dir);
+    for (auto it = steps.rbegin(); it != steps.rend(); ++it)
+      if (at < 0 || *it < at) candidates.push_back(*it);
+    if (candidates.empty())
+      Fail("{}: corrupt checkpoint pointer '{}' and no checkpoint to fall back on; pass "
+           "--overwrite to start again",
+           latest_path, latest);
+  }
+  if (!candidates.empty()) {
+    std::string first_error;
+    bool loaded = false;
+    for (size_t k = 0; k < candidates.size() && !loaded; ++k) {
+      try {
+        load_checkpoint(candidates[k]);
+        loaded = true;
+      } catch (const std::exception& e) {
+        if (first_error.empty()) first_error = e.what();
+        if (k + 1 < candidates.size())
+          std::fprintf(stderr,
+                       "afbench: warning: checkpoint at step %lld cannot be read (%s); resuming "
+                       "from the one at step %lld\n",
+                       static_cast<long long>(candidates[k]), e.what(),
+                       static_cast<long long>(candidates[k + 1]));
+      }
+    }
+    if (!loaded) Fail("cannot resume {}: {}", dir, first_error);
     result.resumed = true;
     LogEvent(dir, fmt::format("resume step={} commit={}", step, config.commit));
   } else {
@@ -567,15 +736,16 @@ OnlineResult RunOnline(const OnlineConfig& config) {
     for (int i = 0; i < N; ++i) env.GetState(i).Serialize(w);
     w.Put<uint8_t>(planner != nullptr);
     if (planner) planner->SaveState(w);
-    SaveBinaryFile(fmt::format("{}/loop-{}.bin", ckpt_dir, step), kLoopMagic, kLoopVersion,
-                   w.bytes());
+    stats.Save(w);
+    iv.Save(w);
+    const std::string loop_path = fmt::format("{}/loop-{}.bin", ckpt_dir, step);
+    SaveBinaryFile(loop_path, kLoopMagic, kLoopVersion, w.bytes());
     sink.Flush();
-    const std::string old = fs::exists(latest_path) ? ReadFile(latest_path) : "";
+    // the new generation must read back before the older one goes
+    sac::SacAgent::VerifyCheckpoint(fmt::format("{}/agent-{}.bin", ckpt_dir, step));
+    LoadBinaryFile(loop_path, kLoopMagic, kLoopVersion, "checkpoint");
     WriteFileAtomic(latest_path, std::to_string(step));
-    if (!old.empty() && std::stoll(old) != step) {
-      fs::remove(fmt::format("{}/agent-{}.bin", ckpt_dir, old));
-      fs::remove(fmt::format("{}/loop-{}.bin", ckpt_dir, old));
-    }
+    PruneCheckpoints(ckpt_dir, step);
     LogEvent(dir, fmt::format("checkpoint step={}", step));
   };
 
@@ -640,8 +810,6 @@ OnlineResult RunOnline(const OnlineConfig& config) {
   ProgressBar bar(fmt::format("{} {} seed {}", config.task, method.report_name, config.seed),
                   config.total_steps, config.progress);
   bar.Update(step);
-  TrainStats stats;
-  IntervalStats iv;
   Stopwatch interval, phase;
   std::string status;
 
@@ -660,6 +828,17 @@ OnlineResult RunOnline(const OnlineConfig& config) {
     pipe->Drain();
     iv.planner_s += pipe->TakePlannerSeconds();
     iv.planner_wait_s += pipe->TakeWaitSeconds();
+  };
+
+  // A non-finite update or parameter stops the run at once: the folder is marked failed and the
+  // last good checkpoint stays.
+  auto diverged = [&](const char* what, double value) {
+    MarkFailed(dir, {.reason = "diverged", .step = step, .quantity = what, .value = value});
+    LogEvent(dir, fmt::format("diverged step={} quantity=\"{}\" value={}", step, what, value));
+    const std::string kept = fs::exists(latest_path) ? ReadFile(latest_path) : "none";
+    Fail("run diverged at env step {}: {} is {}; the run folder is marked failed, its last good "
+         "checkpoint (step {}) is kept ({})",
+         step, what, value, kept, dir);
   };
 
   // --- the loop: plan, act, step, guide reward, store, update, evaluate, checkpoint ---
@@ -696,8 +875,11 @@ OnlineResult RunOnline(const OnlineConfig& config) {
     }
     // The step's results go to the planner's job, with obs_t+1 for the next one unless an
     // evaluation (and maybe a checkpoint of the planner's state) or the end comes first.
+    // A stop asked for now takes effect at the end of this step (the planner gets no next job).
+    const bool stop = StopSignals::Requested() && step + N < config.total_steps;
     if (pipe) {
-      const bool next = (step + N) % config.eval_every != 0 && step + N < config.total_steps;
+      const bool next =
+          (step + N) % config.eval_every != 0 && step + N < config.total_steps && !stop;
       pipe->Step(batch.final_obs.data(), batch.reward.data(), ended.data(),
                  next ? batch.obs.data() : nullptr);
       pipe->Collect();
@@ -706,7 +888,14 @@ OnlineResult RunOnline(const OnlineConfig& config) {
     // Update: one gradient step at every env step t >= learning_starts with t % every == 0.
     phase.Restart();
     for (int64_t t = step; t < step + N; ++t)
-      if (t >= config.learning_starts && t % config.train_every == 0) stats.Add(agent.TrainStep());
+      if (t >= config.learning_starts && t % config.train_every == 0) {
+        const sac::SacStats s = agent.TrainStep();
+        if (const char* bad = NonFinite(s)) [[unlikely]] {
+          step = t;
+          diverged(bad, NonFiniteValue(s));
+        }
+        stats.Add(s);
+      }
     iv.update_s += phase.Seconds();
     step += N;
     iv.env_steps += N;
@@ -757,11 +946,27 @@ OnlineResult RunOnline(const OnlineConfig& config) {
       if (config.on_eval) config.on_eval(step, ev, agent);
       status = scored ? fmt::format("eval return {:.1f} score {:.1f}", ev.mean_return, score)
                       : fmt::format("eval return {:.2f}", ev.mean_return);
-      if (ckpt_every > 0 && step % ckpt_every == 0 && step < config.total_steps) save_checkpoint();
+      if (ckpt_every > 0 && step % ckpt_every == 0 && step < config.total_steps) {
+        if (const char* bad = NonFiniteParams(agent, method.guide == sac::GuideMode::kCritic))
+          diverged(bad, std::nan(""));
+        save_checkpoint();
+      }
     }
     bar.Update(step, status);
+    if (stop) {
+      drain_planner();
+      save_checkpoint();
+      bar.Finish();
+      LogEvent(dir, fmt::format("interrupted step={} signal={}", step, StopSignals::Signal()));
+      throw Interrupted(fmt::format(
+          "stopped by signal {} at env step {}; its checkpoint is written and the same command "
+          "resumes it ({})",
+          StopSignals::Signal(), step, dir));
+    }
   }
   drain_planner();
+  if (const char* bad = NonFiniteParams(agent, method.guide == sac::GuideMode::kCritic))
+    diverged(bad, std::nan(""));
   save_checkpoint();
   bar.Finish();
   LogEvent(dir, fmt::format("finish step={} wall_s={:.1f}", step, wall.Seconds()));

@@ -86,6 +86,17 @@ inline constexpr const char* kTimeEvalS = "time/eval_s";          // this evalua
 // episode's last row. method = the report name ("AF-Guide[SAC]").
 inline constexpr const char* kTrajectoriesHeader = "method,episode,step,x,y,goal_x,goal_y";
 
+// The data a run with a planner trained on, as its config.json records it ("data"): a resume
+// whose dataset or planner differs from the recorded ones is refused.
+struct RunData {
+  std::string dataset_file;        // the dataset's file name (D4RL's)
+  uint64_t dataset_hash = 0;       // content hash of its action-free view
+  uint64_t planner_key = 0;        // planner cache key
+  uint64_t planner_file_hash = 0;  // hash of the planner file's bytes
+  int64_t planner_checkpoint_update = 0;
+  std::string ToText() const;      // "dataset F hash H, planner key K file F update U"
+};
+
 struct OnlineConfig {
   std::string task;            // name in reports: a task ("hopper-medium") or env ("hopper")
   std::string env;             // envs/ registry name
@@ -155,7 +166,9 @@ struct OnlineConfig {
 
   void Validate() const;
   double EffectiveBeta() const;  // beta, or the method's default when NaN
-  std::string ToJson() const;    // config.json contents (no hooks, no thread counts)
+  // config.json contents (no hooks, no thread counts); `data`: the run's dataset and planner,
+  // recorded as "data" (methods with a planner).
+  std::string ToJson(const struct RunData* data = nullptr) const;
   // The kernel a run in run_dir uses: the folder's recorded one if it holds a run, else gemm
   // (or the build's default).
   std::string RunGemm() const;

@@ -12,6 +12,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -22,6 +23,7 @@
 #include "algos/nn/task_team.h"
 #include "algos/planners/afdt_model.h"
 #include "datasets/action_free_view.h"
+#include "suite/core/error.h"
 #include "datasets/window_sampler.h"
 
 namespace afb::planners {
@@ -75,6 +77,9 @@ std::vector<Checkpoint> TrainWithCheckpoints(Trainer& trainer, const Params& par
   while (next < checkpoints.size() && checkpoints[next] <= trainer.step()) ++next;
   while (trainer.step() < updates) {
     const double loss = trainer.Step();
+    if (!std::isfinite(loss)) [[unlikely]]
+      Fail("planner training diverged at update {}: the training loss is {}; nothing was saved",
+           trainer.step(), loss);
     loss_sum += loss;
     ++loss_n;
     if (progress) progress(trainer.step(), loss);

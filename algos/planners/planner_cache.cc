@@ -2,12 +2,15 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <limits>
 
 #include "algos/nn/serialize.h"
 #include "datasets/cache.h"
+#include "envs/env_spec.h"
+#include "suite/core/atomic_file.h"
 #include "suite/core/binary_io.h"
 #include "suite/core/error.h"
 #include "suite/core/rng.h"
@@ -150,17 +153,28 @@ namespace {
 int SelectFrom(const std::vector<Checkpoint>& cks, const std::string& task,
                const std::string& kind, int64_t update) {
   AFB_CHECK(!cks.empty(), "planner file for {} has no checkpoints", task);
+  const auto finite = [](const Checkpoint& c) {
+    return std::isfinite(c.valid_loss) && std::isfinite(c.train_loss);
+  };
   if (update > 0) {
     std::string have;
     for (size_t i = 0; i < cks.size(); ++i) {
-      if (cks[i].update == update) return int(i);
+      if (cks[i].update == update) {
+        if (!finite(cks[i]))
+          Fail("planner {}-{}: the checkpoint at {} updates has a non-finite loss (validation {}, "
+               "training {}) (--planner-checkpoint)",
+               task, kind, update, cks[i].valid_loss, cks[i].train_loss);
+        return int(i);
+      }
       have += fmt::format("{}{}", have.empty() ? "" : ", ", cks[i].update);
     }
     Fail("planner {}-{} has no checkpoint at {} updates (have: {})", task, kind, update, have);
   }
-  int best = 0;
-  for (size_t i = 1; i < cks.size(); ++i)
-    if (cks[i].valid_loss < cks[best].valid_loss) best = int(i);
+  // the lowest finite validation loss; a non-finite checkpoint is never chosen
+  int best = -1;
+  for (size_t i = 0; i < cks.size(); ++i)
+    if (finite(cks[i]) && (best < 0 || cks[i].valid_loss < cks[best].valid_loss)) best = int(i);
+  if (best < 0) Fail("planner {}-{}: every checkpoint has a non-finite loss", task, kind);
   return best;
 }
 }  // namespace
@@ -211,27 +225,31 @@ PlannerFile PretrainToCache(const TaskSpec& task, const std::string& kind,
 }
 
 std::unique_ptr<Planner> LoadCachedPlanner(const std::string& task_name, const std::string& kind,
-                                           const PlannerLoadOptions& options) {
+                                           const PlannerLoadOptions& options,
+                                           PlannerProvenance* provenance) {
   const TaskSpec& task = FindTask(task_name);
   const bool tt = kind == "tt";
   if (!tt) PlannerUsesRtg(kind);  // names the choices for an unknown kind
   const std::string data_path = data::FindDatasetFile(task.name, task.d4rl_file);
-  const data::ActionFreeView view = data::ReadActionFreeView(data_path);
+  const data::ActionFreeView view =
+      data::ReadActionFreeView(data_path, envs::MakeEnvSpec(task.env).obs_dim);
   std::string path;
   PretrainConfig config;
+  uint64_t key = 0;
   if (tt) {
     TtPretrainConfig tc = DefaultTtPretrainConfig(task);
     if (options.updates > 0) tc.updates = options.updates;
     tc.seed = options.seed;
     tc.model.state_dim = view.obs_dim();
-    path = PlannerCachePath(task.name, kind, TtPlannerKey(view.content_hash(), tc));
+    key = TtPlannerKey(view.content_hash(), tc);
   } else {
     config = DefaultPretrainConfig(task, kind);
     if (options.updates > 0) config.updates = options.updates;
     config.seed = options.seed;
     config.model.state_dim = view.obs_dim();
-    path = PlannerCachePath(task.name, kind, PlannerKey(view.content_hash(), config));
+    key = PlannerKey(view.content_hash(), config);
   }
+  path = PlannerCachePath(task.name, kind, key);
   std::string extra;
   if (options.updates > 0) extra += fmt::format(" --updates {}", options.updates);
   if (options.seed != 0) extra += fmt::format(" --seed {}", options.seed);
@@ -240,6 +258,13 @@ std::unique_ptr<Planner> LoadCachedPlanner(const std::string& task_name, const s
         "no pretrained {} planner for {} in the cache ({}); `afbench pretrain --task {} "
         "--planner {}{}` makes it",
         kind, task.name, path, task.name, kind, extra);
+  if (provenance != nullptr) {
+    const std::string bytes = ReadFile(path);
+    provenance->dataset_path = data_path;
+    provenance->dataset_hash = view.content_hash();
+    provenance->planner_key = key;
+    provenance->planner_file_hash = Checksum64(bytes.data(), bytes.size());
+  }
   if (tt) {
     const TtPlannerFile f = LoadTtPlannerFile(path);
     TtPlannerOptions o = options.tt;
@@ -258,10 +283,14 @@ std::unique_ptr<Planner> LoadCachedPlanner(const std::string& task_name, const s
           "window allows)",
           task.name, window, o.context_transitions, o.horizon,
           o.context_transitions + o.horizon + 1, window);
-    return MakeTtPlanner(f, SelectCheckpoint(f, options.checkpoint), o);
+    const int index = SelectCheckpoint(f, options.checkpoint);
+    if (provenance != nullptr) provenance->checkpoint_update = f.checkpoints[index].update;
+    return MakeTtPlanner(f, index, o);
   }
   const PlannerFile f = LoadPlannerFile(path);
-  return MakePlanner(f, SelectCheckpoint(f, options.checkpoint), options.planner);
+  const int index = SelectCheckpoint(f, options.checkpoint);
+  if (provenance != nullptr) provenance->checkpoint_update = f.checkpoints[index].update;
+  return MakePlanner(f, index, options.planner);
 }
 
 // --- AFTT ----------------------------------------------------------------------------------------

@@ -110,10 +110,21 @@ struct PlannerLoadOptions {
   TtPlannerOptions tt;
 };
 
+// Where a loaded planner came from: what a run records in its config.json so that each result
+// can be traced to its data and a resume can tell when either changed.
+struct PlannerProvenance {
+  std::string dataset_path;
+  uint64_t dataset_hash = 0;       // ActionFreeView::content_hash() of that file
+  uint64_t planner_key = 0;        // the cache key: hash(dataset hash, training config)
+  uint64_t planner_file_hash = 0;  // Checksum64 of the planner file's bytes
+  int64_t checkpoint_update = 0;   // update count of the checkpoint loaded
+};
+
 // The factory the online loop calls (kind "afdt", "imi" or "tt"): finds the task's dataset,
-// computes the cache key and loads the cached planner. Throws afb::Error saying `afbench pretrain --task T --planner P` makes
-// it when it is not there.
+// computes the cache key and loads the cached planner. Throws afb::Error saying `afbench pretrain
+// --task T --planner P` makes it when it is not there. `provenance`, when given, is filled in.
 std::unique_ptr<Planner> LoadCachedPlanner(const std::string& task, const std::string& kind,
-                                           const PlannerLoadOptions& options = {});
+                                           const PlannerLoadOptions& options = {},
+                                           PlannerProvenance* provenance = nullptr);
 
 }  // namespace afb::planners

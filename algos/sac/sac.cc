@@ -374,6 +374,10 @@ void SacAgent::Save(const std::string& path, bool with_buffer) const {
   SaveBinaryFile(path, std::string_view(kCheckpointMagic, 8), kCheckpointVersion, w.bytes());
 }
 
+void SacAgent::VerifyCheckpoint(const std::string& path) {
+  LoadBinaryFile(path, std::string_view(kCheckpointMagic, 8), kCheckpointVersion, "SAC checkpoint");
+}
+
 void SacAgent::Load(const std::string& path) {
   const std::string payload = LoadBinaryFile(path, std::string_view(kCheckpointMagic, 8),
                                              kCheckpointVersion, "SAC checkpoint");

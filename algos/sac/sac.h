@@ -122,6 +122,8 @@ class SacAgent {
   void Save(const std::string& path, bool with_buffer = true) const;
   // Loads a file written by Save for the same configuration (afb::Error otherwise).
   void Load(const std::string& path);
+  // Reads a checkpoint file back and checks its header and checksum (afb::Error if damaged).
+  static void VerifyCheckpoint(const std::string& path);
   // Policy-only file (actor weights) for evaluation and deployment.
   void SavePolicy(const std::string& path) const;
   void LoadPolicy(const std::string& path);

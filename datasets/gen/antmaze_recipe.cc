@@ -62,6 +62,7 @@ OfflineDataset MakeAntMazeDataset(const AntMazeRecipe& recipe, AntMazeStats* sta
             "{}: unknown antmaze recipe '{}'", task.name, task.dataset);
   const std::vector<envs::Cell>& goal_cells =
       random_goals ? layout.open_cells() : layout.goal_cells();
+  const bool pass_through = recipe.after_reach == AntMazeRecipe::AfterReach::kPassThrough;
 
   // the goal the rewards are relabelled for: the eval env's (D4RL: gym.make(...).target_goal)
   Eigen::Vector2d eval_goal;
@@ -104,14 +105,24 @@ OfflineDataset MakeAntMazeDataset(const AntMazeRecipe& recipe, AntMazeStats* sta
   for (int i = 0; i < n_env; ++i) rngs.emplace_back(SeedFor(recipe.seed, fmt::format("antmaze/{}", i)));
   Rng policy_rng(SeedFor(recipe.seed, "antmaze/policy"));
   std::vector<Eigen::Vector2d> targets(n_env);
-  auto new_target = [&](int i) {
-    targets[i] = SampleAntMazeGoal(layout, goal_cells, rngs[i]);
+  // after a reach: a target on any open cell but the reached target's own
+  std::vector<envs::Cell> next_cells;
+  auto new_target = [&](int i, bool first) {
+    if (first) {
+      targets[i] = SampleAntMazeGoal(layout, goal_cells, rngs[i]);
+    } else {
+      const envs::Cell here = envs::AntMazeCellAt(layout, targets[i]);
+      next_cells.clear();
+      for (const envs::Cell& c : layout.open_cells())
+        if (!(c == here)) next_cells.push_back(c);
+      targets[i] = SampleAntMazeGoal(layout, next_cells, rngs[i]);
+    }
     env.SetGoal(i, targets[i].x(), targets[i].y());
   };
 
   envs::StepBatch batch = env.MakeBatch();
   env.Reset(SeedFor(recipe.seed, "antmaze/envs"), &batch);
-  for (int i = 0; i < n_env; ++i) new_target(i);
+  for (int i = 0; i < n_env; ++i) new_target(i, true);
   Eigen::MatrixXf policy_obs(kObs, n_env), actions(kAct, n_env);
   std::vector<Episode> episodes(n_env);
   AntMazeStats stats;
@@ -168,11 +179,18 @@ OfflineDataset MakeAntMazeDataset(const AntMazeRecipe& recipe, AntMazeStats* sta
     for (int i = 0; i < n_env && written < size; ++i) {
       Episode& e = episodes[i];
       const float* fo = batch.final_obs.col(i).data();
-      if ((Eigen::Vector2d(fo[0], fo[1]) - targets[i]).norm() <= 0.5) e.reached = true;
+      // reached: within the reach radius (pass-through) or D4RL's 0.5 (one target)
+      const double radius = pass_through ? recipe.reach_radius : 0.5;
+      const bool at_target = (Eigen::Vector2d(fo[0], fo[1]) - targets[i]).norm() <= radius;
       stats.diverged += batch.diverged(i) - diverged_before(i);
+      const bool counts = at_target && (pass_through || !e.reached);
+      stats.targets_reached += counts ? 1 : 0;
+      e.reached = e.reached || at_target;
       if (batch.terminated(i) || batch.truncated(i)) {
         store(e);
-        new_target(i);
+        new_target(i, true);
+      } else if (pass_through && at_target) {
+        new_target(i, false);
       }
     }
     bar.Update(written);
@@ -207,12 +225,15 @@ OfflineDataset MakeAntMazeDataset(const AntMazeRecipe& recipe, AntMazeStats* sta
 
   d.metadata[kMetaRecipe] = std::string(fmt::format(
       "D4RL antmaze recipe: goal reacher {} ({} actions{}) steered by BFS cell waypoints "
-      "(U(0,1) noise, direction rescaled to norm 10), {} starts, targets on {} of the data map, "
-      "{}-step episodes, D4RL-v0 sparse relabelling for eval goal ({:.4f}, {:.4f}); {} parallel "
-      "envs",
+      "(U(0,1) noise, direction rescaled to norm 10), {} starts, first target on {} of the data "
+      "map, {}, {}-step episodes, D4RL-v0 sparse relabelling for eval goal ({:.4f}, {:.4f}); {} "
+      "parallel envs",
       policy_path, recipe.deterministic ? "deterministic" : "sampled",
       recipe.noisy ? " + N(0, 0.2^2) noise" : "", fixed_start ? "fixed" : "random free-cell",
-      random_goals ? "any open cell" : "the 'G' cells", recipe.max_episode_steps + 1,
+      random_goals ? "any open cell" : "the 'G' cells",
+      pass_through ? "a new target on any open cell whenever the ant is within 0.5 of its target"
+                   : "one target per episode",
+      recipe.max_episode_steps + 1,
       eval_goal.x(), eval_goal.y(), n_env));
   d.metadata[kMetaSeed] = static_cast<int64_t>(recipe.seed);
   d.metadata[kMetaTask] = task.name;
@@ -225,6 +246,8 @@ OfflineDataset MakeAntMazeDataset(const AntMazeRecipe& recipe, AntMazeStats* sta
     if (policy_info.contains(key)) d.metadata[fmt::format("afbench/policy_{}", key)] = policy_info[key].dump();
   d.metadata["afbench/episodes"] = stats.episodes;
   d.metadata["afbench/reached_target"] = stats.reached_target;
+  d.metadata["afbench/targets_reached"] = stats.targets_reached;
+  d.metadata["afbench/after_reach"] = std::string(pass_through ? "pass-through" : "one-target");
   d.metadata["afbench/episodes_with_reward"] = stats.episodes_with_reward;
   d.metadata["afbench/diverged_steps"] = stats.diverged;
   d.CheckConsistent();

@@ -46,13 +46,22 @@ struct AntMazeRecipe {
   bool noisy = true;   // N(0, 0.2^2) action noise (D4RL --noisy)
   bool deterministic = false;    // tanh(mean) instead of sampled actions
   int max_episode_steps = 1000;  // timeout when the step counter reaches it (1001-step episodes)
+  // What the ant does once it reaches its target: kPassThrough (within reach_radius) draws its
+  // next target on another open cell, so the ant passes through the goal region and keeps
+  // moving, as D4RL's ant does; kOneTarget keeps the episode's one target (D4RL's script taken
+  // literally: our reacher, more agile than D4RL's, then stays in the goal circle until the
+  // timeout). reports/antmaze-datasets.md measures both.
+  enum class AfterReach { kPassThrough, kOneTarget } after_reach = AfterReach::kPassThrough;
+  double reach_radius = 1.0;  // pass-through: within this of its target, the ant gets a new one
   ProgressBar::Mode progress = ProgressBar::Mode::kAuto;
 };
 
 // What the generation saw (also stored in the dataset's metadata).
 struct AntMazeStats {
   int64_t episodes = 0;         // stored episodes (the cut last one included)
-  int64_t reached_target = 0;   // of them, the ant came within 0.5 of its own target
+  int64_t reached_target = 0;   // of them, the ant reached its first target (within the reach
+                                // radius; one target: within 0.5)
+  int64_t targets_reached = 0;  // targets reached in all (pass-through: several per episode)
   int64_t episodes_with_reward = 0;  // of them, with a relabelled reward (eval goal visited)
   double mean_return = 0;       // relabelled reward per episode
   double std_return = 0;

@@ -25,7 +25,7 @@
 
 namespace afb::data {
 
-// Our decision (D4RL: "about 1/3 of expert"; issue 5 accepts medium data at normalized 35-50
+// Our decision (D4RL: "about 1/3 of expert"; medium data is expected at normalized 35-50
 // halfcheetah, 35-65 hopper, 50-80 walker2d): the medium threshold as a D4RL normalized score
 // (x100) of the sampled-action evaluation, hopper 50 and walker2d 65 (the middles of their
 // ranges), halfcheetah 40 (5 points inside its narrower range; its evaluations vary little).

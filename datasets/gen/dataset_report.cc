@@ -176,7 +176,7 @@ std::string BehaviorSection() {
 }
 
 // medium-expert: one row for each part (generation records the medium rows), so the expert
-// level (issue 5: at least 85) is checked on the data itself.
+// level (at least 85) is checked on the data itself.
 std::string PartRows(const std::string& path, const TaskSpec& t) {
   ReadOptions ro;
   ro.observations = ro.actions = ro.next_observations = ro.infos = false;
@@ -231,7 +231,7 @@ void WriteDatasetsReport(const DatasetsReportOptions& options) {
         "over those episodes (for maze2d: over the segments between reached navigation "
         "targets); the normalized score is D4RL's ×100 of the mean return (facts.md §2.4). D4RL "
         "columns: its file's N (facts.md §2.3), TFDS's episode count for the v0 file, and the "
-        "normalized-score range issue 5 accepts for the data. Generation wall times are those "
+        "normalized-score range expected of such data (facts.md). Generation wall times are those "
         "the files recorded when they were made, with the threads used; this report was "
         "written on " + reports::MachineDescription() + " by afbench at commit " +
         reports::SourceCommit() + ".\n\n";
@@ -256,7 +256,7 @@ void WriteDatasetsReport(const DatasetsReportOptions& options) {
     if (range > 0 && s.num_trajectories > 0 && t->family != "maze2d") {
       const double mean = 100.0 * (s.return_mean - t->ref_min) / range;
       score = fmt::format("{:.1f} ± {:.1f}", mean, 100.0 * s.return_std / range);
-      // The accepted medium ranges (issue 5): say whether the data is inside.
+      // The accepted medium ranges: say whether the data is inside.
       const std::map<std::string, std::pair<double, double>> medium = {
           {"halfcheetah-medium", {35, 50}}, {"hopper-medium", {35, 65}},
           {"walker2d-medium", {50, 80}}};

@@ -265,7 +265,7 @@ OfflineDataset MakeLocomotionDataset(const LocomotionRecipe& recipe) {
   for (const std::string& p : {medium, expert}) {
     if (p == expert && task.dataset != "medium-expert") continue;
     if (!fs::exists(p))
-      Fail("{}: no such behavior policy (issue 5); train it with datasets/behavior/train_all.sh "
+      Fail("{}: no such behavior policy; train it with datasets/behavior/train_all.sh "
            "or point --behavior-dir at a folder holding {}/{}",
            p, task.env, fs::path(p).filename().string());
   }

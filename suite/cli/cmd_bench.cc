@@ -20,6 +20,7 @@
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -32,6 +33,28 @@
 
 namespace afb::cli {
 namespace {
+
+namespace fs = std::filesystem;
+
+// The files an `afbench bench` run wrote into its --json-dir: run.json and the ones it lists.
+std::set<std::string> BenchOutputFiles(const std::string& dir) {
+  std::set<std::string> own = {"run.json"};
+  const nlohmann::json j =
+      nlohmann::json::parse(ReadFile(dir + "/run.json"), nullptr, /*allow_exceptions=*/false);
+  if (j.is_object() && j.contains("files") && (j["files"].is_object() || j["files"].is_array()))
+    for (const auto& f : j["files"])
+      if (f.is_string()) own.insert(fs::path(f.get<std::string>()).filename().string());
+  return own;
+}
+
+// True when `dir` holds the run.json of an `afbench bench` run.
+bool IsBenchOutput(const std::string& dir) {
+  std::error_code ec;
+  if (!fs::is_regular_file(dir + "/run.json", ec)) return false;
+  const nlohmann::json j =
+      nlohmann::json::parse(ReadFile(dir + "/run.json"), nullptr, /*allow_exceptions=*/false);
+  return j.is_object() && j.contains("gbench_commands");
+}
 
 namespace fs = std::filesystem;
 
@@ -241,6 +264,17 @@ class BenchRun {
     MakeDirs(fs::path(json_dir_).parent_path().string().empty()
                  ? "."
                  : fs::path(json_dir_).parent_path().string());
+    // --json-dir replaces only afbench's own bench output: a folder without its run.json is
+    // refused before anything is measured or written
+    {
+      std::error_code ec;
+      if (fs::exists(json_dir_, ec) &&
+          (!fs::is_directory(json_dir_, ec) ||
+           (!fs::is_empty(json_dir_, ec) && !IsBenchOutput(json_dir_))))
+        Fail("{} is not a folder of afbench bench output (it has no run.json of afbench's); "
+             "--json-dir replaces only that (--json-dir)",
+             json_dir_);
+    }
     stage_ = json_dir_ + ".tmp." + std::to_string(getpid());
     fs::remove_all(stage_);
     MakeDirs(stage_);
@@ -477,7 +511,16 @@ class BenchRun {
     const std::string old = json_dir_ + ".old." + std::to_string(getpid());
     if (fs::exists(json_dir_)) fs::rename(json_dir_, old);
     fs::rename(stage_, json_dir_);
-    fs::remove_all(old);
+    if (fs::exists(old)) {
+      // what the previous run wrote goes; anything else in the folder is kept
+      const std::set<std::string> own = BenchOutputFiles(old);
+      for (const auto& e : fs::directory_iterator(old)) {
+        const std::string name = e.path().filename().string();
+        if (!own.count(name) && !fs::exists(fs::path(json_dir_) / name))
+          fs::rename(e.path(), fs::path(json_dir_) / name);
+      }
+      fs::remove_all(old);
+    }
   }
 
   const BenchArgs& a_;

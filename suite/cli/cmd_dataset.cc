@@ -57,6 +57,7 @@ struct DatasetArgs {
   std::string file;
   std::string task;
   bool link = false;
+  bool force = false;  // import over an existing cached file
   int replay_rows = 500;
 };
 
@@ -106,6 +107,13 @@ void RunValidate(const DatasetArgs& args) {
 
 void RunImport(const DatasetArgs& args) {
   const TaskSpec& task = FindTask(args.task);
+  // Replacing a cached dataset changes what every planner and run of the task trained on.
+  const std::string dest = (std::filesystem::path(data::DatasetCacheDir()) / task.d4rl_file).string();
+  std::error_code ec;
+  if (!args.force && std::filesystem::exists(dest, ec) &&
+      !std::filesystem::equivalent(args.file, dest, ec))
+    Fail("{} exists; pass --force to replace it (runs and planners made from it will then refuse "
+         "to resume) ({})", dest, args.file);
   const data::ImportResult r =
       data::ImportDataset(args.file, task.name, task.d4rl_file, ExpectationsFor(task),
                           args.link ? data::ImportMode::kSymlink : data::ImportMode::kCopy);
@@ -121,6 +129,8 @@ struct MakeArgs {
   int threads = 1;
   bool noisy = false, force = false;
   bool deterministic_policy = false;  // antmaze: tanh(mean) instead of sampled actions
+  bool one_target = false;            // antmaze: one target per episode
+  double reach_radius = 1.0;          // antmaze pass-through: new target within this
   std::string behavior_dir, work_dir;  // locomotion: policies; medium-replay regeneration
 };
 
@@ -163,6 +173,8 @@ void RunMakeAntMaze(const TaskSpec& task, const MakeArgs& args) {
   recipe.threads = args.threads;
   if (!args.behavior_dir.empty()) recipe.policy = args.behavior_dir + "/ant-goal/reacher.policy";
   recipe.deterministic = args.deterministic_policy;
+  recipe.reach_radius = args.reach_radius;
+  if (args.one_target) recipe.after_reach = data::AntMazeRecipe::AfterReach::kOneTarget;
   data::AntMazeStats st;
   data::OfflineDataset d = data::MakeAntMazeDataset(recipe, &st);
   d.metadata["afbench/generate_seconds"] = st.seconds;
@@ -170,10 +182,11 @@ void RunMakeAntMaze(const TaskSpec& task, const MakeArgs& args) {
   Stopwatch watch;
   data::WriteDataset(out, d);
   fmt::print(
-      "wrote {}: {} transitions, {} episodes; the ant reached its target in {} ({:.1f}%), "
-      "visited the eval goal in {}; return {:.2f} +- {:.2f} (generated in {:.1f} s, written in "
-      "{:.1f} s)\n",
+      "wrote {}: {} transitions, {} episodes; the ant reached its first target in {} ({:.1f}%), "
+      "{} targets in all, visited the eval goal in {}; return {:.2f} +- {:.2f} (generated in "
+      "{:.1f} s, written in {:.1f} s)\n",
       out, d.size, st.episodes, st.reached_target, 100.0 * st.reached_target / st.episodes,
+      st.targets_reached,
       st.episodes_with_reward, st.mean_return, st.std_return, st.seconds, watch.Seconds());
 }
 
@@ -183,8 +196,8 @@ void RunMake(const MakeArgs& args) {
   if (task.family == "antmaze") return RunMakeAntMaze(task, args);
   if (task.family != "maze2d")
     Fail(
-        "`dataset make --task {}` needs the behaviour policies of issue 5, not built yet; "
-        "import a real D4RL file with `afbench dataset import FILE --task {}`",
+        "`dataset make` has no recipe for {}; import a real D4RL file with `afbench dataset "
+        "import FILE --task {}`",
         task.name, task.name);
   const std::string out =
       args.out.empty() ? data::DatasetCacheDir() + "/" + task.d4rl_file : args.out;
@@ -232,6 +245,7 @@ void AddDatasetCommand(CLI::App& app) {
   import->add_option("FILE", args->file, "D4RL HDF5 file")->required();
   import->add_option("--task", args->task, "Task the file is for")->required();
   import->add_flag("--link", args->link, "Symlink instead of copying");
+  import->add_flag("--force", args->force, "Replace a file already in the cache");
   import->callback([args] { RunImport(*args);
 });
 
@@ -240,17 +254,28 @@ CLI::App* mk = cmd->add_subcommand("make", "Generate a task's dataset by the D4R
 mk->add_option("--task", make->task,
                "Task (maze2d-*, antmaze-*, {halfcheetah,hopper,walker2d}-{medium,medium-replay,medium-expert})")
     ->required();
-mk->add_option("--size", make->size, "Transitions (default: D4RL's size)");
+mk->add_option("--size", make->size, "Transitions (default: D4RL's size)")
+    ->check(IntRange(1, 100000000));
 mk->add_option("--seed", make->seed, "Generation seed")->capture_default_str();
-mk->add_option("--num-envs", make->num_envs, "Parallel trajectories")->capture_default_str();
+mk->add_option("--num-envs", make->num_envs, "Parallel trajectories")
+    ->check(IntRange(1, 4096))
+    ->capture_default_str();
 mk->add_option("--threads", make->threads,
                "Env threads (0: all cores; 1 is fastest for maze2d, see reports/bench)")
+    ->check(IntRange(0, 1024))
     ->capture_default_str();
 mk->add_flag("--noisy", make->noisy, "D4RL's --noisy: Gaussian action noise (sd 0.5)");
 mk->add_option("--out", make->out, "Output file (default: the dataset cache, D4RL's name)");
 mk->add_flag("--force", make->force, "Replace an existing file");
 mk->add_flag("--deterministic-policy", make->deterministic_policy,
             "antmaze: the goal reacher's tanh(mean) actions (default: sampled, as D4RL)");
+mk->add_option("--reach-radius", make->reach_radius,
+               "antmaze: distance to its target at which the ant is given the next one (m)")
+    ->check(CLI::Range(0.1, 4.0))
+    ->capture_default_str();
+mk->add_flag("--one-target", make->one_target,
+            "antmaze: keep one target per episode (default: a new target on any open cell each "
+            "time the ant reaches one, so that it passes through the goal as D4RL's ant does)");
 mk->add_option("--behavior-dir", make->behavior_dir,
                "Locomotion: folder of <env>/medium.policy, expert.policy (default: "
                "$AFBENCH_BEHAVIOR, else datasets/behavior)");

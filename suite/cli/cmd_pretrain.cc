@@ -9,6 +9,7 @@
 
 #include "algos/planners/planner_cache.h"
 #include "datasets/cache.h"
+#include "envs/env_spec.h"
 #include "suite/cli/commands.h"
 #include "suite/core/error.h"
 #include "suite/core/progress.h"
@@ -66,7 +67,8 @@ void RunPretrain(const PretrainArgs& a) {
   }
   const std::string data_path =
       a.dataset.empty() ? data::FindDatasetFile(task.name, task.d4rl_file) : a.dataset;
-  const data::ActionFreeView view = data::ReadActionFreeView(data_path);
+  const data::ActionFreeView view =
+      data::ReadActionFreeView(data_path, envs::MakeEnvSpec(task.env).obs_dim);
   config.model.state_dim = view.obs_dim();
   tt_config.model.state_dim = view.obs_dim();
   const uint64_t key = tt ? planners::TtPlannerKey(view.content_hash(), tt_config)
@@ -116,9 +118,11 @@ void AddPretrainCommand(CLI::App& app) {
   cmd->add_option("--task", a->task, "Task whose dataset to train on")->required();
   cmd->add_option("--planner", a->planner, "afdt | imi | tt")->capture_default_str();
   cmd->add_option("--updates", a->updates, "Gradient updates (the paper: 50000)")
+      ->check(IntRange(1, 100000000))
       ->capture_default_str();
   cmd->add_option("--seed", a->seed, "Pretraining seed")->capture_default_str();
   cmd->add_option("--threads", a->threads, "Threads (results do not depend on it)")
+      ->check(IntRange(1, 1024))
       ->capture_default_str();
   cmd->add_option("--dataset", a->dataset, "Dataset file (default: the task's file in the cache)");
   cmd->add_flag("--force", a->force, "Retrain even if the planner is cached");

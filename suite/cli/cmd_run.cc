@@ -233,13 +233,17 @@ void AddRunCommand(CLI::App& app) {
   cmd->add_option("--task", a->task, "Task name (see `afbench list`)")->required();
   cmd->add_option("--methods", a->methods,
                   "all (every method this build has) or a list: sac,af-guide,af-guide-sac,"
-                  "af-guide-imi,af-guide-tt (default: the preset's set, see `afbench list`)");
-  cmd->add_option("--seeds", a->seeds, "Seeds: a range 0-3 or a list 0,2 (default: the preset's)");
+                  "af-guide-imi,af-guide-tt (default: the preset's set, see `afbench list`)")
+      ->check(NonEmpty());
+  cmd->add_option("--seeds", a->seeds, "Seeds: a range 0-3 or a list 0,2 (default: the preset's)")
+      ->check(NonEmpty());
   cmd->add_option("--preset", a->preset, "Budget: smoke | quick | paper (see `afbench list`)")
       ->capture_default_str();
-  cmd->add_option("--steps", a->steps, "Env steps per run (default: the preset's for the task)");
+  cmd->add_option("--steps", a->steps, "Env steps per run (default: the preset's for the task)")
+      ->check(IntRange(1, 10000000000));
   cmd->add_option("--out", a->out, "Folder for run folders and the report")->capture_default_str();
-  cmd->add_option("--jobs", a->jobs, "Runs at a time (default: one per core)");
+  cmd->add_option("--jobs", a->jobs, "Runs at a time (default: one per core)")
+      ->check(IntRange(1, 1024));
   cmd->add_flag("--resume", a->resume, "Continue unfinished run folders from their checkpoints");
   cmd->add_flag("--force", a->force, "Start existing run folders over (finished ones too)");
   cmd->add_option("--progress", a->progress, "auto | always | never")->capture_default_str();

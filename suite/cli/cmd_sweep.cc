@@ -19,6 +19,7 @@
 // runs only the cells that are not complete.
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <signal.h>
 #include <sys/file.h>
 #include <sys/wait.h>
@@ -87,6 +88,8 @@ struct Manifest {
   std::string preset;
   int64_t steps = 0;  // --steps (0: the preset's per task)
   TtSearch tt_search;  // the af-guide-tt cells' beam search (the preset's, --tt-* over it)
+  // train settings over the preset's for every cell (--set key=value), in the order given
+  std::vector<std::pair<std::string, std::string>> set;
   std::vector<std::string> tasks, methods;
   std::vector<int> seeds;
   std::string backend;
@@ -107,6 +110,9 @@ struct Manifest {
     json tt;
     for (const TtSearchField& f : kTtSearchFields) tt[f.key] = tt_search.*f.member;
     j["tt_search"] = tt;
+    json settings = json::object();
+    for (const auto& [k, v] : set) settings[k] = v;
+    j["set"] = settings;
     j["tasks"] = tasks;
     j["methods"] = methods;
     j["seeds"] = seeds;
@@ -136,6 +142,22 @@ struct Manifest {
 
 std::string ManifestPath(const std::string& dir) { return dir + "/sweep.json"; }
 
+// A cell's run folder is a folder inside the sweep folder: sweep.json can be edited by hand, and
+// `sweep cell` writes (and `status` reads) whatever folder it names. Checked lexically: relative,
+// no `..` component, and still inside once normalised ("a/./b" is fine, "." is the sweep folder).
+void CheckCellDir(const std::string& manifest, size_t i, const std::string& dir) {
+  const fs::path p(dir);
+  bool inside = !dir.empty() && p.is_relative() && !p.has_root_name() && !p.has_root_directory();
+  for (const fs::path& part : p) inside = inside && part != "..";
+  const fs::path normal = p.lexically_normal();
+  inside = inside && !normal.empty() && normal != "." && *normal.begin() != "..";
+  if (!inside)
+    Fail(
+        "{}: cell {} has dir {}, which is not a folder inside the sweep folder (it must be a "
+        "relative path without .. components)",
+        manifest, i, json(dir).dump());  // (JSON-escaped: one line whatever it holds)
+}
+
 // Reads DIR/sweep.json; a manifest of another afbench version or format is refused.
 Manifest LoadManifest(const std::string& dir) {
   const std::string path = ManifestPath(dir);
@@ -164,6 +186,11 @@ Manifest LoadManifest(const std::string& dir) {
     if (j.contains("tt_search"))
       for (const TtSearchField& f : kTtSearchFields)
         m.tt_search.*f.member = j.at("tt_search").at(f.key).get<int>();
+    if (j.contains("set"))  // (none before the field)
+      for (const auto& [k, v] : j.at("set").items()) {
+        runner::CheckTrainSetting(k, v.get<std::string>());  // a hand edit is checked too
+        m.set.emplace_back(k, v.get<std::string>());
+      }
     m.tasks = j.at("tasks").get<std::vector<std::string>>();
     m.methods = j.at("methods").get<std::vector<std::string>>();
     m.seeds = j.at("seeds").get<std::vector<int>>();
@@ -177,6 +204,13 @@ Manifest LoadManifest(const std::string& dir) {
   } catch (const std::exception& e) {
     Fail("{}: not a sweep manifest ({})", path, e.what());
   }
+  for (size_t i = 0; i < m.cells.size(); ++i) {
+    CheckCellDir(path, i, m.cells[i].dir);
+    const int j = m.cells[i].pretrain;
+    if (j < -1 || j >= static_cast<int>(m.pretrain.size()))
+      Fail("{}: cell {} names pretraining job {}, which the sweep does not have (0 to {}, or -1)",
+           path, i, j, static_cast<int>(m.pretrain.size()) - 1);
+  }
   return m;
 }
 
@@ -189,6 +223,7 @@ runner::CellSpec Spec(const Manifest& m, const std::string& dir, int i) {
                        c.total_steps, dir + "/" + task.name);
   spec.dir = dir + "/" + c.dir;
   spec.tt_search = m.tt_search;
+  spec.train_settings = m.set;
   return spec;
 }
 
@@ -245,10 +280,18 @@ std::string Ranges(const std::vector<int>& sorted) {
   return s;
 }
 
+// Characters that mean nothing to a shell or to sbatch's #SBATCH parser: a word of only these
+// needs no quotes.
+constexpr const char* kPlainChars =
+    "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789@%+=:,./-_";
+
+bool IsPlain(const std::string& s) {
+  return !s.empty() && s.find_first_not_of(kPlainChars) == std::string::npos;
+}
+
+// One shell word: single-quoted unless plain, a ' inside as '\''.
 std::string ShellQuote(const std::string& s) {
-  if (!s.empty() && s.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
-                                        "0123456789@%+=:,./-_") == std::string::npos)
-    return s;
+  if (IsPlain(s)) return s;
   std::string q = "'";
   for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
   return q + "'";
@@ -571,24 +614,83 @@ void RunLocal(const Manifest& m, const std::string& dir, const std::vector<int>&
     }
 }
 
-// One sbatch script: the #SBATCH header, a comment, the command.
+// ---------------------------------------------------------------------------------------------
+// The text of an sbatch script
+//
+// sbatch reads each #SBATCH line into words: a space ends an unquoted word and an unquoted `#`
+// starts a comment, a double-quoted word holds both, and `\` escapes the next character (inside
+// the quotes too). A newline ends the line, so a value holding one would cut its line short and
+// could add an #SBATCH line of its own. --output is a filename pattern besides: `%a` is the
+// array task, `%%` a literal `%`, and one `\` anywhere turns every replacement off.
+
+// The argument the script body leaves to the shell, double-quoted: the array task of the job.
+constexpr const char* kArrayTaskId = "$SLURM_ARRAY_TASK_ID";
+
+// Refuses what no #SBATCH value can hold, in one line: a control character (a newline ends the
+// line), a double quote (it would end the quoted value), a backslash (sbatch's escape). `what`
+// names where the value came from: a flag, or a field of a sweep.json.
+void CheckSbatchText(const std::string& what, const std::string& value) {
+  for (char c : value)
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f)
+      Fail(
+          "{} has a newline or control character (only printable text can go into an #SBATCH "
+          "line)",
+          what);
+  if (value.find('"') != std::string::npos)
+    Fail(
+        "{} has a double quote (\"), which cannot go into the double-quoted value of an #SBATCH "
+        "line",
+        what);
+  if (value.find('\\') != std::string::npos)
+    Fail(
+        "{} has a backslash, which sbatch reads as an escape in an #SBATCH line (and which turns "
+        "off %a in an --output file name)",
+        what);
+}
+
+// The strings of a sweep.json that reach #SBATCH lines (it can be edited by hand).
+void CheckManifestSbatchText(const Manifest& m, const std::string& dir) {
+  const std::string in = " in " + ManifestPath(dir);
+  CheckSbatchText("slurm.partition" + in, m.slurm.partition);
+  CheckSbatchText("slurm.time" + in, m.slurm.time);
+  CheckSbatchText("slurm.mem" + in, m.slurm.mem);
+  CheckSbatchText("name" + in, m.name);
+}
+
+// An #SBATCH value: as it is when plain, else double-quoted (CheckSbatchText has refused what
+// the quotes cannot hold).
+std::string SbatchValue(const std::string& value) {
+  return IsPlain(value) ? value : "\"" + value + "\"";
+}
+
+// A folder as the literal start of an --output filename pattern: each `%` doubled.
+std::string PatternLiteral(const std::string& path) {
+  std::string out;
+  for (char c : path) out += c == '%' ? std::string("%%") : std::string(1, c);
+  return out;
+}
+
+// One sbatch script: the #SBATCH header, a comment, the command. `output` is a filename
+// pattern (PatternLiteral for its folder).
 std::string SbatchScript(const std::string& job_name, const std::string& array,
                          const std::string& output, const SlurmOptions& s, bool requeue,
                          const std::string& comment, const std::vector<std::string>& argv) {
   std::string t = "#!/bin/bash\n";
-  t += "#SBATCH --job-name=" + job_name + "\n";
+  t += "#SBATCH --job-name=" + SbatchValue(job_name) + "\n";
   if (!array.empty()) t += "#SBATCH --array=" + array + "\n";
-  t += "#SBATCH --output=" + output + "\n";
+  t += "#SBATCH --output=" + SbatchValue(output) + "\n";
   t += "#SBATCH --open-mode=append\n";
   t += fmt::format("#SBATCH --cpus-per-task={}\n", s.cpus_per_task);
-  if (!s.partition.empty()) t += "#SBATCH --partition=" + s.partition + "\n";
-  if (!s.time.empty()) t += "#SBATCH --time=" + s.time + "\n";
-  if (!s.mem.empty()) t += "#SBATCH --mem=" + s.mem + "\n";
+  if (!s.partition.empty()) t += "#SBATCH --partition=" + SbatchValue(s.partition) + "\n";
+  if (!s.time.empty()) t += "#SBATCH --time=" + SbatchValue(s.time) + "\n";
+  if (!s.mem.empty()) t += "#SBATCH --mem=" + SbatchValue(s.mem) + "\n";
   t += requeue ? "#SBATCH --requeue\n" : "#SBATCH --no-requeue\n";
+  // 120 s before the time limit the cell gets SIGUSR1: its run checkpoints and it is requeued
+  if (requeue) t += "#SBATCH --signal=B:USR1@120\n";
   t += comment;
   std::string cmd;
   for (const std::string& a : argv)
-    cmd += (cmd.empty() ? "" : " ") + (a.rfind("$SLURM", 0) == 0 ? "\"" + a + "\"" : ShellQuote(a));
+    cmd += (cmd.empty() ? "" : " ") + (a == kArrayTaskId ? "\"" + a + "\"" : ShellQuote(a));
   t += "exec " + cmd + "\n";
   return t;
 }
@@ -622,7 +724,7 @@ void SubmitSlurm(const Manifest& m, const std::string& dir, const std::vector<in
   const std::string sdir = dir + "/slurm", logs = dir + "/logs";
   MakeDirs(sdir);
   MakeDirs(logs);
-  const std::string tag = m.name;
+  const std::string tag = m.name, log_pattern = PatternLiteral(logs);
 
   // the scripts: pretraining array, cell array, report
   const std::string pre_path = sdir + "/pretrain.sbatch", cells_path = sdir + "/cells.sbatch",
@@ -631,32 +733,35 @@ void SubmitSlurm(const Manifest& m, const std::string& dir, const std::vector<in
   if (!pretrain.empty())
     scripts.emplace_back(
         pre_path,
-        SbatchScript("afb-pretrain-" + tag, Ranges(pretrain), logs + "/pretrain-%a.out", s, true,
+        SbatchScript("afb-pretrain-" + tag, Ranges(pretrain), log_pattern + "/pretrain-%a.out", s,
+                     true,
                      "# afbench sweep: planner pretraining job <index> of sweep.json (dataset "
                      "made first if missing; the planner cache makes a rerun instant)\n",
-                     {self, "sweep", "pretrain", dir, "--index", "$SLURM_ARRAY_TASK_ID"}));
+                     {self, "sweep", "pretrain", dir, "--index", kArrayTaskId}));
   scripts.emplace_back(
       cells_path,
-      SbatchScript("afb-cells-" + tag, Ranges(cells), logs + "/cell-%a.out", s, true,
+      SbatchScript("afb-cells-" + tag, Ranges(cells), log_pattern + "/cell-%a.out", s, true,
                    "# afbench sweep: one (task, method, seed) cell per array task, the index is "
                    "the cell's in sweep.json.\n# A complete run folder is skipped, a "
                    "checkpointed one resumed (also after a requeue).\n",
-                   {self, "sweep", "cell", dir, "--index", "$SLURM_ARRAY_TASK_ID"}));
+                   {self, "sweep", "cell", dir, "--index", kArrayTaskId}));
   SlurmOptions report_opts = s;
   report_opts.cpus_per_task = 1;
   scripts.emplace_back(
-      report_path, SbatchScript("afb-report-" + tag, "", logs + "/report.out", report_opts, false,
-                                "# afbench sweep: the report over whatever run folders "
-                                "exist (runs after the cells, finished or not)\n",
-                                ReportArgv(m, dir, self)));
+      report_path,
+      SbatchScript("afb-report-" + tag, "", log_pattern + "/report.out", report_opts, false,
+                   "# afbench sweep: the report over whatever run folders "
+                   "exist (runs after the cells, finished or not)\n",
+                   ReportArgv(m, dir, self)));
   for (const auto& [path, text] : scripts) WriteFileAtomic(path, text);
   const std::string dep_cells = pretrain.empty() ? "" : "--dependency=afterok:<pretrain job>";
   std::vector<std::string> commands;
-  if (!pretrain.empty()) commands.push_back("sbatch --parsable " + pre_path);
+  if (!pretrain.empty()) commands.push_back("sbatch --parsable " + ShellQuote(pre_path));
   commands.push_back("sbatch --parsable " +
                      (pretrain.empty() ? "" : dep_cells + " --kill-on-invalid-dep=yes ") +
-                     cells_path);
-  commands.push_back("sbatch --parsable --dependency=afterany:<cells job> " + report_path);
+                     ShellQuote(cells_path));
+  commands.push_back("sbatch --parsable --dependency=afterany:<cells job> " +
+                     ShellQuote(report_path));
   if (cells.back() > 1000)
     fmt::print(
         "note: cell index {} is above Slurm's default MaxArraySize (1001); the cluster "
@@ -875,12 +980,14 @@ void RunCell(const std::string& dir, int index, int threads_flag) {
              spec.dir, threads);
   std::fflush(stdout);
 
-  // the train child; SIGTERM / SIGINT (scancel, a local stop) go on to it
+  // the train child; SIGTERM / SIGINT (scancel, a local stop) go on to it as SIGTERM, and so does
+  // SIGUSR1 (Slurm's --signal ahead of the time limit), after which the job is requeued
   struct sigaction on {};
   on.sa_handler = OnSignal;
   sigemptyset(&on.sa_mask);
   ::sigaction(SIGTERM, &on, nullptr);
   ::sigaction(SIGINT, &on, nullptr);
+  ::sigaction(SIGUSR1, &on, nullptr);
   Stopwatch watch;
   const pid_t pid = runner::StartTrain(spec, threads, reports::SourceCommit(), runner::SelfPath(),
                                        /*own_group=*/false);
@@ -906,15 +1013,26 @@ void RunCell(const std::string& dir, int index, int threads_flag) {
                FormatDuration(watch.Seconds()));
     return;
   }
-  if (g_signal) {
+  if (g_signal || code == kExitInterrupted) {
+    // the child checkpointed its current step (exit 3) or was stopped by a signal
+    const int sig = g_signal ? int(g_signal) : SIGTERM;
     json stop = StateBase("interrupted");
-    stop["why"] = fmt::format("stopped by signal {} at checkpoint {}", int(g_signal), at);
+    stop["why"] = fmt::format("stopped by signal {} at checkpoint {}", sig, at);
+    const char* job = std::getenv("SLURM_JOB_ID");
+    if (g_signal == SIGUSR1 && job != nullptr) {
+      // the time limit is near: back into the queue; the requeued task resumes the checkpoint
+      std::string error;
+      const int rc = runner::RunForwarding({"scontrol", "requeue", job}, /*capture_stderr=*/true,
+                                           &error, nullptr);
+      stop["requeued"] = rc == 0;
+      if (rc != 0) stop["requeue_error"] = error;
+    }
     stop["log"] = log;
     WriteFileAtomic(state_path, stop.dump(2) + "\n");
     fmt::print("cell {} ({}): stopped by signal {}; its checkpoint is at step {}\n", index, name,
-               int(g_signal), at);
+               sig, at);
     std::fflush(stdout);
-    std::exit(128 + g_signal);
+    std::exit(kExitInterrupted);
   }
   json failed = StateBase("failed");
   failed["exit_code"] = code;
@@ -965,6 +1083,7 @@ struct SweepArgs {
   bool dry_run = false, wait = false, seeds_given = false;
   SlurmOptions slurm;
   runner::TtFlags tt;
+  std::vector<std::string> set;  // --set key=value, repeatable
 };
 
 void CheckBackend(const std::string& backend, bool dry_run) {
@@ -987,6 +1106,13 @@ std::string CellsDiffer(const Manifest& have, const Manifest& want) {
   if (tt && have.tt_search != want.tt_search)
     return fmt::format("AF-Guide[TT] search {} there, {} asked for", have.tt_search.Describe(),
                        want.tt_search.Describe());
+  auto settings = [](const Manifest& m) {
+    std::string t;
+    for (const auto& [k, v] : m.set) t += fmt::format("{}{}={}", t.empty() ? "" : " ", k, v);
+    return t.empty() ? std::string("none") : t;
+  };
+  if (settings(have) != settings(want))
+    return fmt::format("train settings {} there, {} asked for", settings(have), settings(want));
   auto describe = [](const SweepCell& c) {
     return fmt::format("{} ({} steps)", c.dir, c.total_steps);
   };
@@ -1029,6 +1155,12 @@ void RunSweep(const SweepArgs& a, const std::string& command) {
   a.tt.CheckUsed(methods);
   const TtSearch tt_search = a.tt.Resolve(preset.tt_search);
   CheckBackend(a.backend, a.dry_run);
+  // the resources are only ever written into #SBATCH lines (sweep.json keeps them for a later
+  // `resubmit --backend slurm`)
+  CheckSbatchText("--partition", a.slurm.partition);
+  CheckSbatchText("--time", a.slurm.time);
+  CheckSbatchText("--mem", a.slurm.mem);
+  if (a.backend == "slurm") CheckSbatchText("--name", a.name);
   std::vector<int> only;
   if (!a.cells.empty()) only = runner::ParseNumberList(a.cells, "--cells", "cell");
 
@@ -1041,12 +1173,27 @@ void RunSweep(const SweepArgs& a, const std::string& command) {
   const std::string dir =
       fs::absolute(a.out.empty() ? "runs/sweep-" + m.name : a.out).lexically_normal().string();
   if (a.name.empty() && !a.out.empty()) m.name = fs::path(dir).filename().string();
+  // the folder is in --output and the scripts' command lines; refused before anything is written
+  if (a.backend == "slurm")
+    CheckSbatchText(
+        a.out.empty() ? "the sweep folder (runs/sweep-<name> in the current folder)" : "--out",
+        dir);
   m.commit = reports::SourceCommit();
   m.created = Now();
   m.command = command;
   m.preset = preset.name;
   m.steps = a.steps;
   m.tt_search = tt_search;
+  for (const std::string& kv : a.set) {
+    const size_t eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0)
+      Fail("--set {}: expected key=value, e.g. train-every=1 (--set)", kv);
+    const std::string key = kv.substr(0, eq), value = kv.substr(eq + 1);
+    runner::CheckTrainSetting(key, value);
+    for (const auto& [k, v] : m.set)
+      if (k == key) Fail("--set {} given twice ({} and {}) (--set)", key, v, value);
+    m.set.emplace_back(key, value);
+  }
   for (const TaskSpec* task : tasks) m.tasks.push_back(task->name);
   for (const auto* method : methods) m.methods.push_back(method->cli_name);
   m.seeds = seeds;
@@ -1077,6 +1224,7 @@ void RunSweep(const SweepArgs& a, const std::string& command) {
 
   if (fs::exists(ManifestPath(dir))) {
     const Manifest have = LoadManifest(dir);  // another version: refused
+    if (a.backend == "slurm") CheckSbatchText("name in " + ManifestPath(dir), have.name);
     const std::string differs = CellsDiffer(have, m);
     if (!differs.empty())
       Fail(
@@ -1117,6 +1265,11 @@ void AddSweepCommand(CLI::App& app) {
   cmd->add_option("--seeds", a->seeds, "Seeds: a range 0-3 or a list 0,2 (default: the preset's)");
   cmd->add_option("--preset", a->preset, "Budget: smoke | quick | paper")->capture_default_str();
   cmd->add_option("--steps", a->steps, "Env steps per cell (default: the preset's for the task)");
+  cmd->add_option("--set", a->set,
+                  "A train setting for every cell over the preset's, key=value (repeat it): " +
+                      fmt::format("{}", fmt::join(runner::SettableTrainKeys(), ", ")))
+      ->take_all()
+      ->allow_extra_args(false);
   cmd->add_option("--backend", a->backend, "local | slurm")->capture_default_str();
   cmd->add_option("--out", a->out, "Sweep folder (default runs/sweep-<name or timestamp>)");
   cmd->add_option("--name", a->name, "Sweep name (job names, the default folder)");
@@ -1159,6 +1312,10 @@ void AddSweepCommand(CLI::App& app) {
     SubmitOptions o = *r;
     if (o.backend.empty()) o.backend = m.backend;
     CheckBackend(o.backend, o.dry_run);
+    if (o.backend == "slurm") {
+      CheckSbatchText("the sweep folder path", dir);
+      CheckManifestSbatchText(m, dir);
+    }
     runner::ParseProgressMode(o.progress);
     o.slurm = m.slurm;
     if (!r_cells->empty()) o.only = runner::ParseNumberList(*r_cells, "--cells", "cell");
@@ -1191,6 +1348,7 @@ void AddSweepCommand(CLI::App& app) {
     std::vector<std::string> argv = {"afbench", "sweep", "--tasks", a->tasks};
     runner::AppendSelectionFlags(&argv, a->methods, a->seeds, a->seeds_given, a->preset, a->steps,
                                  a->tt);
+    for (const std::string& kv : a->set) argv.insert(argv.end(), {"--set", kv});
     argv.insert(argv.end(), {"--backend", a->backend});
     if (!a->out.empty()) argv.insert(argv.end(), {"--out", a->out});
     if (!a->name.empty()) argv.insert(argv.end(), {"--name", a->name});

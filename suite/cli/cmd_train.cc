@@ -47,55 +47,75 @@ void AddTrainCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--seed", c.seed, "Run seed (everything is seeded from it)")
       ->capture_default_str();
-  cmd->add_option("--steps", c.total_steps, "Env steps")->capture_default_str();
+  cmd->add_option("--steps", c.total_steps, "Env steps")
+      ->check(IntRange(1, 10000000000))
+      ->capture_default_str();
   cmd->add_option("--train-every", c.train_every,
-                  "One gradient step every N env steps (SB3: 1; AF-Guide's code: 5)")
+                  "One gradient step every N env steps (SB3: 1; "
+                  "AF-Guide's code: 5)")
+      ->check(IntRange(1, 1000))
       ->capture_default_str();
   cmd->add_option("--learning-starts", c.learning_starts, "Random-action steps before learning")
+      ->check(IntRange(0, 10000000000))
       ->capture_default_str();
   cmd->add_option("--eval-every", c.eval_every, "Env steps between evaluations")
+      ->check(IntRange(1, 10000000000))
       ->capture_default_str();
   cmd->add_option("--eval-episodes", c.eval_episodes, "Deterministic episodes per evaluation")
+      ->check(IntRange(1, 10000))
       ->capture_default_str();
   cmd->add_option("--checkpoint-every", c.checkpoint_every,
                   "Env steps between checkpoints (0: end)")
+      ->check(IntRange(0, 10000000000))
       ->capture_default_str();
   cmd->add_option("--num-envs", c.num_envs, "Training envs stepped together")
+      ->check(IntRange(1, 4096))
       ->capture_default_str();
-  cmd->add_option("--batch-size", c.batch_size, "SAC batch size")->capture_default_str();
+  cmd->add_option("--batch-size", c.batch_size, "SAC batch size")
+      ->check(IntRange(1, 1000000))
+      ->capture_default_str();
   cmd->add_option("--buffer-size", c.buffer_size, "Replay capacity (0: --steps)")
+      ->check(IntRange(0, 10000000000))
       ->capture_default_str();
   cmd->add_option("--target-entropy", c.target_entropy,
                   "Entropy target of the automatic alpha tuning (default: SB3's -|A|)")
       ->check([](const std::string& v) {
         const double x = std::strtod(v.c_str(), nullptr);
-        return std::isfinite(x) && x != 0 ? std::string()
-                                          : "must be a finite, non-zero number (leave it out for -|A|)";
+        return std::isfinite(x) && x != 0
+                   ? std::string()
+                   : "must be a finite, non-zero number (leave it out for -|A|)";
       });
   cmd->add_option("--init", c.init,
                   "Weight initialisation: torch (PyTorch's default, as SB3) | orthogonal")
       ->capture_default_str()
       ->check(CLI::IsMember({"torch", "orthogonal"}));
-  cmd->add_option("--threads", c.threads, "Learner and env threads")->capture_default_str();
+  cmd->add_option("--threads", c.threads, "Learner and env threads")
+      ->check(IntRange(1, 1024))
+      ->capture_default_str();
   cmd->add_option("--capsule-inertia", a->capsule_inertia,
                   "exact (MuJoCo 2.2's) | legacy (MuJoCo <= 2.1.1's, as D4RL's data had)")
       ->capture_default_str();
-  cmd->add_option("--beta", c.beta, "Guidance weight beta (default: the method's, 3)");
+  cmd->add_option("--beta", c.beta, "Guidance weight beta (default: the method's, 3)")
+      ->check(FiniteNumber());
   cmd->add_option("--planner-updates", c.planner_updates,
                   "Which cached planner: its pretraining length (0: the default)")
+      ->check(IntRange(0, 100000000))
       ->capture_default_str();
   cmd->add_option("--planner-seed", c.planner_seed, "Which cached planner: its pretraining seed")
       ->capture_default_str();
   cmd->add_option("--planner-checkpoint", c.planner_checkpoint,
                   "Planner checkpoint by update count (0: lowest validation loss)")
+      ->check(IntRange(0, 100000000))
       ->capture_default_str();
   cmd->add_option("--planner-threads", c.planner_threads, "Planner threads (env groups)")
+      ->check(IntRange(1, 1024))
       ->capture_default_str();
   cmd->add_option("--planner-lag", c.planner_lag,
-                  "Env steps the planner may run behind the env (1: wait every step; results "
+                  "Env steps the planner may run behind the env (1: wait every "
+                  "step; results "
                   "do not depend on it)")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(IntRange(1, 1024))
+      ->capture_default_str();
   AddTtFlags(cmd, &a->tt, "--preset's, else the paper's");
   cmd->add_option("--preset", c.preset,
                   "Budget preset the run belongs to (recorded; gives the AF-Guide[TT] search)");
@@ -131,7 +151,8 @@ void AddTrainCommand(CLI::App& app) {
     c.run_dir = a->run_dir.empty() ? fmt::format("runs/{}/{}/seed-{}", c.task, m.cli_name, c.seed)
                                    : a->run_dir;
     c.progress = ParseProgress(a->progress);
-    if (a->capsule_inertia == "legacy") c.capsule_inertia = envs::CapsuleInertia::kLegacy;
+    if (a->capsule_inertia == "legacy")
+      c.capsule_inertia = envs::CapsuleInertia::kLegacy;
     else if (a->capsule_inertia != "exact")
       Fail("--capsule-inertia must be exact or legacy (got '{}')", a->capsule_inertia);
     // AF-Guide[TT]'s search: the preset's (the paper's without one), the flags given over it

@@ -2,6 +2,8 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <cmath>
+#include <cstdint>
 #include <string>
 
 namespace afb::runner {
@@ -24,5 +26,47 @@ void AddBenchCommand(CLI::App& app);
 // --tt-top-k (AF-Guide[TT]'s beam search, suite/presets.h) on `cmd`; parsing stores the ones
 // given in `flags`. `defaults` ends each help line: where unset values come from.
 void AddTtFlags(CLI::App* cmd, runner::TtFlags* flags, const std::string& defaults);
+
+// Flag validators that name the valid range in their message.
+// Whole numbers in [lo, hi].
+inline CLI::Validator IntRange(int64_t lo, int64_t hi) {
+  return CLI::Validator(
+      [lo, hi](std::string& s) -> std::string {
+        int64_t v = 0;
+        size_t used = 0;
+        try {
+          v = std::stoll(s, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        if (used != s.size() || s.empty() || v < lo || v > hi)
+          return "'" + s + "' is not a whole number from " + std::to_string(lo) + " to " +
+                 std::to_string(hi);
+        return {};
+      },
+      "INT in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+}
+// A finite number (no nan, no inf).
+inline CLI::Validator FiniteNumber() {
+  return CLI::Validator(
+      [](std::string& s) -> std::string {
+        size_t used = 0;
+        double v = 0;
+        try {
+          v = std::stod(s, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        if (used != s.size() || s.empty() || !std::isfinite(v))
+          return "'" + s + "' is not a finite number";
+        return {};
+      },
+      "FINITE");
+}
+// A list flag given empty (`--methods ''`) is an error, not the default.
+inline CLI::Validator NonEmpty() {
+  return CLI::Validator(
+      [](std::string& s) -> std::string { return s.empty() ? "an empty list" : ""; }, "");
+}
 
 }  // namespace afb::cli

@@ -1,5 +1,10 @@
-// afbench: the command-line entry point. Errors become one line on stderr and exit code 1.
+// afbench: the command-line entry point. The error contract (README "Errors"): bad input is one
+// line `afbench: error: <what> (<file or flag>)` on stderr and exit 1; a broken invariant of
+// afbench's own is `afbench: internal error: ...` and exit 2; a run stopped by SIGTERM/SIGINT
+// after writing its checkpoint is `afbench: interrupted: ...` and exit 3.
+#include <algorithm>
 #include <cstdio>
+#include <string>
 #include <exception>
 
 #include <CLI/CLI.hpp>
@@ -26,8 +31,24 @@ int main(int argc, char** argv) {
   afb::cli::AddBenchCommand(app);
   try {
     app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
+  } catch (const CLI::Success& e) {  // --help, --version
     return app.exit(e);
+  } catch (const CLI::RuntimeError& e) {
+    return e.get_exit_code();  // a command that printed its own lines (dataset validate)
+  } catch (const CLI::ParseError& e) {
+    // one line, exit 1, like every other bad input
+    std::string what = e.what();
+    std::replace(what.begin(), what.end(), '\n', ' ');
+    const std::string sub = argc > 1 && argv[1][0] != '-' ? std::string(argv[1]) + " " : "";
+    std::fprintf(stderr, "afbench: error: %s (afbench %s--help lists the options)\n",
+                 what.c_str(), sub.c_str());
+    return 1;
+  } catch (const afb::InternalError& e) {
+    std::fprintf(stderr, "afbench: internal error: %s\n", e.what());
+    return 2;
+  } catch (const afb::Interrupted& e) {
+    std::fprintf(stderr, "afbench: interrupted: %s\n", e.what());
+    return afb::kExitInterrupted;
   } catch (const afb::Error& e) {
     std::fprintf(stderr, "afbench: error: %s\n", e.what());
     return 1;

@@ -4,8 +4,7 @@ add_library(afb_core STATIC
   binary_io.cc
   build_info.cc
   error.cc
-  progress.cc
-  thread_pool.cc)
+  progress.cc)
 target_link_libraries(afb_core PUBLIC afb_options fmt::fmt Threads::Threads)
 
 # The source commit, captured at every build into a generated header (build_info.h).

@@ -9,7 +9,8 @@ void ThrowCheck(const char* expr, const char* file, int line, const std::string&
   const char* rel = file;
   const char* root = AFB_SOURCE_DIR "/";
   if (std::strncmp(file, root, std::strlen(root)) == 0) rel = file + std::strlen(root);
-  throw Error(
+  if (!msg.empty() && msg.front() != '(') throw Error(msg);
+  throw InternalError(
       fmt::format("check failed: {} {}[{}:{}]", expr, msg.empty() ? "" : msg + " ", rel, line));
 }
 

@@ -64,6 +64,23 @@ TEST(FindTrajectoriesTest, TerminalOnEveryStepGivesOneStepTrajectories) {
   EXPECT_EQ(kept, 5);
 }
 
+// The task's observation size is checked from the file's header: a file for another task is
+// refused in one line naming both sizes, before its rows are read.
+TEST(ActionFreeViewTest, FileOfAnotherTaskIsRefusedFromItsHeader) {
+  const std::string dir = testing_util::TempDir("afv_task");
+  const std::string path = dir + "/five.hdf5";
+  WriteDataset(path, testing_util::MakeToyDataset(300, 5, 2));
+  EXPECT_EQ(ReadActionFreeView(path, 5).obs_dim(), 5);
+  try {
+    ReadActionFreeView(path, 11);
+    FAIL() << "read a 5-wide file as an 11-wide task";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'observations' has 5 columns, the task's env has 11"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(ActionFreeViewTest, ReturnsToGoAndStatistics) {
   // Trajectories: [0 1 2] (terminal), [10 12] (timeout); tail [50] dropped.
   const OfflineDataset d = Hand({0, 1, 2, 10, 12, 50}, {1, 2, 3, 10, 20, 99}, "..T.t.");

@@ -19,14 +19,19 @@ namespace afb::data {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 using testing_util::MakeToyDataset;
 
 using Result = ::afb::testing_util::CommandResult;
 
-// Runs afbench with the cache and D4RL's folder pointed into `dir`.
-Result RunAfbench(const std::string& dir, const std::string& args) {
-  return ::afb::testing_util::RunCommand("AFBENCH_DATA=" + dir + "/cache D4RL_DATASET_DIR=" + dir +
-                                         "/d4rl " + std::string(AFB_BINARY) + " " + args);
+// Runs afbench with the cache and D4RL's folder pointed into `dir`; with memory_limit_kb, under
+// that address-space limit (ulimit -v), as a batch job's memory limit would.
+Result RunAfbench(const std::string& dir, const std::string& args, int memory_limit_kb = 0) {
+  const std::string limit =
+      memory_limit_kb > 0 ? "ulimit -v " + std::to_string(memory_limit_kb) + " && " : "";
+  return ::afb::testing_util::RunCommand(limit + "AFBENCH_DATA=" + dir +
+                                         "/cache D4RL_DATASET_DIR=" + dir + "/d4rl " +
+                                         std::string(AFB_BINARY) + " " + args);
 }
 
 // A hopper-shaped toy file (obs 11, act 3).
@@ -89,6 +94,31 @@ TEST(DatasetCliTest, BadFilesGiveOneLineNamingTheFile) {
   }
 }
 
+// A 2.5 KB file (as h5py writes it) whose arrays declare 400M rows: `dataset info` and
+// `validate` under a 1 GiB memory limit give one line naming the file and key, not
+// "internal error: std::bad_alloc" after trying to allocate 46 GB.
+TEST(DatasetCliTest, ShapesTheFileCannotHoldGiveOneLineNotBadAlloc) {
+  if (!testing_util::HaveH5py()) GTEST_SKIP() << "/usr/bin/python3 has no h5py";
+  const std::string dir = testing_util::TempDir("cli_declared");
+  const std::string file = dir + "/huge.hdf5";
+  std::string out;
+  ASSERT_EQ(testing_util::RunH5pyCheck("declare " + file + " 400000000 29 8", &out), 0) << out;
+  ASSERT_LT(std::filesystem::file_size(file), 10000u);
+  for (const char* cmd : {"info", "validate"}) {
+    const Result r = RunAfbench(dir, std::string("dataset ") + cmd + " " + file,
+                                /*memory_limit_kb=*/1 << 20);
+    EXPECT_EQ(r.code, 1) << cmd << "\n" << r.out;
+    EXPECT_THAT(r.out, HasSubstr("afbench: error: " + file +
+                                 ": 'observations' declares 400000000 x 29 float32 (46.4 GB) "
+                                 "but the file holds 2.5 KB"))
+        << cmd;
+    EXPECT_THAT(r.out, Not(HasSubstr("bad_alloc"))) << cmd;
+    if (std::string(cmd) == "info") {
+      EXPECT_EQ(Lines(r.out), 1) << r.out;
+    }
+  }
+}
+
 TEST(DatasetCliTest, ValidateChecksTheTaskDims) {
   const std::string dir = testing_util::TempDir("cli");
   const std::string file = HopperFile(dir);
@@ -120,6 +150,27 @@ TEST(DatasetCliTest, ImportRegistersTheFileUnderD4rlName) {
   EXPECT_EQ(wrong.code, 1) << wrong.out;
   EXPECT_THAT(wrong.out, HasSubstr("cannot import: " + file + ": wrong obs dim"));
   EXPECT_FALSE(std::filesystem::exists(dir + "/cache/walker2d_medium-v2.hdf5"));
+}
+
+// A second import over a cached file is refused without --force: replacing the data silently
+// would change what later runs and planners of the task train on.
+TEST(DatasetCliTest, ImportOverACachedFileNeedsForce) {
+  const std::string dir = testing_util::TempDir("cli_force");
+  const std::string file = HopperFile(dir);
+  ASSERT_EQ(RunAfbench(dir, "dataset import " + file + " --task hopper-medium").code, 0);
+  const std::string cached = dir + "/cache/hopper_medium-v2.hdf5";
+  const std::string before = ReadFile(cached);
+  const std::string other = dir + "/other.hdf5";
+  std::filesystem::copy_file(file, other);
+  const Result again = RunAfbench(dir, "dataset import " + other + " --task hopper-medium");
+  EXPECT_EQ(again.code, 1) << again.out;
+  EXPECT_THAT(again.out, HasSubstr("afbench: error: " + cached + " exists; pass --force"));
+  EXPECT_EQ(ReadFile(cached), before);
+  const Result forced =
+      RunAfbench(dir, "dataset import " + other + " --task hopper-medium --force");
+  EXPECT_EQ(forced.code, 0) << forced.out;
+  // importing the cached file itself is not a replacement
+  EXPECT_EQ(RunAfbench(dir, "dataset import " + cached + " --task hopper-medium").code, 0);
 }
 
 }  // namespace

@@ -10,6 +10,9 @@
         d4rl     float32 arrays, (N,) bool terminals/timeouts, infos, nested metadata
         replay   float64 arrays (as D4RL's medium-replay), (N, 1) rewards and terminals
         notimeouts  like d4rl, without a timeouts key
+  h5py_check.py declare FILE N OBS_DIM ACT_DIM
+      Writes a file whose core arrays declare N rows but hold no data (create_dataset with a
+      shape and no data), as a damaged or forged header does: a few KB claiming gigabytes.
 """
 import sys
 
@@ -94,6 +97,16 @@ def write(path, n, obs_dim, act_dim, variant):
     print("ok")
 
 
+def declare(path, n, obs_dim, act_dim):
+    with h5py.File(path, "w") as f:
+        f.create_dataset("observations", shape=(n, obs_dim), dtype=np.float32)
+        f.create_dataset("actions", shape=(n, act_dim), dtype=np.float32)
+        f.create_dataset("rewards", shape=(n,), dtype=np.float32)
+        f.create_dataset("terminals", shape=(n,), dtype=np.bool_)
+        f.create_dataset("timeouts", shape=(n,), dtype=np.bool_)
+    print("ok")
+
+
 def main():
     mode, path = sys.argv[1], sys.argv[2]
     n, obs_dim, act_dim = (int(x) for x in sys.argv[3:6])
@@ -101,6 +114,8 @@ def main():
         read(path, n, obs_dim, act_dim)
     elif mode == "write":
         write(path, n, obs_dim, act_dim, sys.argv[6])
+    elif mode == "declare":
+        declare(path, n, obs_dim, act_dim)
     else:
         fail("unknown mode " + mode)
 

@@ -105,6 +105,33 @@ void MakeRun(const std::string& dir, const std::string& method, int seed, int64_
   sink.Flush();
 }
 
+// A run folder marked failed (it diverged) is listed as diverged, never scored: its rows before
+// the divergence would otherwise show as its best.
+TEST(ReportTest, DivergedRunIsListedNotScored) {
+  const std::string root = TempDir("diverged");
+  MakeRun(root + "/sac/seed-0", "SAC", 0, 3000, 3000, 1.0);
+  MakeRun(root + "/af-guide/seed-0", "AF-Guide", 0, 2000, 3000, 50.0);
+  WriteFileAtomic(root + "/af-guide/seed-0/failed.json",
+                  "{\"reason\": \"diverged\", \"step\": 2105, \"quantity\": \"actor loss\", "
+                  "\"value\": \"nan\"}\n");
+  const ReportData data = LoadRunFolders(FindRunFolders({root}));
+  ASSERT_EQ(data.runs.size(), 1u);
+  EXPECT_EQ(data.runs[0].method, "SAC");
+  for (const MetricRow& r : data.rows) EXPECT_EQ(r.method, "SAC");
+  ASSERT_EQ(data.diverged.size(), 1u);
+  EXPECT_NE(data.diverged[0].find("diverged at env step 2105 (actor loss nan)"), std::string::npos)
+      << data.diverged[0];
+  ReportOptions o;
+  o.out_dir = root + "/report";
+  o.last_k = 1;
+  o.command = "afbench report test";
+  WriteReport(data, o);
+  const std::string md = ReadFile(root + "/report/summary.md");
+  EXPECT_NE(md.find("1 run(s) diverged and are not scored"), std::string::npos) << md;
+  EXPECT_EQ(md.find("AF-Guide |"), std::string::npos) << md;
+  fs::remove_all(root);
+}
+
 TEST(ReportTest, ReportFromAPartialSetOfRunFolders) {
   const std::string root = TempDir("partial");
   MakeRun(root + "/sac/seed-0", "SAC", 0, 3000, 3000, 1.0);

@@ -10,6 +10,9 @@ target_compile_definitions(run_long_test PRIVATE AFB_BINARY="$<TARGET_FILE:afben
 afb_add_test(NAME sweep_test SOURCES sweep_test.cc LIBS afb_suite afb_reports)
 add_dependencies(sweep_test afbench)
 target_compile_definitions(sweep_test PRIVATE AFB_BINARY="$<TARGET_FILE:afbench>")
+afb_add_test(NAME sweep_slurm_script_test SOURCES sweep_slurm_script_test.cc LIBS afb_suite afb_reports)
+add_dependencies(sweep_slurm_script_test afbench)
+target_compile_definitions(sweep_slurm_script_test PRIVATE AFB_BINARY="$<TARGET_FILE:afbench>")
 # afbench bench runs the bench binaries found next to afbench (suite/bench/).
 if(AFB_BUILD_BENCH)
   afb_add_test(NAME bench_cli_test SOURCES bench_cli_test.cc LIBS afb_core)

@@ -75,6 +75,21 @@ TEST(BenchCliTest, UnknownSuiteIsOneLineAndNonZero) {
   EXPECT_FALSE(fs::exists("/tmp/afb_bench_never.md"));
 }
 
+// --json-dir replaces only afbench's own bench output: a folder of the user's is refused and left
+// as it was.
+TEST(BenchCliTest, JsonDirThatIsNotBenchOutputIsRefused) {
+  const fs::path dir = TempDir("jsondir");
+  afb::WriteFileAtomic((dir / "mine.txt").string(), "my notes");
+  const Result r = RunCli("bench --suites env --quick --no-torch --json-dir " + dir.string() +
+                          " --out " + (dir / "t.md").string());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("is not a folder of afbench bench output"), std::string::npos) << r.out;
+  ExpectOneLine(r);
+  EXPECT_EQ(afb::ReadFile((dir / "mine.txt").string()), "my notes");
+  EXPECT_FALSE(fs::exists(dir / "t.md"));
+  fs::remove_all(dir);
+}
+
 TEST(BenchCliTest, BadThreadCountIsOneLine) {
   const Result r = RunCli("bench --threads 1,4 --out /tmp/afb_bench_never.md");
   EXPECT_EQ(r.code, 1) << r.out;

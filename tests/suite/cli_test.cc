@@ -213,4 +213,42 @@ TEST(CliTest, TrainRejectsBadTtSearchFlags) {
     EXPECT_NE(help.out.find(flag), std::string::npos) << flag << "\n" << help.out;
 }
 
+// The error contract: every nonsense flag is one line `afbench: error: ...` naming the flag,
+// exit 1, before anything is written; no source paths, no assertion text.
+TEST(CliTest, NonsenseFlagsAreOneLineNamingTheFlag) {
+  namespace fs = std::filesystem;
+  const std::string dir = "/tmp/afb_never_contract_" + std::to_string(::getpid());
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"run --task maze2d-umaze --methods '' --out " + dir, "--methods"},
+      {"run --task maze2d-umaze --seeds '' --out " + dir, "--seeds"},
+      {"run --task maze2d-umaze --steps 0 --out " + dir, "--steps"},
+      {"run --task maze2d-umaze --jobs 0 --out " + dir, "--jobs"},
+      {"dataset make --task maze2d-umaze --size -1 --out " + dir + "/d.hdf5", "--size"},
+      {"dataset make --task maze2d-umaze --num-envs 0 --out " + dir + "/d.hdf5", "--num-envs"},
+      {"train --env hopper --beta nan --method af-guide --run-dir " + dir, "--beta"},
+      {"train --env hopper --beta inf --method af-guide --run-dir " + dir, "--beta"},
+      {"train --env hopper --steps -5 --run-dir " + dir, "--steps"},
+      {"train --env hopper --steps 99999999999999999999 --run-dir " + dir, "--steps"},
+      {"train --env hopper --batch-size 100000 --buffer-size 10 --run-dir " + dir, "--batch-size"},
+      {"train --env hopper --steps 9000000000 --run-dir " + dir, "--steps"},
+      {"train --env hopper --threads 0 --run-dir " + dir, "--threads"},
+      {"pretrain --task maze2d-umaze --updates 0", "--updates"},
+      {"list --no-such-flag", "no-such-flag"},
+      {"train --env hopper --steps ten --run-dir " + dir, "--steps"},
+  };
+  for (const auto& [args, flag] : cases) {
+    const Result r = RunCli(args);
+    EXPECT_EQ(r.code, 1) << args << "\n" << r.out;
+    EXPECT_EQ(r.out.rfind("afbench: error: ", 0), 0u) << args << "\n" << r.out;
+    EXPECT_NE(r.out.find(flag), std::string::npos) << args << "\n" << r.out;
+    EXPECT_EQ(r.out.find('\n'), r.out.size() - 1) << "expected exactly one line:\n" << r.out;
+    for (const char* dev : {"check failed", ".cc:", "issue "})
+      EXPECT_EQ(r.out.find(dev), std::string::npos) << dev << " in: " << r.out;
+  }
+  EXPECT_FALSE(fs::exists(dir)) << "a refused command wrote " << dir;
+  // --help and --version are not errors
+  EXPECT_EQ(RunCli("train --help").code, 0);
+  EXPECT_EQ(RunCli("--version").code, 0);
+}
+
 }  // namespace

@@ -24,7 +24,7 @@ namespace fs = std::filesystem;
 using Result = afb::testing_util::CommandResult;
 using afb::testing_util::Sandbox;
 
-bool OneLine(const std::string& s) { return !s.empty() && s.find('\n') == s.size() - 1; }
+using afb::testing_util::OneLine;
 
 TEST(RunCommandTest, BadFlagsAreOneLineAndNonZero) {
   const Sandbox box("flags");
@@ -36,7 +36,7 @@ TEST(RunCommandTest, BadFlagsAreOneLineAndNonZero) {
       {"run --task maze2d-umaze --seeds 3-1", "bad --seeds '3-1'"},
       {"run --task maze2d-umaze --seeds 0,x", "bad --seeds '0,x'"},
       {"run --task maze2d-umaze --seeds 0,1,0", "seed 0 twice"},
-      {"run --task maze2d-umaze --seeds ''", "bad --seeds"},
+      {"run --task maze2d-umaze --seeds ''", "--seeds: an empty list"},
       {"run --task maze2d-umaze --resume --force", "contradict"},
       {"run --task maze2d-umaze --progress sometimes", "--progress"},
       {"run --task maze2d-umaze --methods af-guide-tt --tt-beam 0",

@@ -21,9 +21,8 @@ namespace fs = std::filesystem;
 using Result = afb::testing_util::CommandResult;
 using afb::testing_util::Sandbox;
 
-bool Has(const std::string& text, const std::string& part) {
-  return text.find(part) != std::string::npos;
-}
+using afb::testing_util::Has;
+using afb::testing_util::OneLine;
 
 int Count(const std::string& text, const std::string& part) {
   int n = 0;
@@ -31,7 +30,6 @@ int Count(const std::string& text, const std::string& part) {
   return n;
 }
 
-bool OneLine(const std::string& s) { return !s.empty() && s.find('\n') == s.size() - 1; }
 
 void WriteExecutable(const fs::path& path, const std::string& text) {
   fs::create_directories(path.parent_path());
@@ -247,6 +245,79 @@ TEST(SweepTest, TtSearchIsRecordedAndReachesEveryCell) {
     EXPECT_TRUE(OneLine(r.out)) << args << "\n" << r.out;
   }
   EXPECT_FALSE(fs::exists(box.Out() + "/other"));
+}
+
+// --set key=value: a train setting over the preset's reaches every cell's config.json, is recorded
+// in sweep.json and its command, and is part of what makes a sweep the same sweep.
+TEST(SweepTest, TrainSettingsReachEveryCell) {
+  const Sandbox box("sweep_set");
+  const std::string dir = box.Out() + "/set";
+  const std::string sweep =
+      "sweep --backend local --tasks maze2d-umaze --methods sac --seeds 0-1 --preset smoke "
+      "--steps 400 --progress never --jobs 2 --out " + dir;
+  Result r = box.Cli(sweep + " --set train-every=1 --set batch-size=64");
+  ASSERT_EQ(r.code, 0) << r.out;
+  for (int seed : {0, 1}) {
+    const nlohmann::json c = nlohmann::json::parse(
+        afb::ReadFile(dir + "/maze2d-umaze/sac/seed-" + std::to_string(seed) + "/config.json"));
+    EXPECT_EQ(c["train_every"], 1) << c.dump(2);
+    EXPECT_EQ(c["batch_size"], 64) << c.dump(2);
+  }
+  const nlohmann::json m = nlohmann::json::parse(afb::ReadFile(dir + "/sweep.json"));
+  EXPECT_EQ(m["set"], nlohmann::json::parse(R"({"train-every": "1", "batch-size": "64"})"));
+  EXPECT_TRUE(Has(m["command"].get<std::string>(), "--set train-every=1 --set batch-size=64"))
+      << m["command"];
+  // the same sweep again: nothing to do; other settings: refused, one line
+  r = box.Cli(sweep + " --set train-every=1 --set batch-size=64");
+  EXPECT_EQ(r.code, 0) << r.out;
+  r = box.Cli(sweep + " --set train-every=2");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(Has(r.out, "train settings train-every=1 batch-size=64 there, train-every=2 asked "
+                         "for"))
+      << r.out;
+  EXPECT_TRUE(OneLine(r.out)) << r.out;
+  // keys the preset or the sweep own, unknown keys, bad values: one line, nothing written
+  const std::string other = " --out " + box.Out() + "/other";
+  for (const auto& [set, expect] : std::vector<std::pair<std::string, std::string>>{
+           {"steps=5", "--set steps: not a train setting a sweep can set"},
+           {"eval-every=10", "--set eval-every: not a train setting"},
+           {"batch-size=0", "batch-size must be a whole number from 1 to 1000000"},
+           {"beta=nan", "beta must be a finite number"},
+           {"init=xavier", "init must be torch or orthogonal"},
+           {"train-every", "expected key=value"}}) {
+    r = box.Cli("sweep --tasks maze2d-umaze --methods sac --preset smoke --dry-run --set " +
+                set + other);
+    EXPECT_EQ(r.code, 1) << set << "\n" << r.out;
+    EXPECT_TRUE(Has(r.out, expect)) << set << "\n" << r.out;
+    EXPECT_TRUE(OneLine(r.out)) << set << "\n" << r.out;
+  }
+  EXPECT_FALSE(fs::exists(box.Out() + "/other"));
+}
+
+// SIGTERM to a running cell (scancel, a local stop): its run checkpoints the current step and
+// exits 3, the cell is recorded as interrupted and exits 3 too, and the next `sweep cell` resumes
+// it to the end.
+TEST(SweepTest, StoppedCellIsInterruptedAndResumes) {
+  const Sandbox box("sweep_stop");
+  const std::string dir = box.Out() + "/stop";
+  Result r = box.Cli("sweep --backend local --dry-run --tasks maze2d-umaze --methods sac --seeds 0 "
+                     "--preset smoke --steps 30000 --out " + dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = afb::testing_util::RunCommand(box.Env() + "timeout --preserve-status -s TERM 6 " +
+                                    AFB_BINARY + " sweep cell " + dir + " --index 0 --threads 1");
+  EXPECT_EQ(r.code, 3) << r.out;
+  const nlohmann::json st = nlohmann::json::parse(afb::ReadFile(dir + "/state/cell-0.json"));
+  EXPECT_EQ(st["state"], "interrupted") << st.dump(2);
+  const std::string run = dir + "/maze2d-umaze/sac/seed-0";
+  const std::string events = afb::ReadFile(run + "/events.log");
+  EXPECT_TRUE(Has(events, "interrupted step=")) << events;
+  const int64_t at = std::stoll(afb::ReadFile(run + "/checkpoint/LATEST"));
+  EXPECT_GT(at, 0);
+  EXPECT_LT(at, 30000);
+  r = box.Cli("sweep cell " + dir + " --index 0 --threads 2");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(Has(r.out, "resuming at step " + std::to_string(at))) << r.out;
+  EXPECT_EQ(nlohmann::json::parse(afb::ReadFile(dir + "/state/cell-0.json"))["state"], "done");
 }
 
 TEST(SweepTest, BadInputIsOneLineAndKeepsFinishedCells) {

@@ -2,7 +2,9 @@
 // reducing AF-Guide and AF-Guide[SAC] to SAC bitwise, planner state through checkpoints, every
 // method end to end on maze2d-umaze and hopper-medium with tiny planners pretrained here, and
 // trajectories.csv.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <unistd.h>
 
 #include <atomic>
@@ -12,14 +14,17 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
 #include "algos/online/methods.h"
+#include "algos/online/run_folder.h"
 #include "algos/online/online_loop.h"
 #include "algos/planners/planner_cache.h"
 #include "algos/sac/sac.h"
 #include "tests/algos/online/guided_fixture.h"
+#include "datasets/cache.h"
 #include "datasets/gen/maze2d_recipe.h"
 #include "datasets/offline_dataset.h"
 #include "reports/metric_sink.h"
@@ -450,6 +455,117 @@ TEST(GuidedLoopTest, StepsBetweenEvaluationsDoNotAllocate) {
   RunOnline(c);
   ASSERT_GT(at_200, 0) << "the counter counts (set-up allocates)";
   EXPECT_EQ(at_390 - at_200, 0) << "allocations in 190 steps with 38 updates";
+}
+
+}  // namespace
+}  // namespace afb::online
+
+// --- provenance: a run records its dataset and planner, and a resume on other data is refused ---
+
+namespace afb::online {
+namespace {
+
+using namespace ::afb::online::testing;  // NOLINT: the fixture's helpers
+
+TEST(GuidedProvenanceTest, ConfigRecordsTheDatasetAndPlanner) {
+  const std::string dir = Cache::Get().Dir("provenance");
+  OnlineConfig c = SmallRun("maze2d-umaze", "af-guide", dir);
+  c.total_steps = 200;
+  RunOnline(c);
+  const nlohmann::json j = nlohmann::json::parse(ReadFile(dir + "/config.json"));
+  ASSERT_TRUE(j.contains("data")) << j.dump(2);
+  const TaskSpec& t = FindTask("maze2d-umaze");
+  const data::ActionFreeView view =
+      data::ReadActionFreeView(data::FindDatasetFile(t.name, t.d4rl_file));
+  EXPECT_EQ(j["data"]["dataset_file"], t.d4rl_file);
+  EXPECT_EQ(j["data"]["dataset_hash"], fmt::format("{:016x}", view.content_hash()));
+  planners::PretrainConfig pc = planners::DefaultPretrainConfig(t, "afdt");
+  pc.updates = Cache::kPlannerUpdates;
+  pc.model.state_dim = view.obs_dim();
+  EXPECT_EQ(j["data"]["planner_key"],
+            fmt::format("{:016x}", planners::PlannerKey(view.content_hash(), pc)));
+  EXPECT_EQ(j["data"]["planner_file_hash"].get<std::string>().size(), 16u);
+  // SAC has no planner: nothing to record
+  const std::string sac_dir = Cache::Get().Dir("provenance_sac");
+  OnlineConfig s = SmallRun("maze2d-umaze", "sac", sac_dir);
+  s.total_steps = 200;
+  RunOnline(s);
+  EXPECT_FALSE(nlohmann::json::parse(ReadFile(sac_dir + "/config.json")).contains("data"));
+}
+
+TEST(GuidedProvenanceTest, ResumeOnAReplacedDatasetIsRefusedNamingBothHashes) {
+  const std::string task = "maze2d-large";  // a task no other test here uses
+  const std::string dir = Cache::Get().Dir("hybrid");
+  OnlineConfig crash = SmallRun(task, "af-guide", dir);
+  crash.on_step = [](int64_t step) {
+    if (step == 500) throw std::runtime_error("simulated crash");
+  };
+  EXPECT_THROW(RunOnline(crash), std::runtime_error);
+  ASSERT_EQ(ReadFile(dir + "/checkpoint/LATEST"), "400");
+  const std::string old_hash =
+      nlohmann::json::parse(ReadFile(dir + "/config.json"))["data"]["dataset_hash"];
+
+  // the cached dataset is replaced (one reward changed) and a planner pretrained on it
+  const TaskSpec& t = FindTask(task);
+  const std::string file = data::FindDatasetFile(t.name, t.d4rl_file);
+  const std::string original = ReadFile(file);
+  data::OfflineDataset d = data::ReadDataset(file);
+  d.rewards[10] += 1.0f;
+  data::WriteDataset(file, d);
+  const data::ActionFreeView view = data::ReadActionFreeView(file);
+  planners::PretrainConfig pc = planners::DefaultPretrainConfig(t, "afdt");
+  pc.updates = Cache::kPlannerUpdates;
+  planners::PretrainToCache(t, "afdt", view, pc);
+  const std::string new_hash = fmt::format("{:016x}", view.content_hash());
+  ASSERT_NE(old_hash, new_hash);
+
+  crash.on_step = nullptr;
+  std::string error;
+  try {
+    RunOnline(crash);
+  } catch (const Error& e) {
+    error = e.what();
+  }
+  WriteFileAtomic(file, original);  // the other tests' data back
+  EXPECT_NE(error.find(old_hash), std::string::npos) << error;
+  EXPECT_NE(error.find(new_hash), std::string::npos) << error;
+  EXPECT_NE(error.find("would mix two runs"), std::string::npos) << error;
+  // the refused resume left the run's files as they were
+  EXPECT_EQ(ReadFile(dir + "/checkpoint/LATEST"), "400");
+  EXPECT_NE(ReadFile(dir + "/config.json").find(old_hash), std::string::npos);
+  // on the original data it resumes
+  EXPECT_TRUE(RunOnline(crash).resumed);
+}
+
+// A non-finite loss stops the run at once with one line naming the step and the quantity; the
+// folder is marked failed, the last good checkpoint stays, and a resume is refused.
+TEST(GuidedDivergenceTest, AnAbsurdBetaStopsTheRunAndMarksTheFolder) {
+  const std::string dir = Cache::Get().Dir("nan");
+  OnlineConfig c = SmallRun("maze2d-umaze", "af-guide", dir);
+  c.beta = 1e38;  // finite, so accepted; the actor's objective overflows
+  c.learning_starts = 250;  // the checkpoint at 200 comes first
+  std::string error;
+  try {
+    RunOnline(c);
+  } catch (const Error& e) {
+    error = e.what();
+  }
+  EXPECT_NE(error.find("run diverged at env step"), std::string::npos) << error;
+  EXPECT_NE(error.find("the run folder is marked failed"), std::string::npos) << error;
+  const std::optional<RunFailure> f = ReadFailure(dir);
+  ASSERT_TRUE(f.has_value());
+  EXPECT_EQ(f->reason, "diverged");
+  EXPECT_GE(f->step, c.learning_starts);
+  EXPECT_FALSE(f->quantity.empty());
+  EXPECT_NE(ReadFile(dir + "/events.log").find("diverged step="), std::string::npos);
+  // the checkpoint before it stays; the run is not resumed onto the same fate
+  EXPECT_TRUE(fs::exists(dir + "/checkpoint/LATEST"));
+  try {
+    RunOnline(c);
+    FAIL() << "resumed a diverged run";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("diverged at env step"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -1,12 +1,18 @@
 #include "algos/online/online_loop.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <csignal>
+#include <optional>
 #include <filesystem>
 
 #include "algos/nn/gemm.h"
 #include "algos/online/methods.h"
+#include "algos/online/run_folder.h"
 #include "reports/metric_sink.h"
 #include "suite/core/atomic_file.h"
 #include "suite/core/error.h"
@@ -77,9 +83,10 @@ TEST(OnlineLoopTest, SmokeRunWritesMetricsConfigAndCheckpoint) {
   EXPECT_TRUE(fs::exists(dir + "/config.json"));
   EXPECT_TRUE(fs::exists(dir + "/checkpoint/LATEST"));
   EXPECT_EQ(ReadFile(dir + "/checkpoint/LATEST"), "600");
-  // Only the newest checkpoint is kept.
+  // The two newest checkpoint generations are kept.
   EXPECT_TRUE(fs::exists(dir + "/checkpoint/agent-600.bin"));
-  EXPECT_FALSE(fs::exists(dir + "/checkpoint/agent-400.bin"));
+  EXPECT_TRUE(fs::exists(dir + "/checkpoint/agent-400.bin"));
+  EXPECT_FALSE(fs::exists(dir + "/checkpoint/agent-200.bin"));
   // A finished run is not redone.
   const OnlineResult again = RunOnline(Small(dir));
   EXPECT_TRUE(again.already_finished);
@@ -279,6 +286,156 @@ TEST(OnlineLoopTest, CorruptCheckpointIsOneClearError) {
     EXPECT_NE(std::string(e.what()).find("agent-200.bin"), std::string::npos) << e.what();
   }
   fs::remove_all(dir);
+}
+
+// --- reliability: the run folder's lock, --overwrite, checkpoint generations, signals, NaN ---
+
+// Two generations are kept: a damaged newest one falls back to the one before, and the run
+// still ends with the metrics of an uninterrupted run.
+TEST(OnlineLoopTest, CorruptNewestCheckpointFallsBackToThePreviousOne) {
+  const std::string a = TempDir("gen_a"), b = TempDir("gen_b");
+  RunOnline(Small(a));
+  OnlineConfig c = Small(b);
+  c.on_step = [](int64_t step) {
+    if (step == 500) throw std::runtime_error("stop");
+  };
+  EXPECT_THROW(RunOnline(c), std::runtime_error);
+  EXPECT_EQ(CheckpointSteps(b + "/checkpoint"), (std::vector<int64_t>{200, 400}));
+  std::string bytes = ReadFile(b + "/checkpoint/loop-400.bin");
+  bytes[bytes.size() / 2] ^= 0x5a;
+  WriteFileAtomic(b + "/checkpoint/loop-400.bin", bytes);
+  c.on_step = nullptr;
+  testing::internal::CaptureStderr();
+  EXPECT_TRUE(RunOnline(c).resumed);
+  const std::string err = testing::internal::GetCapturedStderr();
+  EXPECT_NE(err.find("afbench: warning: checkpoint at step 400 cannot be read"), std::string::npos)
+      << err;
+  EXPECT_NE(err.find("resuming from the one at step 200"), std::string::npos) << err;
+  EXPECT_EQ(Values(a), Values(b));
+  EXPECT_EQ(CheckpointSteps(b + "/checkpoint"), (std::vector<int64_t>{400, 600}));
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
+// SIGTERM (or SIGINT) mid-run: a checkpoint at the current step, afb::Interrupted, and a resume
+// that gives the uninterrupted run's metrics bitwise.
+TEST(OnlineLoopTest, StopSignalCheckpointsTheCurrentStepAndResumesBitwise) {
+  const std::string a = TempDir("sig_a"), b = TempDir("sig_b");
+  RunOnline(Small(a));
+  OnlineConfig c = Small(b);
+  c.on_step = [](int64_t step) {
+    // the real signal, taken by the signal thread; a step or two later the loop sees it
+    if (step == 333) ::kill(::getpid(), SIGTERM);
+  };
+  std::string what;
+  try {
+    RunOnline(c);
+    FAIL() << "no stop";
+  } catch (const Interrupted& e) {
+    what = e.what();
+  }
+  StopSignals::Clear();
+  const std::string prefix = "stopped by signal 15 at env step ";
+  ASSERT_EQ(what.rfind(prefix, 0), 0u) << what;
+  const int64_t at = std::stoll(what.substr(prefix.size()));
+  EXPECT_GT(at, 333);
+  EXPECT_LT(at, 600);
+  EXPECT_EQ(ReadFile(b + "/checkpoint/LATEST"), std::to_string(at));
+  EXPECT_NE(ReadFile(b + "/events.log").find(fmt::format("interrupted step={} signal=15", at)),
+            std::string::npos);
+  c.on_step = nullptr;
+  EXPECT_TRUE(RunOnline(c).resumed);
+  EXPECT_EQ(Values(a), Values(b));
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
+// A stop that falls on a checkpoint step: the step's own checkpoint, then the stop's, both at
+// that step; the resume is still bitwise.
+TEST(OnlineLoopTest, StopSignalOnACheckpointStepResumesBitwise) {
+  const std::string a = TempDir("sigck_a"), b = TempDir("sigck_b");
+  RunOnline(Small(a));
+  OnlineConfig c = Small(b);
+  c.on_step = [](int64_t step) {
+    if (step == 399) StopSignals::Raise(SIGTERM);  // seen by the step that ends at 400
+  };
+  EXPECT_THROW(RunOnline(c), Interrupted);
+  StopSignals::Clear();
+  EXPECT_EQ(ReadFile(b + "/checkpoint/LATEST"), "400");
+  c.on_step = nullptr;
+  EXPECT_TRUE(RunOnline(c).resumed);
+  EXPECT_EQ(Values(a), Values(b));
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
+// A second writer on a run folder is refused at once, naming the holder.
+TEST(OnlineLoopTest, SecondWriterOnARunFolderIsRefused) {
+  const std::string dir = TempDir("lock");
+  fs::create_directories(dir);
+  int ready[2];
+  ASSERT_EQ(::pipe(ready), 0);
+  const pid_t child = ::fork();
+  if (child == 0) {
+    {
+      const RunLock lock(dir);
+      const char x = 1;
+      (void)!::write(ready[1], &x, 1);
+      ::pause();  // held until killed
+    }
+    ::_exit(0);
+  }
+  char x = 0;
+  ASSERT_EQ(::read(ready[0], &x, 1), 1);
+  const std::string error = RunError(Small(dir));
+  EXPECT_NE(error.find("is in use by another afbench process (pid " + std::to_string(child) + ")"),
+            std::string::npos)
+      << error;
+  EXPECT_FALSE(fs::exists(dir + "/config.json")) << "the refused writer wrote nothing";
+  ::kill(child, SIGKILL);
+  ::waitpid(child, nullptr, 0);
+  // the holder gone (however it ended), the folder is free
+  OnlineConfig c = Small(dir);
+  c.total_steps = 200;
+  EXPECT_NO_THROW(RunOnline(c));
+  fs::remove_all(dir);
+}
+
+// --overwrite clears only afbench's own run folder, and only afbench's entries in it.
+TEST(OnlineLoopTest, OverwriteRefusesAForeignFolderAndKeepsForeignFiles) {
+  const std::string dir = TempDir("foreign");
+  fs::create_directories(dir + "/mine");
+  WriteFileAtomic(dir + "/notes.txt", "my own file");
+  OnlineConfig c = Small(dir);
+  c.total_steps = 200;
+  c.overwrite = true;
+  const std::string error = RunError(c);
+  EXPECT_NE(error.find("is not an afbench run folder"), std::string::npos) << error;
+  EXPECT_EQ(ReadFile(dir + "/notes.txt"), "my own file");
+  EXPECT_TRUE(fs::exists(dir + "/mine"));
+  EXPECT_FALSE(fs::exists(dir + "/.lock"));
+  // a folder that does not exist yet, or holds only afbench's lock, is a fresh run
+  const std::string fresh = TempDir("fresh");
+  c.run_dir = fresh;
+  EXPECT_NO_THROW(RunOnline(c));
+  fs::remove_all(fresh);
+  fs::create_directories(fresh);
+  WriteFileAtomic(fresh + "/.lock", "123\n");
+  EXPECT_NO_THROW(RunOnline(c));
+  fs::remove_all(fresh);
+  // a real run folder: its run is replaced, a file of the user's in it stays
+  const std::string run = TempDir("own");
+  c.run_dir = run;
+  c.overwrite = false;
+  RunOnline(c);
+  WriteFileAtomic(run + "/keep.txt", "keep");
+  c.overwrite = true;
+  c.seed = 6;
+  EXPECT_NO_THROW(RunOnline(c));
+  EXPECT_EQ(ReadFile(run + "/keep.txt"), "keep");
+  EXPECT_NE(ReadFile(run + "/config.json").find("\"seed\": 6"), std::string::npos);
+  fs::remove_all(dir);
+  fs::remove_all(run);
 }
 
 TEST(OnlineLoopTest, MethodsRegistry) {

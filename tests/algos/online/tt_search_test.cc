@@ -82,6 +82,7 @@ TEST(TtSearchTest, ConfigJsonRecordsTheSearchForAfGuideTtOnly) {
   const auto j = nlohmann::ordered_json::parse(ReadFile(dir + "/config.json"));
   std::vector<std::string> keys = kKeys;
   keys.insert(keys.begin() + 21, "tt_search");
+  keys.insert(keys.begin() + 22, "data");  // the dataset and planner it trained on
   EXPECT_EQ(Keys(j), keys);
   EXPECT_EQ(j["tt_search"].dump(),
             R"({"beam_width":3,"expansion":2,"horizon":2,"context_transitions":1,)"

@@ -153,7 +153,9 @@ std::string AntMazeRecipeTest::dir_, AntMazeRecipeTest::policy_;
 
 TEST_F(AntMazeRecipeTest, UmazeLayoutEpisodesAndRelabelling) {
   AntMazeStats st;
-  const OfflineDataset d = MakeAntMazeDataset(Small("antmaze-umaze"), &st);
+  AntMazeRecipe one = Small("antmaze-umaze");
+  one.after_reach = AntMazeRecipe::AfterReach::kOneTarget;
+  const OfflineDataset d = MakeAntMazeDataset(one, &st);
   ASSERT_EQ(d.size, 1500);
   EXPECT_EQ(d.obs_dim, 29);
   EXPECT_EQ(d.act_dim, 8);
@@ -184,6 +186,36 @@ TEST_F(AntMazeRecipeTest, UmazeLayoutEpisodesAndRelabelling) {
   EXPECT_EQ(r, d.rewards);
   EXPECT_EQ(term, d.terminals);
   EXPECT_EQ(std::get<std::string>(d.metadata.at(kMetaTask)), "antmaze-umaze");
+}
+
+// Pass-through: within reach_radius of its target the ant is given a new target on an open cell,
+// in the same episode (no reset); with one target per episode it keeps its first.
+TEST_F(AntMazeRecipeTest, PassThroughGivesANewTargetWhenOneIsReached) {
+  AntMazeRecipe r = Small("antmaze-umaze-diverse");
+  r.reach_radius = 4.0;  // a random-init reacher barely moves: reach from where it starts
+  AntMazeStats st;
+  const OfflineDataset d = MakeAntMazeDataset(r, &st);
+  int changes = 0;
+  for (int64_t t = 0; t + 1 < d.size; ++t) {
+    if (d.timeouts[t]) continue;  // a new episode: a new first target anyway
+    const Eigen::Vector2d g(d.goals[2 * t], d.goals[2 * t + 1]);
+    const Eigen::Vector2d next_g(d.goals[2 * t + 2], d.goals[2 * t + 3]);
+    if (g == next_g) continue;
+    ++changes;
+    // the row after the step that reached it: the ant within the radius of the old target
+    const Eigen::Vector2d xy(d.observations[29 * (t + 1)], d.observations[29 * (t + 1) + 1]);
+    EXPECT_LE((xy - g.cast<double>()).norm(), 4.0 + 1e-5) << t;
+  }
+  EXPECT_GT(changes, 3);
+  EXPECT_EQ(std::get<std::string>(d.metadata.at("afbench/after_reach")), "pass-through");
+  r.after_reach = AntMazeRecipe::AfterReach::kOneTarget;
+  const OfflineDataset one = MakeAntMazeDataset(r);
+  for (int64_t t = 0; t + 1 < one.size; ++t)
+    if (!one.timeouts[t]) {
+      ASSERT_EQ(one.goals[2 * t], one.goals[2 * t + 2]) << t;
+      ASSERT_EQ(one.goals[2 * t + 1], one.goals[2 * t + 3]) << t;
+    }
+  EXPECT_EQ(std::get<std::string>(one.metadata.at("afbench/after_reach")), "one-target");
 }
 
 TEST_F(AntMazeRecipeTest, SameDataAtOneAndTwoThreads) {
@@ -318,6 +350,7 @@ TEST_F(AntMazeRecipeTest, SelectKeepsTheSnapshotWithTheBestUmazeSuccess) {
   BehaviorTrainConfig t;
   t.env = "ant-goal";
   t.total_steps = 200;
+  t.buffer_size = 256;  // room for one SB3 batch
   t.eval_every = 100;
   t.eval_episodes = 2;
   t.checkpoint_every = 100;
