@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""What AFDT's training windows look like on antmaze-umaze (reports/paper-comparison.md).
+"""What AFDT's training windows look like on antmaze-umaze
+(reports/results/paper-comparison/README.md).
 
 Splits the dataset into trajectories by D4RL's rule (a trajectory ends at a terminal or a
 timeout; an unfinished tail is dropped; facts.md 1.2), then weighs every trajectory the way
