@@ -1,9 +1,9 @@
 #!/usr/bin/python3
-"""Summarises reports/sac-learning/runs-inertia/ (made by run_inertia_ab.sh) as Markdown:
+"""Summarises reports/results/sac-learning/runs-inertia/ (made by run_inertia_ab.sh) as Markdown:
 per arm (exact, legacy) and seed the evaluation return at 100k, the mean of the last three
 evaluations (90k-100k), the best evaluation and the first step reaching 1500; then per arm the
 mean ± std over seeds and a Welch t statistic for legacy - exact.
-  /usr/bin/python3 reports/sac-learning/inertia_ab.py
+  /usr/bin/python3 reports/results/sac-learning/inertia_ab.py
 """
 import csv
 import glob

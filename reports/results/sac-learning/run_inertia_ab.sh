@@ -4,16 +4,18 @@
 # (learning_starts 100, train_every 1), 100k env steps, 10 deterministic episodes every 5k
 # steps. Two runs at a time, one thread each. Resumable: rerunning continues each run from its
 # last checkpoint, and finished runs are skipped.
-#   AFBENCH=<binary> CELLS="legacy:0 legacy:1 exact:0" reports/sac-learning/run_inertia_ab.sh
+#   AFBENCH=<binary> CELLS="legacy:0 legacy:1 exact:0" \
+#     reports/results/sac-learning/run_inertia_ab.sh
 set -euo pipefail
-cd "$(dirname "$0")/../.."
+cd "$(dirname "$0")/../../.."
 export AFBENCH=${AFBENCH:-./afbench}
 CELLS=${CELLS:-"legacy:0 legacy:1 legacy:2 exact:0 exact:1 exact:2"}
 one() {
   local inertia=${1%%:*} seed=${1##*:}
   "$AFBENCH" train --env hopper --method sac --seed "$seed" --steps 100000 --train-every 1 \
     --capsule-inertia "$inertia" --eval-every 5000 --eval-episodes 10 --checkpoint-every 25000 \
-    --threads 1 --run-dir "reports/sac-learning/runs-inertia/$inertia/hopper/sac/seed-$seed" \
+    --threads 1 \
+    --run-dir "reports/results/sac-learning/runs-inertia/$inertia/hopper/sac/seed-$seed" \
     --progress never
 }
 export -f one

@@ -1,12 +1,12 @@
 #!/usr/bin/python3
-"""Compares afbench's SAC curves in reports/sac-learning/ with published SAC curves
+"""Compares afbench's SAC curves in reports/results/sac-learning/ with published SAC curves
 (published/sac-curves.csv: per-seed evaluation returns read from two public repositories; the
 repo, path and commit of every value are in the file). Prints Markdown:
   1. per group, the mean ± std over seeds of the evaluation return at 50k-100k env steps;
   2. per seed-level statistic (return at 100k; mean of the 80k, 90k and 100k evaluations), the
      pooled afbench runs against the pooled published runs of the same settings family, with a
      Welch t statistic and its degrees of freedom.
-  /usr/bin/python3 reports/sac-learning/published_compare.py
+  /usr/bin/python3 reports/results/sac-learning/published_compare.py
 """
 import csv
 import glob
