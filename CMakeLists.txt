@@ -52,12 +52,16 @@ target_compile_definitions(afb_options INTERFACE AFB_VERSION="${PROJECT_VERSION}
                                                  AFB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                  EIGEN_DONT_PARALLELIZE)
 
-add_subdirectory(suite/core)
+add_subdirectory(core)
 add_subdirectory(envs)
-add_subdirectory(algos)
 add_subdirectory(datasets)
+add_subdirectory(algos)
+add_subdirectory(datagen)
 add_subdirectory(reports)
 add_subdirectory(suite)
+
+include(cmake/layers.cmake)
+afb_check_layers()
 
 if(AFB_BUILD_TESTS)
   find_package(GTest REQUIRED)

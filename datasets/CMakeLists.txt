@@ -1,6 +1,7 @@
 # datasets: HDF5 I/O in D4RL's layout, OfflineDataset and its action-free view, training
 # windows, the dataset cache, inspection and validation (with the env replay check, hence
-# afb_envs). datasets/gen/ holds the generators (D4RL recipes).
+# afb_envs), and the task registry (tasks.h: a task is a D4RL dataset on an env). The
+# generators (D4RL recipes) are a layer of their own above algos/: datagen/.
 add_library(afb_datasets STATIC
   action_free_view.cc
   cache.cc
@@ -8,8 +9,8 @@ add_library(afb_datasets STATIC
   inspect.cc
   offline_dataset.cc
   replay_check.cc
+  tasks.cc
   window_sampler.cc)
 target_link_libraries(afb_datasets
   PUBLIC afb_core hdf5::hdf5
   PRIVATE afb_envs nlohmann_json::nlohmann_json)
-add_subdirectory(gen)

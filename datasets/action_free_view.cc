@@ -3,8 +3,8 @@
 #include <cmath>
 #include <utility>
 
-#include "suite/core/binary_io.h"
-#include "suite/core/error.h"
+#include "core/binary_io.h"
+#include "core/error.h"
 
 namespace afb::data {
 namespace {

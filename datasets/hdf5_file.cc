@@ -8,7 +8,7 @@
 #include <limits>
 #include <utility>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::data {
 namespace {

@@ -9,8 +9,8 @@
 
 #include "datasets/action_free_view.h"
 #include "datasets/cache.h"
-#include "suite/core/atomic_file.h"
-#include "suite/core/error.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
 
 namespace afb::data {
 namespace {

@@ -7,9 +7,9 @@
 #include <optional>
 
 #include "datasets/hdf5_file.h"
-#include "suite/core/atomic_file.h"
-#include "suite/core/binary_io.h"
-#include "suite/core/error.h"
+#include "core/atomic_file.h"
+#include "core/binary_io.h"
+#include "core/error.h"
 
 namespace afb::data {
 namespace {

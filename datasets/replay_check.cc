@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "envs/env.h"
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::data {
 

@@ -4,7 +4,7 @@
 #include <numeric>
 #include <utility>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::data {
 namespace {

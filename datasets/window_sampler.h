@@ -19,7 +19,7 @@
 #include <vector>
 
 #include "datasets/action_free_view.h"
-#include "suite/core/rng.h"
+#include "core/rng.h"
 
 namespace afb::data {
 

@@ -2,7 +2,7 @@
 
 #include <string>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::envs {
 

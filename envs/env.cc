@@ -8,7 +8,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::envs {
 

@@ -25,8 +25,8 @@
 #include "envs/env_spec.h"
 #include "envs/model_loader.h"
 #include "envs/tasks/task.h"
-#include "suite/core/binary_io.h"
-#include "suite/core/rng.h"
+#include "core/binary_io.h"
+#include "core/rng.h"
 
 namespace afb::envs {
 

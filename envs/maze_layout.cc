@@ -4,7 +4,7 @@
 #include <cmath>
 #include <deque>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::envs {
 

@@ -4,7 +4,7 @@
 #include <cstring>
 #include <mutex>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::envs {
 

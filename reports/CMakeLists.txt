@@ -1,4 +1,9 @@
-# reports: metric sinks, aggregation across seeds, Markdown tables, SVG learning curves and maze
+# reports: aggregation across seeds, Markdown tables, SVG learning curves and maze
 # trajectory plots, comparison reports over run folders.
-add_library(afb_reports STATIC metric_sink.cc aggregate.cc provenance.cc report.cc bench_table.cc)
-target_link_libraries(afb_reports PUBLIC afb_core PRIVATE afb_envs nlohmann_json::nlohmann_json)
+add_library(afb_reports STATIC aggregate.cc report.cc bench_table.cc)
+target_link_libraries(afb_reports PUBLIC afb_metrics PRIVATE afb_envs nlohmann_json::nlohmann_json)
+
+# The metric sink runs write through (progress.csv, events.log): low, beside envs, so the online
+# loop can write metrics without depending on report rendering.
+add_library(afb_metrics STATIC metric_sink.cc)
+target_link_libraries(afb_metrics PUBLIC afb_core)

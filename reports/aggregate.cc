@@ -4,14 +4,18 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <map>
 
-#include "reports/report.h"
-#include "suite/core/rng.h"
+#include "core/rng.h"
 
 namespace afb::reports {
 namespace {
+
+const char* const kPaperOrder[] = {"SAC", "AF-Guide", "AF-Guide[SAC]", "AF-Guide[Imi]",
+                                   "AF-Guide[TT]"};
+
 
 double Mean(const std::vector<double>& v) {
   double s = 0;
@@ -314,6 +318,20 @@ std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
   }
   s += "</svg>\n";
   return s;
+}
+
+int MethodRank(const std::string& method) {
+  for (int i = 0; i < 5; ++i)
+    if (method == kPaperOrder[i]) return i;
+  return 5;
+}
+
+const char* MethodColor(const std::string& method) {
+  static const char* kColors[] = {"#7f7f7f", "#d62728", "#1f77b4", "#2ca02c", "#9467bd"};
+  const int rank = MethodRank(method);
+  if (rank < 5) return kColors[rank];
+  static const char* kOthers[] = {"#ff7f0e", "#8c564b", "#e377c2", "#17becf"};
+  return kOthers[std::hash<std::string>{}(method) % 4];
 }
 
 }  // namespace afb::reports

@@ -93,4 +93,10 @@ std::string FinalScoresMarkdown(const std::vector<FinalScore>& scores, std::stri
 std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
                       std::string_view y_label);
 
+// Paper order for method names (SAC, AF-Guide, AF-Guide[SAC], AF-Guide[Imi], AF-Guide[TT]),
+// unknown names after them.
+int MethodRank(const std::string& method);
+// The fixed colour of a method in every plot.
+const char* MethodColor(const std::string& method);
+
 }  // namespace afb::reports

@@ -10,7 +10,7 @@
 #include <regex>
 #include <set>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::reports {
 

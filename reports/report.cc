@@ -14,17 +14,14 @@
 
 #include "envs/maze_layout.h"
 #include "reports/aggregate.h"
-#include "reports/provenance.h"
-#include "suite/core/atomic_file.h"
-#include "suite/core/error.h"
+#include "core/provenance.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
 
 namespace afb::reports {
 namespace {
 
 namespace fs = std::filesystem;
-
-const char* const kPaperOrder[] = {"SAC", "AF-Guide", "AF-Guide[SAC]", "AF-Guide[Imi]",
-                                   "AF-Guide[TT]"};
 
 // The paper's ablation views: AF-Guide against each variant, and what the variant changes.
 struct Ablation {
@@ -367,20 +364,6 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
                       contradicted, unresolved);
   }
   return md;
-}
-
-int MethodRank(const std::string& method) {
-  for (int i = 0; i < 5; ++i)
-    if (method == kPaperOrder[i]) return i;
-  return 5;
-}
-
-const char* MethodColor(const std::string& method) {
-  static const char* kColors[] = {"#7f7f7f", "#d62728", "#1f77b4", "#2ca02c", "#9467bd"};
-  const int rank = MethodRank(method);
-  if (rank < 5) return kColors[rank];
-  static const char* kOthers[] = {"#ff7f0e", "#8c564b", "#e377c2", "#17becf"};
-  return kOthers[std::hash<std::string>{}(method) % 4];
 }
 
 std::vector<std::string> FindRunFolders(const std::vector<std::string>& roots) {

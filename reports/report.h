@@ -97,10 +97,4 @@ std::string ClaimsMarkdown(const ReportData& data, const ReportOptions& options)
 // Writes every file listed in the header comment; returns their paths.
 std::vector<std::string> WriteReport(const ReportData& data, const ReportOptions& options);
 
-// Paper order for method names (SAC, AF-Guide, AF-Guide[SAC], AF-Guide[Imi], AF-Guide[TT]),
-// unknown names after them.
-int MethodRank(const std::string& method);
-// The fixed colour of a method in every plot.
-const char* MethodColor(const std::string& method);
-
 }  // namespace afb::reports

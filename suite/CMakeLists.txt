@@ -1,6 +1,6 @@
-# suite: task registry, CLI, benchmarks.
-add_library(afb_suite STATIC tasks.cc presets.cc)
-target_link_libraries(afb_suite PUBLIC afb_core)
+# suite: the top: budget presets, the runner of one cell, the CLI, benchmarks.
+add_library(afb_suite STATIC presets.cc)
+target_link_libraries(afb_suite PUBLIC afb_datasets afb_planners)
 
 # One (task, method, seed) cell's code path, shared by `afbench run` and `afbench sweep`.
 add_library(afb_runner STATIC runner.cc)

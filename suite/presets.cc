@@ -2,12 +2,12 @@
 
 #include <fmt/format.h>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb {
 
 // The one table of budgets. quick: a 100k-step maze2d run took 11 (SAC) and 13 (AF-Guide)
-// minutes on the 2-core VM at load 11, i.e. a fraction of a core (reports/run-quick-sample);
+// minutes on the 2-core VM at load 11, i.e. a fraction of a core (reports/results/run-quick-sample);
 // from the benchmarked update cost (5.6 ms per SAC step, one every 5 env steps) an unloaded core
 // needs about 3. antmaze gets twice the steps as the paper needs more there. Its 3000
 // pretraining updates are the paper's first planner checkpoint. smoke and quick
@@ -17,7 +17,7 @@ const std::vector<Preset>& AllPresets() {
                                                       "af-guide-imi"};
   // smoke and quick: the cheapest measured search, with the planner's weights rounded to fp16
   // (2.1x AF-Guide's wall time on halfcheetah-medium against 3.65x with fp32 weights,
-  // reports/bench/tt-online/README.md); paper: the paper's search on the trained fp32 weights.
+  // reports/results/tt-online/README.md); paper: the paper's search on the trained fp32 weights.
   static const TtSearch kCheapTt = {.beam_width = 4,
                                     .expansion = 1,
                                     .horizon = 2,
@@ -72,33 +72,6 @@ std::string PresetTable() {
   for (const Preset& p : AllPresets())
     s += fmt::format("  {:<7} AF-Guide[TT] search (--tt-*): {}\n", p.name, p.tt_search.Describe());
   return s;
-}
-
-void TtSearch::Validate() const {
-  for (const TtSearchField& f : kTtSearchFields) {
-    const int v = this->*f.member;
-    if (f.member == &TtSearch::weight_bits) {
-      if (v != 32 && v != 16) Fail("{} must be 32 or 16 (got {})", f.flag, v);
-    } else if (f.member == &TtSearch::context_transitions) {
-      if (v < -1)
-        Fail("{} must be 0 or more, or -1 for as many as the planner's window allows (got {})",
-             f.flag, v);
-    } else if (v < 1) {
-      Fail("{} must be 1 or more (got {})", f.flag, v);
-    }
-  }
-  if (replan_every > horizon)
-    Fail(
-        "--tt-replan-every ({}) must be at most --tt-horizon ({}): between searches the goals "
-        "are the last plan's states, and a plan holds horizon of them",
-        replan_every, horizon);
-}
-
-std::string TtSearch::Describe() const {
-  return fmt::format(
-      "beam {} x {}, horizon {}, context {}, replan every {}, top-k {}{}", beam_width, expansion,
-      horizon, context_transitions < 0 ? std::string("max") : std::to_string(context_transitions),
-      replan_every, top_k_state, weight_bits == 16 ? ", fp16 weights" : "");
 }
 
 }  // namespace afb

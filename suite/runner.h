@@ -23,10 +23,10 @@
 #include <vector>
 
 #include "algos/online/methods.h"
-#include "suite/core/progress.h"
-#include "suite/core/timer.h"
+#include "core/progress.h"
+#include "core/timer.h"
 #include "suite/presets.h"
-#include "suite/tasks.h"
+#include "datasets/tasks.h"
 
 namespace afb::runner {
 

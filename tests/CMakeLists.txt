@@ -29,8 +29,17 @@ add_library(afb_test_main STATIC test_main.cc)
 target_link_libraries(afb_test_main PUBLIC afb_core GTest::gtest GTest::gmock)
 
 add_subdirectory(core)
-foreach(dir envs algos datasets reports suite)
+foreach(dir envs algos datasets datagen reports suite)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()
 endforeach()
+
+# Layers run one way (cmake/layers.cmake): CMake checks the links when it configures; these
+# check the include lines, and that the check itself finds an upward include.
+add_test(NAME layers_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py
+                                  ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/layers.txt)
+add_test(NAME layers_self_test COMMAND /usr/bin/python3
+                                       ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py --self-test
+                                       ${PROJECT_BINARY_DIR}/layers.txt)
+set_tests_properties(layers_test layers_self_test PROPERTIES LABELS unit TIMEOUT 60)

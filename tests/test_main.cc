@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "suite/core/malloc_config.h"
+#include "core/malloc_config.h"
 
 int main(int argc, char** argv) {
   afb::ConfigureProcess();

@@ -17,8 +17,8 @@
 
 #include "algos/nn/gemm.h"
 #include "algos/nn/param_store.h"
-#include "suite/core/error.h"
-#include "suite/core/rng.h"
+#include "core/error.h"
+#include "core/rng.h"
 
 namespace afb::nn {
 

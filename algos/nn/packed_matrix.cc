@@ -8,7 +8,7 @@
 #include <immintrin.h>
 #endif
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::nn {
 

@@ -3,7 +3,7 @@
 //
 // Why: at 4 columns a product is matrix-vector-like and costs what it takes to stream W. The
 // AFTT model's blocks hold 3.1 MB of fp32 weights, more than a core's 2 MB L2, so every pass
-// read them again from L3 (reports/bench/tt-online/README.md). Stored as 16-bit floats they
+// read them again from L3 (reports/results/tt-online/README.md). Stored as 16-bit floats they
 // take half the bytes and stay in L2; the kernel widens them to fp32 and multiplies fp32
 // activations, so only the weights are rounded.
 //

@@ -11,7 +11,7 @@
 #include <string_view>
 #include <vector>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::nn {
 

@@ -7,7 +7,7 @@
 #include <string>
 
 #include "algos/nn/param_store.h"
-#include "suite/core/binary_io.h"
+#include "core/binary_io.h"
 
 namespace afb::nn {
 

@@ -14,7 +14,7 @@
 #include <type_traits>
 #include <vector>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::nn {
 

@@ -1,6 +1,6 @@
 #include "algos/online/methods.h"
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::online {
 

@@ -22,12 +22,12 @@
 #include "envs/env.h"
 #include "envs/env_spec.h"
 #include "reports/metric_sink.h"
-#include "suite/core/atomic_file.h"
-#include "suite/core/binary_io.h"
-#include "suite/core/error.h"
-#include "suite/core/rng.h"
-#include "suite/core/timer.h"
-#include "suite/tasks.h"
+#include "core/atomic_file.h"
+#include "core/binary_io.h"
+#include "core/error.h"
+#include "core/rng.h"
+#include "core/timer.h"
+#include "datasets/tasks.h"
 
 namespace afb::online {
 namespace {
@@ -368,19 +368,6 @@ void GuideRewards(const float* next_obs, const float* goal, std::span<const floa
     }
     r_g[e] = float(-std::sqrt(sum));
   }
-}
-
-planners::TtPlannerOptions TtPlannerOptionsFor(const TtSearch& s, int run_seed) {
-  planners::TtPlannerOptions o;
-  o.beam_width = s.beam_width;
-  o.expansion = s.expansion;
-  o.horizon = s.horizon;
-  o.context_transitions = s.context_transitions;
-  o.replan_every = s.replan_every;
-  o.top_k_state = s.top_k_state;
-  o.weights = s.weight_bits == 16 ? nn::WeightFormat::kFp16 : nn::WeightFormat::kFp32;
-  o.seed = SeedFor(uint64_t(run_seed), "tt-search");
-  return o;
 }
 
 void OnlineConfig::Validate() const {

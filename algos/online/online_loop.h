@@ -39,8 +39,8 @@
 
 #include "algos/online/evaluate.h"
 #include "envs/env_options.h"
-#include "suite/core/progress.h"
-#include "suite/presets.h"
+#include "core/progress.h"
+#include "algos/planners/tt_search.h"
 
 namespace afb::sac {
 class SacAgent;
@@ -183,11 +183,6 @@ struct OnlineResult {
 };
 
 OnlineResult RunOnline(const OnlineConfig& config);
-
-// AF-Guide[TT]'s planner options for a run (RunOnline uses them): every TtSearch field
-// (weight_bits 16 = fp16 weights) and the sampling seed SeedFor(run seed, "tt-search"); the
-// rest as TtPlannerOptions defaults them. Needs algos/planners/aftt_planner.h to call.
-planners::TtPlannerOptions TtPlannerOptionsFor(const TtSearch& search, int run_seed);
 
 // The guiding reward of N envs (facts.md §1.8): r_g[e] = -sqrt(sum_d ((next_obs - goal) /
 // sigma)^2) over column e of next_obs and goal (obs_dim x N, column-major), summed in double.

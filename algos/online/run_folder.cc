@@ -16,8 +16,8 @@
 
 #include <fmt/format.h>
 
-#include "suite/core/atomic_file.h"
-#include "suite/core/error.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
 
 namespace afb::online {
 namespace fs = std::filesystem;

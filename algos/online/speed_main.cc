@@ -1,5 +1,5 @@
 // online_speed: wall time of the online loop per method on one task, with the phase breakdown
-// the loop logs (env, planner, update, evaluation). For the issue-7 speed target (AF-Guide on
+// the loop logs (env, planner, update, evaluation). For the 500k-step speed figure (AF-Guide on
 // halfcheetah-medium, 500k env steps) before the task's real dataset exists: with --synthetic
 // the dataset is random-action rollouts of the task's env written to a private $AFBENCH_DATA,
 // and the planner is pretrained for a few updates (planning costs the same at any training
@@ -23,9 +23,9 @@
 #include "datasets/offline_dataset.h"
 #include "envs/env.h"
 #include "reports/metric_sink.h"
-#include "suite/core/error.h"
-#include "suite/core/malloc_config.h"
-#include "suite/tasks.h"
+#include "core/error.h"
+#include "core/malloc_config.h"
+#include "datasets/tasks.h"
 
 namespace afb {
 namespace {

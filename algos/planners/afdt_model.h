@@ -20,7 +20,7 @@
 #include "algos/nn/layers.h"
 #include "algos/nn/losses.h"
 #include "algos/nn/param_store.h"
-#include "suite/core/rng.h"
+#include "core/rng.h"
 
 namespace afb::planners {
 

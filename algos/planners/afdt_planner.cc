@@ -5,7 +5,7 @@
 #include <limits>
 #include <unsupported/Eigen/SpecialFunctions>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::planners {
 

@@ -6,7 +6,7 @@
 
 #include <algorithm>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::planners {
 

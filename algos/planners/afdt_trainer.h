@@ -23,7 +23,7 @@
 #include "algos/nn/task_team.h"
 #include "algos/planners/afdt_model.h"
 #include "datasets/action_free_view.h"
-#include "suite/core/error.h"
+#include "core/error.h"
 #include "datasets/window_sampler.h"
 
 namespace afb::planners {

@@ -29,8 +29,8 @@
 #include "algos/nn/layers.h"
 #include "algos/nn/losses.h"
 #include "algos/nn/param_store.h"
-#include "suite/core/error.h"
-#include "suite/core/rng.h"
+#include "core/error.h"
+#include "core/rng.h"
 
 namespace afb::planners {
 

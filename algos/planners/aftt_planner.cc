@@ -6,7 +6,7 @@
 #include <type_traits>
 #include <unsupported/Eigen/SpecialFunctions>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::planners {
 

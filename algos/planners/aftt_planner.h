@@ -59,7 +59,7 @@ struct TtPlannerOptions {
   // How the planner stores the blocks' and heads' weight matrices for its products (a copy made
   // at construction; embeddings, LayerNorms and biases stay fp32, activations are fp32). fp32
   // is the model's own numbers; bf16 and fp16 halve what each pass reads (the model fits L2)
-  // and round each weight by at most 2^-8 / 2^-11 relative (reports/bench/tt-online/README.md
+  // and round each weight by at most 2^-8 / 2^-11 relative (reports/results/tt-online/README.md
   // has the speed and how far plans move).
   nn::WeightFormat weights = nn::WeightFormat::kFp32;
 };

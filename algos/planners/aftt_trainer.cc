@@ -7,7 +7,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::planners {
 

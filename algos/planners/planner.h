@@ -13,7 +13,7 @@
 #include <span>
 #include <string>
 
-#include "suite/core/binary_io.h"
+#include "core/binary_io.h"
 
 namespace afb::planners {
 

@@ -10,10 +10,10 @@
 #include "algos/nn/serialize.h"
 #include "datasets/cache.h"
 #include "envs/env_spec.h"
-#include "suite/core/atomic_file.h"
-#include "suite/core/binary_io.h"
-#include "suite/core/error.h"
-#include "suite/core/rng.h"
+#include "core/atomic_file.h"
+#include "core/binary_io.h"
+#include "core/error.h"
+#include "core/rng.h"
 
 namespace afb::planners {
 

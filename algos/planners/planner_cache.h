@@ -20,7 +20,7 @@
 #include "algos/planners/afdt_trainer.h"
 #include "algos/planners/aftt_planner.h"
 #include "algos/planners/aftt_trainer.h"
-#include "suite/tasks.h"
+#include "datasets/tasks.h"
 
 namespace afb::planners {
 

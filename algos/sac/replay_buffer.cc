@@ -1,6 +1,6 @@
 #include "algos/sac/replay_buffer.h"
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::sac {
 

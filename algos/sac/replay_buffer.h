@@ -9,8 +9,8 @@
 #include <functional>
 
 #include "algos/nn/param_store.h"
-#include "suite/core/binary_io.h"
-#include "suite/core/rng.h"
+#include "core/binary_io.h"
+#include "core/rng.h"
 
 namespace afb::sac {
 

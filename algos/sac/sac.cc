@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "algos/nn/serialize.h"
-#include "suite/core/binary_io.h"
+#include "core/binary_io.h"
 
 namespace afb::sac {
 

@@ -1,5 +1,5 @@
 // ant-goal: the antmaze ant in open space, trained to walk where a goal direction points; the
-// goal reacher that drives the antmaze datasets (datasets/gen/antmaze_recipe.cc).
+// goal reacher that drives the antmaze datasets (datagen/antmaze_recipe.cc).
 //
 // Model: envs/assets/antmaze.xml with no walls (D4RL's antmaze ant: timestep 0.02 RK4,
 // frame_skip 5 -> dt 0.1, motors gear 1 / ctrlrange +-30, geom solref/solimp of facts.md 3.6).

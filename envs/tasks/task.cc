@@ -5,7 +5,7 @@
 
 #include <cmath>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::envs {
 

@@ -14,7 +14,7 @@
 
 #include "envs/env_options.h"
 #include "envs/env_spec.h"
-#include "suite/core/rng.h"
+#include "core/rng.h"
 
 namespace afb::envs {
 

@@ -8,7 +8,7 @@ target_link_libraries(nn_bench PRIVATE afb_sac benchmark::benchmark)
 add_executable(env_bench env_bench.cc)
 target_link_libraries(env_bench PRIVATE afb_envs benchmark::benchmark)
 
-# datagen_bench: dataset collectors (datasets/gen/), transitions per second.
+# datagen_bench: dataset collectors (datagen/), transitions per second.
 add_executable(datagen_bench datagen_bench.cc)
 target_link_libraries(datagen_bench PRIVATE afb_datagen benchmark::benchmark)
 

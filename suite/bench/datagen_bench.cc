@@ -1,9 +1,9 @@
-// Dataset collectors: transitions per second of the D4RL recipes (datasets/gen/).
+// Dataset collectors: transitions per second of the D4RL recipes (datagen/).
 //   ./build/release/suite/bench/datagen_bench --benchmark_format=json
 #include <benchmark/benchmark.h>
 
-#include "datasets/gen/maze2d_recipe.h"
-#include "suite/core/malloc_config.h"
+#include "datagen/maze2d_recipe.h"
+#include "core/malloc_config.h"
 
 namespace {
 

@@ -15,7 +15,7 @@
 #include "algos/nn/layers.h"
 #include "algos/sac/random_transitions.h"
 #include "algos/sac/sac.h"
-#include "suite/core/malloc_config.h"
+#include "core/malloc_config.h"
 
 namespace {
 

@@ -14,7 +14,7 @@
 
 #include "algos/planners/afdt_planner.h"
 #include "algos/planners/afdt_trainer.h"
-#include "suite/core/malloc_config.h"
+#include "core/malloc_config.h"
 
 namespace afb::planners {
 namespace {

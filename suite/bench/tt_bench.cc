@@ -19,7 +19,7 @@
 #include "algos/planners/afdt_planner.h"
 #include "algos/planners/aftt_planner.h"
 #include "algos/planners/aftt_trainer.h"
-#include "suite/core/malloc_config.h"
+#include "core/malloc_config.h"
 
 namespace afb::planners {
 namespace {

@@ -1,15 +1,15 @@
 // afbench behavior train: SAC (SB3 defaults, one gradient step per env step) on any env of the
 // registry, keeping behavior policies: medium (locomotion), expert (best so far), final.
-// Rerunning the same command continues from the checkpoint (datasets/gen/behavior_train.h).
+// Rerunning the same command continues from the checkpoint (datagen/behavior_train.h).
 // afbench behavior select: the expert re-chosen from a run's snapshots by a larger evaluation.
 #include <fmt/format.h>
 
 #include <memory>
 
-#include "datasets/gen/behavior_train.h"
+#include "datagen/behavior_train.h"
 #include "envs/env_spec.h"
 #include "suite/cli/commands.h"
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::cli {
 namespace {

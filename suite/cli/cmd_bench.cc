@@ -26,10 +26,10 @@
 #include <vector>
 
 #include "reports/bench_table.h"
-#include "reports/provenance.h"
+#include "core/provenance.h"
 #include "suite/cli/commands.h"
-#include "suite/core/atomic_file.h"
-#include "suite/core/error.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
 
 namespace afb::cli {
 namespace {
@@ -241,9 +241,9 @@ class BenchRun {
     ctx_.load_before = LoadAverage();
     ctx_.date_utc = UtcNow();
     ctx_.command = CommandLine();
-    ctx_.commit = reports::SourceCommit();
+    ctx_.commit = SourceCommit();
     ctx_.cores = int(sysconf(_SC_NPROCESSORS_ONLN));
-    ctx_.machine = reports::MachineDescription() + ", " + CpuFlagsIsa();
+    ctx_.machine = MachineDescription() + ", " + CpuFlagsIsa();
     ctx_.threads = threads_;
     ctx_.measurement =
         a_.quick ? fmt::format("quick (--quick: {} repetition, --benchmark_min_time={}; "

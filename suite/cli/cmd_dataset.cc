@@ -16,18 +16,18 @@
 #include <string>
 
 #include "datasets/cache.h"
-#include "datasets/gen/antmaze_recipe.h"
-#include "datasets/gen/dataset_report.h"
-#include "datasets/gen/locomotion_recipe.h"
-#include "datasets/gen/maze2d_recipe.h"
+#include "datagen/antmaze_recipe.h"
+#include "datagen/dataset_report.h"
+#include "datagen/locomotion_recipe.h"
+#include "datagen/maze2d_recipe.h"
 #include "datasets/inspect.h"
 #include "datasets/offline_dataset.h"
 #include "datasets/replay_check.h"
 #include "envs/env_spec.h"
 #include "suite/cli/commands.h"
-#include "suite/core/error.h"
-#include "suite/core/timer.h"
-#include "suite/tasks.h"
+#include "core/error.h"
+#include "core/timer.h"
+#include "datasets/tasks.h"
 
 namespace afb::cli {
 namespace {

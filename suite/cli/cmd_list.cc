@@ -6,7 +6,7 @@
 #include "envs/env_spec.h"
 #include "suite/cli/commands.h"
 #include "suite/presets.h"
-#include "suite/tasks.h"
+#include "datasets/tasks.h"
 
 namespace afb::cli {
 

@@ -11,10 +11,10 @@
 #include "datasets/cache.h"
 #include "envs/env_spec.h"
 #include "suite/cli/commands.h"
-#include "suite/core/error.h"
-#include "suite/core/progress.h"
-#include "suite/core/timer.h"
-#include "suite/tasks.h"
+#include "core/error.h"
+#include "core/progress.h"
+#include "core/timer.h"
+#include "datasets/tasks.h"
 
 namespace afb::cli {
 namespace {

@@ -8,7 +8,7 @@
 
 #include "reports/report.h"
 #include "suite/cli/commands.h"
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::cli {
 namespace {

@@ -26,13 +26,13 @@
 
 #include "algos/online/methods.h"
 #include "reports/aggregate.h"
-#include "reports/provenance.h"
+#include "core/provenance.h"
 #include "reports/report.h"
 #include "suite/cli/commands.h"
-#include "suite/core/error.h"
+#include "core/error.h"
 #include "suite/presets.h"
 #include "suite/runner.h"
-#include "suite/tasks.h"
+#include "datasets/tasks.h"
 
 namespace afb::cli {
 namespace {
@@ -110,7 +110,7 @@ void RunCommand(const RunArgs& a, const std::vector<std::string>& raw_argv) {
   const int64_t eval_every = std::min(preset.eval_every, steps);
   const int cores = std::max(1, static_cast<int>(::sysconf(_SC_NPROCESSORS_ONLN)));
   const std::string self = runner::SelfPath();
-  const std::string commit = reports::SourceCommit();
+  const std::string commit = SourceCommit();
   const std::string task_dir = a.out + "/" + task.name;
 
   std::vector<Cell> cells;

@@ -44,15 +44,15 @@
 #include <vector>
 
 #include "algos/online/methods.h"
-#include "reports/provenance.h"
+#include "core/provenance.h"
 #include "reports/report.h"
 #include "suite/cli/commands.h"
-#include "suite/core/atomic_file.h"
-#include "suite/core/error.h"
-#include "suite/core/timer.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/timer.h"
 #include "suite/presets.h"
 #include "suite/runner.h"
-#include "suite/tasks.h"
+#include "datasets/tasks.h"
 
 namespace afb::cli {
 namespace {
@@ -989,7 +989,7 @@ void RunCell(const std::string& dir, int index, int threads_flag) {
   ::sigaction(SIGINT, &on, nullptr);
   ::sigaction(SIGUSR1, &on, nullptr);
   Stopwatch watch;
-  const pid_t pid = runner::StartTrain(spec, threads, reports::SourceCommit(), runner::SelfPath(),
+  const pid_t pid = runner::StartTrain(spec, threads, SourceCommit(), runner::SelfPath(),
                                        /*own_group=*/false);
   int status = 0;
   bool forwarded = false;
@@ -1178,7 +1178,7 @@ void RunSweep(const SweepArgs& a, const std::string& command) {
     CheckSbatchText(
         a.out.empty() ? "the sweep folder (runs/sweep-<name> in the current folder)" : "--out",
         dir);
-  m.commit = reports::SourceCommit();
+  m.commit = SourceCommit();
   m.created = Now();
   m.command = command;
   m.preset = preset.name;

@@ -9,12 +9,12 @@
 #include "algos/online/methods.h"
 #include "algos/online/online_loop.h"
 #include "envs/env_spec.h"
-#include "reports/provenance.h"
+#include "core/provenance.h"
 #include "suite/cli/commands.h"
-#include "suite/core/error.h"
+#include "core/error.h"
 #include "suite/presets.h"
 #include "suite/runner.h"
-#include "suite/tasks.h"
+#include "datasets/tasks.h"
 
 namespace afb::cli {
 namespace {
@@ -160,7 +160,7 @@ void AddTrainCommand(CLI::App& app) {
       Fail("{} sets AF-Guide[TT]'s beam search; method {} has none (--method af-guide-tt)",
            a->tt.First(), m.report_name);
     c.tt_search = a->tt.Resolve(c.preset.empty() ? TtSearch{} : FindPreset(c.preset).tt_search);
-    if (c.commit.empty()) c.commit = reports::SourceCommit();
+    if (c.commit.empty()) c.commit = SourceCommit();
     const online::OnlineResult r = online::RunOnline(c);
     if (r.already_finished) {
       fmt::print("{}: already finished ({} env steps); pass --overwrite to run it again\n",

@@ -10,8 +10,8 @@
 #include <CLI/CLI.hpp>
 
 #include "suite/cli/commands.h"
-#include "suite/core/error.h"
-#include "suite/core/malloc_config.h"
+#include "core/error.h"
+#include "core/malloc_config.h"
 
 int main(int argc, char** argv) {
   afb::ConfigureProcess();

@@ -1,4 +1,4 @@
-#include "suite/core/atomic_file.h"
+#include "core/atomic_file.h"
 
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb {
 namespace {

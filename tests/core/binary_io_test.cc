@@ -1,10 +1,10 @@
-#include "suite/core/binary_io.h"
+#include "core/binary_io.h"
 
 #include <gtest/gtest.h>
 
 #include <filesystem>
 
-#include "suite/core/atomic_file.h"
+#include "core/atomic_file.h"
 
 namespace afb {
 namespace {

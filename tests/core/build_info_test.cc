@@ -1,4 +1,4 @@
-#include "suite/core/build_info.h"
+#include "core/build_info.h"
 
 #include <gtest/gtest.h>
 

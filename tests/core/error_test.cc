@@ -1,4 +1,4 @@
-#include "suite/core/error.h"
+#include "core/error.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "suite/core/progress.h"
+#include "core/progress.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "suite/core/rng.h"
+#include "core/rng.h"
 
 #include <gtest/gtest.h>
 

@@ -9,5 +9,3 @@ afb_add_test(NAME datasets_replay_test SOURCES replay_check_test.cc
 afb_add_test(NAME datasets_cli_test SOURCES dataset_cli_test.cc LIBS afb_datasets)
 add_dependencies(datasets_cli_test afbench)
 target_compile_definitions(datasets_cli_test PRIVATE AFB_BINARY="$<TARGET_FILE:afbench>")
-# Generators (D4RL recipes).
-add_subdirectory(gen)

@@ -8,7 +8,7 @@
 #include <cmath>
 #include <type_traits>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 #include "tests/datasets/test_util.h"
 
 namespace afb::data {

@@ -11,7 +11,7 @@
 
 #include "datasets/hdf5_file.h"
 #include "datasets/offline_dataset.h"
-#include "suite/core/atomic_file.h"
+#include "core/atomic_file.h"
 #include "tests/datasets/test_util.h"
 #include "tests/run_command.h"
 

@@ -19,8 +19,8 @@
 
 #include "datasets/hdf5_file.h"
 #include "datasets/offline_dataset.h"
-#include "suite/core/atomic_file.h"
-#include "suite/core/error.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
 #include "tests/datasets/test_util.h"
 
 namespace afb::data {

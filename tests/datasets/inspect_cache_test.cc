@@ -9,8 +9,8 @@
 #include "datasets/cache.h"
 #include "datasets/hdf5_file.h"
 #include "datasets/inspect.h"
-#include "suite/core/atomic_file.h"
-#include "suite/core/error.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
 #include "tests/datasets/test_util.h"
 
 namespace afb::data {

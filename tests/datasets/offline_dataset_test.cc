@@ -12,7 +12,7 @@
 #include <limits>
 
 #include "datasets/hdf5_file.h"
-#include "suite/core/error.h"
+#include "core/error.h"
 #include "tests/datasets/test_util.h"
 
 namespace afb::data {

@@ -11,7 +11,7 @@
 #include <string>
 
 #include "datasets/offline_dataset.h"
-#include "suite/core/atomic_file.h"
+#include "core/atomic_file.h"
 
 namespace afb::data::testing_util {
 

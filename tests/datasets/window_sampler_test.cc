@@ -9,7 +9,7 @@
 #include <numeric>
 #include <set>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::data {
 namespace {

@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "envs/env.h"
-#include "suite/core/error.h"
+#include "core/error.h"
 #include "tests/envs/mujoco_fixture.h"
 
 namespace afb::envs {

@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::envs {
 namespace {

@@ -9,7 +9,7 @@
 
 #include "envs/env.h"
 #include "envs/maze_layout.h"
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::envs {
 namespace {

@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb::reports {
 namespace {

@@ -9,8 +9,8 @@
 #include <filesystem>
 #include <string>
 
-#include "suite/core/atomic_file.h"
-#include "suite/core/error.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
 
 namespace afb::reports {
 namespace {

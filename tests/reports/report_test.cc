@@ -8,8 +8,8 @@
 
 #include "reports/aggregate.h"
 #include "reports/metric_sink.h"
-#include "suite/core/atomic_file.h"
-#include "suite/core/error.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
 
 namespace afb::reports {
 namespace {

@@ -5,7 +5,7 @@
 #include <filesystem>
 #include <string>
 
-#include "suite/core/atomic_file.h"
+#include "core/atomic_file.h"
 #include "tests/run_command.h"
 
 namespace {

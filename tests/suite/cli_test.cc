@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "reports/metric_sink.h"
-#include "suite/core/atomic_file.h"
+#include "core/atomic_file.h"
 #include "tests/run_command.h"
 
 namespace {

@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "suite/core/atomic_file.h"
+#include "core/atomic_file.h"
 #include "tests/suite/run_sandbox.h"
 
 namespace {

@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "reports/metric_sink.h"
-#include "suite/core/atomic_file.h"
+#include "core/atomic_file.h"
 #include "tests/run_command.h"
 #include "tests/suite/run_sandbox.h"
 

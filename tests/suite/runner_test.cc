@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "suite/core/atomic_file.h"
-#include "suite/core/error.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
 
 namespace afb::runner {
 namespace {

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "suite/core/atomic_file.h"
+#include "core/atomic_file.h"
 #include "tests/run_command.h"
 #include "tests/suite/run_sandbox.h"
 

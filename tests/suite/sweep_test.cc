@@ -11,7 +11,7 @@
 #include <utility>
 #include <vector>
 
-#include "suite/core/atomic_file.h"
+#include "core/atomic_file.h"
 #include "tests/run_command.h"
 #include "tests/suite/run_sandbox.h"
 

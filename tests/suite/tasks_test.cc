@@ -1,10 +1,10 @@
-#include "suite/tasks.h"
+#include "datasets/tasks.h"
 
 #include <gtest/gtest.h>
 
 #include <set>
 
-#include "suite/core/error.h"
+#include "core/error.h"
 
 namespace afb {
 namespace {

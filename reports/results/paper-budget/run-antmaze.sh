@@ -12,11 +12,12 @@ root="$(cd "$here/../../.." && pwd)"
 afb="${1:-${AFB:-}}"
 [ -n "$afb" ] || { echo "usage: $0 AFBENCH_BINARY (a pinned copy, runs/bin/afbench-<commit>)" >&2; exit 2; }
 cd "$root"
-# the two planners first, side by side on one thread each (cached: a no-op once made)
-nice "$afb" pretrain --task antmaze-umaze --planner afdt --updates 50000 --threads 1 --progress never &
-nice "$afb" pretrain --task antmaze-umaze-diverse --planner afdt --updates 50000 --threads 1 --progress never &
-wait
+# Each planner is trained on both cores just before its sweep (cached: a no-op once made);
+# pretraining has no checkpoints, so a stop during it restarts that planner.
+pretrain() { nice "$afb" pretrain --task "$1" --planner afdt --updates 50000 --threads 2 --progress never; }
+pretrain antmaze-umaze
 nice "$afb" sweep --tasks antmaze-umaze --methods sac,af-guide --seeds 0-4 --preset paper \
   --backend local --jobs 2 --progress never --out "$here/antmaze-umaze"
+pretrain antmaze-umaze-diverse
 nice "$afb" sweep --tasks antmaze-umaze-diverse --methods af-guide --seeds 0-4 --preset paper \
   --backend local --jobs 2 --progress never --out "$here/antmaze-umaze-diverse"

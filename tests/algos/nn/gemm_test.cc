@@ -4,7 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include "suite/core/rng.h"
+#include "core/rng.h"
 
 namespace afb::nn {
 namespace {

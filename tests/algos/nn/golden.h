@@ -5,8 +5,8 @@
 #include <string>
 
 #include "algos/nn/param_store.h"
-#include "suite/core/atomic_file.h"
-#include "suite/core/binary_io.h"
+#include "core/atomic_file.h"
+#include "core/binary_io.h"
 
 namespace afb::nn::testing {
 

@@ -8,7 +8,7 @@
 #include <string>
 
 #include "algos/nn/param_store.h"
-#include "suite/core/rng.h"
+#include "core/rng.h"
 
 namespace afb::nn::testing {
 

@@ -8,8 +8,8 @@
 
 #include <cmath>
 
-#include "suite/core/error.h"
-#include "suite/core/rng.h"
+#include "core/error.h"
+#include "core/rng.h"
 
 namespace afb::nn {
 namespace {

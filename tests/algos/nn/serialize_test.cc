@@ -7,7 +7,7 @@
 #include <fstream>
 
 #include "algos/nn/mlp.h"
-#include "suite/core/atomic_file.h"
+#include "core/atomic_file.h"
 
 namespace afb::nn {
 namespace {

@@ -16,12 +16,12 @@
 #include "algos/online/methods.h"
 #include "algos/online/online_loop.h"
 #include "algos/planners/planner_cache.h"
-#include "datasets/gen/maze2d_recipe.h"
+#include "datagen/maze2d_recipe.h"
 #include "datasets/offline_dataset.h"
 #include "envs/env_spec.h"
 #include "reports/metric_sink.h"
-#include "suite/core/rng.h"
-#include "suite/tasks.h"
+#include "core/rng.h"
+#include "datasets/tasks.h"
 
 namespace afb::online::testing {
 

@@ -25,13 +25,13 @@
 #include "algos/sac/sac.h"
 #include "tests/algos/online/guided_fixture.h"
 #include "datasets/cache.h"
-#include "datasets/gen/maze2d_recipe.h"
+#include "datagen/maze2d_recipe.h"
 #include "datasets/offline_dataset.h"
 #include "reports/metric_sink.h"
-#include "suite/core/atomic_file.h"
-#include "suite/core/error.h"
-#include "suite/core/rng.h"
-#include "suite/tasks.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/rng.h"
+#include "datasets/tasks.h"
 
 namespace afb::online {
 namespace {

@@ -14,8 +14,8 @@
 #include "algos/online/methods.h"
 #include "algos/online/run_folder.h"
 #include "reports/metric_sink.h"
-#include "suite/core/atomic_file.h"
-#include "suite/core/error.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
 
 namespace afb::online {
 namespace {

@@ -7,8 +7,8 @@
 #include <nlohmann/json.hpp>
 
 #include "algos/planners/aftt_planner.h"
-#include "suite/core/atomic_file.h"
-#include "suite/core/error.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
 #include "suite/presets.h"
 #include "tests/algos/online/guided_fixture.h"
 

@@ -11,7 +11,7 @@
 
 #include "algos/planners/planner_cache.h"
 #include "datasets/offline_dataset.h"
-#include "suite/core/atomic_file.h"
+#include "core/atomic_file.h"
 #include "tests/algos/planners/synthetic.h"
 
 namespace afb::planners {

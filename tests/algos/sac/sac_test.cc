@@ -8,7 +8,7 @@
 #include <set>
 
 #include "algos/sac/random_transitions.h"
-#include "suite/core/atomic_file.h"
+#include "core/atomic_file.h"
 #include "tests/algos/nn/golden.h"
 
 namespace afb::sac {
