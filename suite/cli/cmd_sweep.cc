@@ -523,7 +523,8 @@ std::vector<std::string> ReportArgv(const Manifest& m, const std::string& dir,
 struct SubmitOptions {
   std::string backend;  // local | slurm
   SlurmOptions slurm;
-  int jobs = 0;  // local: cells at a time (0: one per core)
+  int jobs = 0;     // local: cells at a time (0: one per core)
+  int threads = 0;  // local: threads per cell and per pretraining job (0: cores / jobs)
   bool dry_run = false, wait = false;
   std::vector<int> only;  // --cells (empty: all)
   std::string progress = "auto";
@@ -535,13 +536,15 @@ void RunLocal(const Manifest& m, const std::string& dir, const std::vector<int>&
   const int cores = Cores();
   const int jobs =
       std::max(1, o.jobs > 0 ? o.jobs : std::min(cores, static_cast<int>(cells.size())));
-  const int threads = std::max(1, cores / jobs);
+  const int threads = o.threads > 0 ? o.threads : std::max(1, cores / jobs);
+  const int pretrain_threads = o.threads > 0 ? o.threads : cores;
   std::vector<std::string> plan;
   for (int j : pretrain)
     plan.push_back(
         fmt::format("pretrain {} {}: {}", m.pretrain[j].task, m.pretrain[j].planner,
                     runner::CommandLine({self, "sweep", "pretrain", dir, "--index",
-                                         std::to_string(j), "--threads", std::to_string(cores)})));
+                                         std::to_string(j), "--threads",
+                                         std::to_string(pretrain_threads)})));
   plan.push_back(
       fmt::format("cells {}, {} at a time x {} thread(s): afbench sweep cell {} "
                   "--index <i> --threads {}",
@@ -563,7 +566,8 @@ void RunLocal(const Manifest& m, const std::string& dir, const std::vector<int>&
     std::fflush(stdout);
     std::string error;
     const int code = runner::RunForwarding({self, "sweep", "pretrain", dir, "--index",
-                                            std::to_string(j), "--threads", std::to_string(cores)},
+                                            std::to_string(j), "--threads",
+                                            std::to_string(pretrain_threads)},
                                            /*capture_stderr=*/true, &error, nullptr);
     if (code != 0)
       Fail(
@@ -1079,7 +1083,7 @@ struct SweepArgs {
   std::string tasks, methods, seeds, preset = "quick", backend = "local", out, name, cells;
   std::string progress = "auto";
   int64_t steps = 0;
-  int jobs = 0;
+  int jobs = 0, threads = 0;
   bool dry_run = false, wait = false, seeds_given = false;
   SlurmOptions slurm;
   runner::TtFlags tt;
@@ -1149,6 +1153,7 @@ void RunSweep(const SweepArgs& a, const std::string& command) {
   }
   if (a.steps < 0) Fail("--steps must be positive (got {})", a.steps);
   if (a.jobs < 0) Fail("--jobs must be 1 or more (got {})", a.jobs);
+  if (a.threads < 0) Fail("--threads must be 1 or more (got {})", a.threads);
   if (a.slurm.cpus_per_task < 1)
     Fail("--cpus-per-task must be 1 or more (got {})", a.slurm.cpus_per_task);
   runner::ParseProgressMode(a.progress);
@@ -1243,6 +1248,7 @@ void RunSweep(const SweepArgs& a, const std::string& command) {
   o.backend = a.backend;
   o.slurm = a.slurm;
   o.jobs = a.jobs;
+  o.threads = a.threads;
   o.dry_run = a.dry_run;
   o.wait = a.wait;
   o.only = only;
@@ -1275,6 +1281,8 @@ void AddSweepCommand(CLI::App& app) {
   cmd->add_option("--name", a->name, "Sweep name (job names, the default folder)");
   cmd->add_option("--cells", a->cells, "Only these cell indices (of sweep.json), e.g. 3,5");
   cmd->add_option("--jobs", a->jobs, "local: cells at a time (default: one per core)");
+  cmd->add_option("--threads", a->threads,
+                  "local: threads per cell and per pretraining job (default: cores / jobs)");
   cmd->add_option("--partition", a->slurm.partition, "slurm: partition");
   cmd->add_option("--time", a->slurm.time, "slurm: time limit per job, e.g. 02:00:00");
   cmd->add_option("--mem", a->slurm.mem, "slurm: memory per job, e.g. 4G");
@@ -1303,6 +1311,7 @@ void AddSweepCommand(CLI::App& app) {
   resubmit->add_option("--cells", *r_cells, "Only these cell indices, e.g. 3,5");
   resubmit->add_option("--backend", r->backend, "local | slurm (default: the manifest's)");
   resubmit->add_option("--jobs", r->jobs, "local: cells at a time");
+  resubmit->add_option("--threads", r->threads, "local: threads per cell and pretraining job");
   resubmit->add_flag("--dry-run", r->dry_run, "Write and print the scripts (or plan) only");
   resubmit->add_flag("--wait", r->wait, "slurm: wait until the report job is done");
   resubmit->add_option("--progress", r->progress, "local: auto | always | never");
@@ -1317,6 +1326,8 @@ void AddSweepCommand(CLI::App& app) {
       CheckManifestSbatchText(m, dir);
     }
     runner::ParseProgressMode(o.progress);
+    if (o.jobs < 0) Fail("--jobs must be 1 or more (got {})", o.jobs);
+    if (o.threads < 0) Fail("--threads must be 1 or more (got {})", o.threads);
     o.slurm = m.slurm;
     if (!r_cells->empty()) o.only = runner::ParseNumberList(*r_cells, "--cells", "cell");
     Submit(m, dir, o);

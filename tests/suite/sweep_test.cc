@@ -106,6 +106,15 @@ TEST(SweepTest, LocalBackendRunsCellsKeepsFinishedOnesAndReports) {
   EXPECT_TRUE(Has(r.out, "local plan (--dry-run")) << r.out;
   EXPECT_TRUE(Has(r.out, "sweep cell " + box.Out() + "/plan --index <i>")) << r.out;
   EXPECT_FALSE(fs::exists(box.Out() + "/plan/maze2d-umaze")) << r.out;
+
+  // --threads sets each cell's threads (default: cores / jobs); 0 or less is refused
+  r = box.Cli(kSweep + box.Out() + "/plan --dry-run --jobs 2 --threads 1");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(Has(r.out, "2 at a time x 1 thread(s)")) << r.out;
+  EXPECT_TRUE(Has(r.out, "--index <i> --threads 1")) << r.out;
+  r = box.Cli(kSweep + box.Out() + "/plan --dry-run --threads -1");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(Has(r.out, "afbench: error: --threads must be 1 or more (got -1)")) << r.out;
 }
 
 // Guided methods: one pretraining job per (task, planner kind) runs before the cells, its
