@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
-# The test command: installs dependencies, builds, runs the default tests (label "long" excluded),
-# then the Slurm smoke sweep on a one-machine cluster (ci/slurm_smoke.sh; AFB_SKIP_SLURM=1 skips
-# it).
+# The test command: installs dependencies, checks the formatting (ci/format.sh), builds, runs the
+# default tests (label "long" excluded), then the Slurm smoke sweep on a one-machine cluster
+# (ci/slurm_smoke.sh; AFB_SKIP_SLURM=1 skips it).
 # Usage: ci/test.sh [release|debug|asan] [extra ctest args]
 set -euo pipefail
 source "$(dirname "$0")/common.sh"
 preset="${1:-release}"
 shift || true
 afb_install_deps
+"$AFB_ROOT/ci/format.sh"
 afb_build "$preset"
 afb_test "$preset" "$@"
 if [ "${AFB_SKIP_SLURM:-0}" != 1 ]; then

@@ -45,7 +45,7 @@ std::string DefaultAntGoalPolicy() { return DefaultBehaviorDir() + "/ant-goal/re
 
 OfflineDataset MakeAntMazeDataset(const AntMazeRecipe& recipe, AntMazeStats* stats_out) {
   Stopwatch watch;
-  const TaskSpec& task = FindTask(recipe.task);
+  const TaskSpec& task = recipe.task;
   AFB_CHECK(task.family == "antmaze", "'{}' is not an antmaze task", task.name);
   const int64_t size = recipe.size > 0 ? recipe.size : 1000000;
   AFB_CHECK_GT(recipe.num_envs, 0, "--num-envs");

@@ -31,13 +31,14 @@
 #include <cstdint>
 #include <string>
 
-#include "datasets/offline_dataset.h"
 #include "core/progress.h"
+#include "datasets/offline_dataset.h"
+#include "datasets/tasks.h"
 
 namespace afb::data {
 
 struct AntMazeRecipe {
-  std::string task;    // antmaze-umaze | antmaze-umaze-diverse | antmaze-{medium,large}-{play,diverse}
+  TaskSpec task;       // an antmaze task: antmaze-umaze, antmaze-umaze-diverse, ...-{play,diverse}
   int64_t size = 0;    // transitions; 0 = D4RL's 1M
   uint64_t seed = 0;
   int num_envs = 64;   // envs stepped together (and the policy's batch)

@@ -28,23 +28,12 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::ordered_json;
 
-// D4RL score references of the env's first task (the locomotion tasks share them).
-bool ScoreRefs(const std::string& env, double* lo, double* hi) {
-  for (const TaskSpec& t : AllTasks())
-    if (t.env == env && t.ref_max > t.ref_min) {
-      *lo = t.ref_min;
-      *hi = t.ref_max;
-      return true;
-    }
-  return false;
-}
-
-Json EvalJson(const online::EvalResult& ev, bool scored, double lo, double hi, bool has_goal) {
+Json EvalJson(const online::EvalResult& ev, const TaskSpec& task, bool has_goal) {
   Json j;
   j["mean_return"] = ev.mean_return;
   j["std_return"] = ev.std_return;
   j["mean_length"] = ev.mean_length;
-  if (scored) j["normalized_score"] = 100.0 * (ev.mean_return - lo) / (hi - lo);
+  if (task.scored()) j["normalized_score"] = NormalizedScore(task, ev.mean_return);
   if (has_goal) j["success_rate"] = ev.success_rate;
   j["episodes"] = ev.returns.size();
   j["returns"] = ev.returns;
@@ -78,8 +67,8 @@ BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config) {
     AFB_CHECK(config.replay_at == config.total_steps, "replay_at {} != total_steps {}",
               config.replay_at, config.total_steps);
   const envs::EnvSpec spec = envs::MakeEnvSpec(config.env);  // validates the name
-  double lo = 0, hi = 0;
-  const bool scored = ScoreRefs(config.env, &lo, &hi);
+  const TaskSpec task = EnvTask(config.env);
+  const bool scored = task.scored();
   const double medium_score =
       config.medium_score >= 0 ? config.medium_score : DefaultMediumScore(config.env);
   AFB_CHECK(medium_score < 0 || scored, "env {} has no D4RL score reference for --medium-score",
@@ -91,8 +80,7 @@ BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config) {
 
   // --- the online run: SB3 defaults, one gradient step per env step ---
   online::OnlineConfig oc;
-  oc.task = config.env;
-  oc.env = config.env;
+  oc.task = task;
   oc.method = "sac";
   oc.seed = config.seed;
   oc.total_steps = config.total_steps;
@@ -109,10 +97,6 @@ BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config) {
   oc.run_dir = out + "/run";
   oc.gemm = config.gemm;
   oc.progress = config.progress;
-  if (scored) {
-    oc.ref_min = lo;
-    oc.ref_max = hi;
-  }
 
   Json training;
   training["env"] = config.env;
@@ -177,14 +161,14 @@ BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config) {
     info["env"] = config.env;
     info["label"] = "snapshot";
     info["env_steps"] = step;
-    info["deterministic_eval"] = EvalJson(ev, scored, lo, hi, spec.has_goal);
-    info["sampled_eval"] = EvalJson(sampled, scored, lo, hi, spec.has_goal);
+    info["deterministic_eval"] = EvalJson(ev, task, spec.has_goal);
+    info["sampled_eval"] = EvalJson(sampled, task, spec.has_goal);
     info["training"] = training;
     info["command"] = config.command;
     info["git_commit"] = git;
     info["afbench_version"] = AFB_VERSION;
     WriteFileAtomic(PolicySidecarPath(snap), info.dump(2) + "\n");
-    const double score = scored ? 100.0 * (sampled.mean_return - lo) / (hi - lo) : 0.0;
+    const double score = scored ? NormalizedScore(task, sampled.mean_return) : 0.0;
 
     // Medium: the first evaluation reaching the threshold; its replay buffer is medium-replay
     // (written first: medium.policy marks both as done).
@@ -305,8 +289,8 @@ ExpertSelectResult SelectExpert(const ExpertSelectConfig& config) {
   const Json& training = all[0].info["training"];
   const int64_t total = training.value("total_steps", int64_t{0});
   result.training_finished = total > 0 && result.evaluated_up_to >= total;
-  double lo = 0, hi = 0;
-  const bool scored = ScoreRefs(env, &lo, &hi);
+  const TaskSpec task = EnvTask(env);
+  const bool scored = task.scored();
   const bool has_goal = envs::MakeEnvSpec(env).has_goal;
 
   const bool reacher = env == "ant-goal";
@@ -321,7 +305,7 @@ ExpertSelectResult SelectExpert(const ExpertSelectConfig& config) {
   Json candidates = Json::array();
   online::EvalResult best_eval;
   AntMazeRecipe umaze;  // the reacher's measure: D4RL-recipe umaze episodes
-  umaze.task = "antmaze-umaze";
+  umaze.task = FindTask("antmaze-umaze");
   umaze.size = int64_t{config.episodes} * (umaze.max_episode_steps + 1);
   umaze.num_envs = config.episodes;
   umaze.seed = config.seed;
@@ -351,7 +335,7 @@ ExpertSelectResult SelectExpert(const ExpertSelectConfig& config) {
       });
       c.mean_return = ev.mean_return;
       c.std_return = ev.std_return;
-      c.normalized_score = scored ? 100.0 * (ev.mean_return - lo) / (hi - lo) : 0.0;
+      c.normalized_score = scored ? NormalizedScore(task, ev.mean_return) : 0.0;
       cj["mean_return"] = c.mean_return;
       cj["std_return"] = c.std_return;
       if (scored) cj["normalized_score"] = c.normalized_score;
@@ -372,7 +356,7 @@ ExpertSelectResult SelectExpert(const ExpertSelectConfig& config) {
   if (reacher) {
     info["label"] = "goal reacher (antmaze datasets)";
     Json u;
-    u["task"] = umaze.task;
+    u["task"] = umaze.task.name;
     u["episodes"] = config.episodes;
     u["success_rate"] = result.chosen.success_rate;
     u["reached_target"] = best_reached;
@@ -385,7 +369,7 @@ ExpertSelectResult SelectExpert(const ExpertSelectConfig& config) {
   } else {
     info["label"] = "expert";
     info["training_sampled_eval"] = info["sampled_eval"];
-    info["sampled_eval"] = EvalJson(best_eval, scored, lo, hi, has_goal);
+    info["sampled_eval"] = EvalJson(best_eval, task, has_goal);
     info["selection"] = fmt::format(
         "best mean return of {} sampled-action episodes among the {} snapshots with the best "
         "training evaluations (of {} up to env step {})",

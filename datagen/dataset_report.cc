@@ -199,7 +199,7 @@ std::string PartRows(const std::string& path, const TaskSpec& t) {
     double mean = 0, sq = 0;
     for (const Trajectory& x : r) mean += x.episode_return / n;
     for (const Trajectory& x : r) sq += (x.episode_return - mean) * (x.episode_return - mean) / n;
-    const double sd = std::sqrt(sq), score = 100.0 * (mean - t.ref_min) / range;
+    const double sd = std::sqrt(sq), score = NormalizedScore(t, mean);
     const std::string mark = !expert ? "" : score >= 85.0 ? " (≥ 85)" : " (BELOW 85)";
     rows += fmt::format("| ↳ {} part | {} | {} | {:.1f} ± {:.1f} | {:.1f} ± {:.1f}{} | | | {} | |\n",
                         expert ? "expert" : "medium", Thousands(expert ? d.size - keep : keep),
@@ -254,7 +254,7 @@ void WriteDatasetsReport(const DatasetsReportOptions& options) {
     const double range = t->ref_max - t->ref_min;
     std::string score = "—";
     if (range > 0 && s.num_trajectories > 0 && t->family != "maze2d") {
-      const double mean = 100.0 * (s.return_mean - t->ref_min) / range;
+      const double mean = NormalizedScore(*t, s.return_mean);
       score = fmt::format("{:.1f} ± {:.1f}", mean, 100.0 * s.return_std / range);
       // The accepted medium ranges: say whether the data is inside.
       const std::map<std::string, std::pair<double, double>> medium = {

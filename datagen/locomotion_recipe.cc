@@ -257,7 +257,7 @@ OfflineDataset ReplayBufferToDataset(const sac::ReplayBuffer& buffer, const Repl
 }
 
 OfflineDataset MakeLocomotionDataset(const LocomotionRecipe& recipe) {
-  const TaskSpec& task = FindTask(recipe.task);
+  const TaskSpec& task = recipe.task;
   AFB_CHECK(task.family == "locomotion", "'{}' is not a locomotion task", task.name);
   const std::string root = recipe.behavior_dir.empty() ? DefaultBehaviorDir() : recipe.behavior_dir;
   const std::string dir = root + "/" + task.env;

@@ -13,8 +13,9 @@
 #include <cstdint>
 #include <string>
 
-#include "datasets/offline_dataset.h"
 #include "core/progress.h"
+#include "datasets/offline_dataset.h"
+#include "datasets/tasks.h"
 
 namespace afb::sac {
 class ReplayBuffer;
@@ -27,7 +28,7 @@ namespace afb::data {
 std::string DefaultBehaviorDir();
 
 struct LocomotionRecipe {
-  std::string task;  // e.g. hopper-medium-replay
+  TaskSpec task;     // a locomotion task, e.g. hopper-medium-replay
   int64_t size = 0;  // medium: 1M; medium-expert: the 2M cap; ignored for medium-replay
   uint64_t seed = 0;
   int num_envs = 64;

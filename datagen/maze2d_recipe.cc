@@ -23,7 +23,7 @@ int64_t Maze2dDefaultSize(const std::string& task) {
 }
 
 OfflineDataset MakeMaze2dDataset(const Maze2dRecipe& recipe) {
-  const TaskSpec& task = FindTask(recipe.task);
+  const TaskSpec& task = recipe.task;
   AFB_CHECK(task.family == "maze2d", "'{}' is not a maze2d task", task.name);
   const int64_t size = recipe.size > 0 ? recipe.size : Maze2dDefaultSize(task.name);
   AFB_CHECK_GT(recipe.num_envs, 0, "--num-envs");

@@ -12,13 +12,14 @@
 #include <cstdint>
 #include <string>
 
-#include "datasets/offline_dataset.h"
 #include "core/progress.h"
+#include "datasets/offline_dataset.h"
+#include "datasets/tasks.h"
 
 namespace afb::data {
 
 struct Maze2dRecipe {
-  std::string task;  // maze2d-umaze | maze2d-medium | maze2d-large
+  TaskSpec task;     // a maze2d task: maze2d-umaze, maze2d-medium, maze2d-large
   int64_t size = 0;  // transitions; 0 = D4RL's size (1M, 2M, 4M)
   uint64_t seed = 0;
   int num_envs = 64;   // parallel trajectories

@@ -106,13 +106,13 @@ DatasetSummary SummarizeDatasetFile(const std::string& path) {
   return s;
 }
 
-std::string FormatSummary(const DatasetSummary& s, const ScoreReference* score) {
+std::string FormatSummary(const DatasetSummary& s, const TaskSpec* task) {
   std::string out;
   const auto line = [&out](const std::string& label, const std::string& text) {
     out += fmt::format("{:<10}{}\n", label, text);
   };
   line("file", s.path);
-  if (!s.task.empty() || score) line("task", score ? score->task : s.task);
+  if (!s.task.empty() || task) line("task", task ? task->name : s.task);
   line("size", fmt::format("{} transitions, obs dim {}, act dim {}", s.size, s.obs_dim, s.act_dim));
 
   // Keys with shapes, dtypes and storage.
@@ -140,11 +140,11 @@ std::string FormatSummary(const DatasetSummary& s, const ScoreReference* score) 
          fmt::format("min {} / mean {:.1f} / max {}", s.min_length, s.mean_length, s.max_length));
     line("return", fmt::format("{:.2f} ± {:.2f} (min {:.2f}, max {:.2f})", s.return_mean,
                                s.return_std, s.return_min, s.return_max));
-    if (score) {
-      const double range = score->max - score->min;
+    if (task && task->scored()) {
+      const double range = task->ref_max - task->ref_min;
       line("score", fmt::format("{:.1f} ± {:.1f} (D4RL normalised ×100, reference {} .. {})",
-                                100.0 * (s.return_mean - score->min) / range,
-                                100.0 * s.return_std / range, score->min, score->max));
+                                NormalizedScore(*task, s.return_mean), 100.0 * s.return_std / range,
+                                task->ref_min, task->ref_max));
     }
   }
   for (const auto& [name, text] : s.metadata) line("metadata", fmt::format("{} = {}", name, text));

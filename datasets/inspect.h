@@ -13,6 +13,7 @@
 
 #include "datasets/hdf5_file.h"
 #include "datasets/offline_dataset.h"
+#include "datasets/tasks.h"
 
 namespace afb::data {
 
@@ -23,13 +24,6 @@ struct DatasetExpectations {
   int nq = 0;        // infos/qpos columns, checked when the file has infos/qpos
   int nv = 0;        // infos/qvel columns
   int goal_dim = 0;  // infos/goal columns
-};
-
-// D4RL's normalised-score reference for a task.
-struct ScoreReference {
-  std::string task;
-  double min = 0;
-  double max = 1;
 };
 
 struct DatasetSummary {
@@ -60,7 +54,7 @@ struct DatasetSummary {
 // Reads (and so checks) the whole file; throws one line on a bad file.
 DatasetSummary SummarizeDatasetFile(const std::string& path);
 // The `dataset info` text; `score` adds normalised scores.
-std::string FormatSummary(const DatasetSummary& summary, const ScoreReference* score);
+std::string FormatSummary(const DatasetSummary& summary, const TaskSpec* task);
 
 struct ValidationReport {
   std::vector<std::string> problems;  // one line each: "<path>: <problem>"

@@ -121,6 +121,23 @@ const TaskSpec& FindTask(const std::string& name) {
   Fail("unknown task '{}'; known tasks: {}", name, known);
 }
 
+TaskSpec EnvTask(const std::string& env) {
+  TaskSpec s;
+  s.name = env;
+  s.env = env;
+  s.ref_min = s.ref_max = 0;
+  for (const TaskSpec& t : AllTasks())
+    if (t.env == env) {
+      s.family = t.family;
+      if (t.scored()) {
+        s.ref_min = t.ref_min;
+        s.ref_max = t.ref_max;
+      }
+      break;
+    }
+  return s;
+}
+
 double NormalizedScore(const TaskSpec& task, double episode_return) {
   return 100.0 * (episode_return - task.ref_min) / (task.ref_max - task.ref_min);
 }

@@ -23,13 +23,20 @@ struct TaskSpec {
   double ref_max = 1;
   int planner_blocks = 3;  // AFDT transformer blocks (1 for maze2d)
   bool in_paper = true;    // one of the paper's Action-Free D4RL tasks
+
+  bool has_dataset() const { return !d4rl_file.empty(); }
+  bool scored() const { return ref_max > ref_min; }  // has D4RL score references
 };
 
 // All registered tasks, in the paper's order.
 const std::vector<TaskSpec>& AllTasks();
 // Looks a task up by name or D4RL alias; throws afb::Error listing the known names.
 const TaskSpec& FindTask(const std::string& name_or_alias);
-// D4RL normalised score ×100.
+// An env on its own, as the task of a run that uses no dataset (SAC on "hopper"): name and env
+// are the env's name, family and score references those of the env's first registered task
+// (the locomotion tasks of one env share them); an env no task uses has no score. No dataset.
+TaskSpec EnvTask(const std::string& env);
+// D4RL normalised score ×100 (the task must be scored()).
 double NormalizedScore(const TaskSpec& task, double episode_return);
 
 }  // namespace afb

@@ -324,31 +324,25 @@ CellSpec MakeCell(const TaskSpec& task, const online::MethodSpec& method, int se
 
 FolderCheck InspectRunFolder(const CellSpec& c) {
   FolderCheck check;
-  if (!fs::exists(c.dir + "/config.json")) return check;
-  const auto j = nlohmann::json::parse(ReadFile(c.dir + "/config.json"), nullptr, false);
-  if (j.is_discarded()) {
-    check.differs = "an unreadable config.json";
-  } else {
-    auto compare = [&](const char* key, const nlohmann::json& want) {
-      if (check.differs.empty() && j.contains(key) && j[key] != want)
-        check.differs = fmt::format("{} {} (this run: {})", key, j[key].dump(), want.dump());
-    };
-    compare("method", c.method->cli_name);
-    compare("seed", c.seed);
-    compare("total_steps", c.total_steps);
-    compare("eval_every", c.EvalEvery());
-    compare("eval_episodes", c.preset->eval_episodes);
-    compare("preset", c.preset->name);
-    if (c.method->planner == online::PlannerKind::kTrajectory && check.differs.empty()) {
-      nlohmann::json want;
-      for (const TtSearchField& f : kTtSearchFields) want[f.key] = c.tt_search.*f.member;
-      if (!j.contains("tt_search"))
-        check.differs = fmt::format(
-            "no tt_search (AF-Guide[TT] from before its search settings were recorded; this "
-            "run: {})",
-            want.dump());
-      compare("tt_search", want);
+  const std::string path = c.dir + "/config.json";
+  if (!fs::exists(path)) return check;
+  const online::OnlineConfig want = CellConfig(c, "");
+  try {
+    const online::OnlineConfig have = online::OnlineConfig::FromJson(ReadFile(path), path);
+    if (!online::SameRun(have, want)) {
+      // the first setting that differs, as config.json spells it
+      const auto a = nlohmann::ordered_json::parse(have.Identity());
+      const auto b = nlohmann::ordered_json::parse(want.Identity());
+      for (const auto& [key, value] : b.items())
+        if (!a.contains(key) || a[key] != value) {
+          check.differs = fmt::format("{} {} (this run: {})", key,
+                                      a.contains(key) ? a[key].dump() : "none", value.dump());
+          break;
+        }
+      if (check.differs.empty()) check.differs = "a different config";
     }
+  } catch (const Error& e) {
+    check.differs = e.what();
   }
   if (!check.differs.empty()) {
     check.state = FolderCheck::State::kDifferent;
@@ -390,47 +384,18 @@ std::string LastLogLine(const std::string& path) {
 
 std::vector<std::string> TrainArgv(const CellSpec& c, int threads, const std::string& commit,
                                    const std::string& self) {
-  std::vector<std::string> argv = {self,
-                                   "train",
-                                   "--task",
-                                   c.task->name,
-                                   "--method",
-                                   c.method->cli_name,
-                                   "--seed",
-                                   std::to_string(c.seed),
-                                   "--steps",
-                                   std::to_string(c.total_steps),
-                                   "--eval-every",
-                                   std::to_string(c.EvalEvery()),
-                                   "--eval-episodes",
-                                   std::to_string(c.preset->eval_episodes),
-                                   "--checkpoint-every",
-                                   std::to_string(c.preset->checkpoint_every),
-                                   "--threads",
-                                   std::to_string(threads),
-                                   "--run-dir",
-                                   c.dir,
-                                   "--progress",
-                                   "never",
-                                   "--preset",
-                                   c.preset->name,
-                                   "--commit",
-                                   commit};
-  if (c.method->planner != online::PlannerKind::kNone)
-    argv.insert(argv.end(), {"--planner-updates", std::to_string(c.preset->planner_updates)});
-  if (c.method->planner == online::PlannerKind::kTrajectory)
-    for (const TtSearchField& f : kTtSearchFields)
-      argv.insert(argv.end(), {f.flag, std::to_string(c.tt_search.*f.member)});
-  for (const auto& [key, value] : c.train_settings) argv.insert(argv.end(), {"--" + key, value});
-  return argv;
+  return {self,      "train", "--run-dir", c.dir,   "--threads", std::to_string(threads),
+          "--progress", "never", "--commit",  commit};
 }
 
 namespace {
-// key -> what `afbench train` accepts for --key, and whether only guided methods take it
+// The train settings a sweep may set: key (the train flag without its dashes), the values
+// `afbench train` accepts for it (for the message), the check, and where it goes in the config.
 struct Settable {
   const char* key;
-  const char* range;  // for the message
+  const char* range;
   std::function<bool(const std::string&)> ok;
+  std::function<void(online::OnlineConfig&, const std::string&)> apply;
 };
 bool WholeIn(const std::string& s, int64_t lo, int64_t hi) {
   size_t used = 0;
@@ -455,24 +420,34 @@ bool Finite(const std::string& s, bool nonzero) {
 const std::vector<Settable>& SettableTable() {
   static const std::vector<Settable> kTable = {
       {"train-every", "a whole number from 1 to 1000",
-       [](const std::string& s) { return WholeIn(s, 1, 1000); }},
+       [](const std::string& s) { return WholeIn(s, 1, 1000); },
+       [](online::OnlineConfig& c, const std::string& s) { c.train_every = std::stoi(s); }},
       {"learning-starts", "a whole number from 0 to 10000000000",
-       [](const std::string& s) { return WholeIn(s, 0, 10000000000); }},
+       [](const std::string& s) { return WholeIn(s, 0, 10000000000); },
+       [](online::OnlineConfig& c, const std::string& s) { c.learning_starts = std::stoll(s); }},
       {"batch-size", "a whole number from 1 to 1000000",
-       [](const std::string& s) { return WholeIn(s, 1, 1000000); }},
+       [](const std::string& s) { return WholeIn(s, 1, 1000000); },
+       [](online::OnlineConfig& c, const std::string& s) { c.batch_size = std::stoi(s); }},
       {"buffer-size", "a whole number from 0 to 10000000000 (0: the run's steps)",
-       [](const std::string& s) { return WholeIn(s, 0, 10000000000); }},
+       [](const std::string& s) { return WholeIn(s, 0, 10000000000); },
+       [](online::OnlineConfig& c, const std::string& s) { c.buffer_size = std::stoll(s); }},
       {"num-envs", "a whole number from 1 to 4096",
-       [](const std::string& s) { return WholeIn(s, 1, 4096); }},
-      {"beta", "a finite number", [](const std::string& s) { return Finite(s, false); }},
+       [](const std::string& s) { return WholeIn(s, 1, 4096); },
+       [](online::OnlineConfig& c, const std::string& s) { c.num_envs = std::stoi(s); }},
+      {"beta", "a finite number", [](const std::string& s) { return Finite(s, false); },
+       [](online::OnlineConfig& c, const std::string& s) { c.beta = std::stod(s); }},
       {"target-entropy", "a finite, non-zero number",
-       [](const std::string& s) { return Finite(s, true); }},
+       [](const std::string& s) { return Finite(s, true); },
+       [](online::OnlineConfig& c, const std::string& s) { c.target_entropy = std::stod(s); }},
       {"init", "torch or orthogonal",
-       [](const std::string& s) { return s == "torch" || s == "orthogonal"; }},
+       [](const std::string& s) { return s == "torch" || s == "orthogonal"; },
+       [](online::OnlineConfig& c, const std::string& s) { c.init = s; }},
       {"planner-checkpoint", "a whole number from 0 (the best) to 100000000",
-       [](const std::string& s) { return WholeIn(s, 0, 100000000); }},
+       [](const std::string& s) { return WholeIn(s, 0, 100000000); },
+       [](online::OnlineConfig& c, const std::string& s) { c.planner_checkpoint = std::stoll(s); }},
       {"planner-seed", "a whole number from 0 to 1000000000",
-       [](const std::string& s) { return WholeIn(s, 0, 1000000000); }},
+       [](const std::string& s) { return WholeIn(s, 0, 1000000000); },
+       [](online::OnlineConfig& c, const std::string& s) { c.planner_seed = std::stoull(s); }},
   };
   return kTable;
 }
@@ -495,9 +470,39 @@ void CheckTrainSetting(const std::string& key, const std::string& value) {
        key, fmt::format("{}", fmt::join(SettableTrainKeys(), ", ")));
 }
 
+online::OnlineConfig CellConfig(const CellSpec& c, const std::string& commit) {
+  online::OnlineConfig o;
+  o.task = *c.task;
+  o.method = c.method->cli_name;
+  o.seed = c.seed;
+  o.total_steps = c.total_steps;
+  o.eval_every = c.EvalEvery();
+  o.eval_episodes = c.preset->eval_episodes;
+  o.checkpoint_every = c.preset->checkpoint_every;
+  if (c.method->planner != online::PlannerKind::kNone)
+    o.planner_updates = c.preset->planner_updates;
+  o.tt_search = c.tt_search;
+  o.preset = c.preset->name;
+  o.commit = commit;
+  o.run_dir = c.dir;
+  for (const auto& [key, value] : c.train_settings) {
+    CheckTrainSetting(key, value);
+    for (const Settable& s : SettableTable())
+      if (key == s.key) s.apply(o, value);
+  }
+  return o;
+}
+
 pid_t StartTrain(const CellSpec& c, int threads, const std::string& commit, const std::string& self,
                  bool own_group) {
   MakeDirs(c.dir);
+  // the run contract: the child reads it back (a folder with one was checked against this cell
+  // by InspectRunFolder, and keeps its own)
+  if (!fs::exists(c.dir + "/config.json")) {
+    const online::OnlineConfig config = CellConfig(c, commit);
+    config.Validate();
+    WriteFileAtomic(c.dir + "/config.json", config.ToJson());
+  }
   const std::string record =
       fmt::format("{}/pretrain-{}.json", c.task_dir, online::PlannerName(c.method->planner));
   if (c.method->planner != online::PlannerKind::kNone && fs::exists(record))

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "algos/online/methods.h"
+#include "algos/online/run_config.h"
 #include "core/progress.h"
 #include "core/timer.h"
 #include "suite/presets.h"
@@ -121,8 +122,10 @@ struct FolderCheck {
   int64_t checkpoint = 0;  // last checkpoint step (kPartial, kFinished)
   std::string differs;     // kDifferent: "total_steps 1000 (this run: 1500)"
 };
-// Compares method, seed, steps, evaluation, preset and (af-guide-tt) the beam search; an
-// af-guide-tt folder from before config.json recorded its search is kDifferent.
+// The folder's config.json against the cell's (CellConfig): the same run is kPartial or
+// kFinished, anything else kDifferent with the first setting that differs (or why the file
+// cannot be read as a run's config: another version's, an AF-Guide[TT] run from before its
+// search was recorded).
 FolderCheck InspectRunFolder(const CellSpec& c);
 
 // Step of checkpoint/LATEST, 0 without one.
@@ -137,11 +140,17 @@ std::string LastLogLine(const std::string& path);
 std::vector<std::string> SettableTrainKeys();
 void CheckTrainSetting(const std::string& key, const std::string& value);
 
-// The `afbench train` command line of a cell (af-guide-tt: every --tt-* flag spelled out).
+// The run a cell is, as its config.json records it: the task, method and seed, the preset's
+// budget, evaluation, checkpoints and planner, the cell's AF-Guide[TT] search and its train
+// settings; `commit` is recorded. It is the contract between a cell and its train child.
+online::OnlineConfig CellConfig(const CellSpec& c, const std::string& commit);
+// The `afbench train` command line of a cell: `train --run-dir DIR` (the run is its config.json)
+// with the threads, progress and commit.
 std::vector<std::string> TrainArgv(const CellSpec& c, int threads, const std::string& commit,
                                    const std::string& self);
-// Creates the run folder, copies <task dir>/pretrain-<kind>.json into it as pretrain.json,
-// appends the command to its train.log and starts the train child writing there.
+// Creates the run folder, writes its config.json (CellConfig) unless it has one, copies
+// <task dir>/pretrain-<kind>.json into it as pretrain.json, appends the command to its train.log
+// and starts the train child writing there.
 pid_t StartTrain(const CellSpec& c, int threads, const std::string& commit, const std::string& self,
                  bool own_group);
 

@@ -1,7 +1,13 @@
 #include "algos/online/evaluate.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
+#include <array>
 #include <cmath>
+
+#include "algos/planners/planner.h"
+#include "core/binary_io.h"
 
 namespace afb::online {
 
@@ -47,6 +53,57 @@ EvalResult Evaluate(envs::BatchedEnv& env, uint64_t seed, const BatchPolicy& pol
   r.success_rate = succ / n;
   r.mean_length = len / n;
   return r;
+}
+
+EvalResult EvaluateWithPaths(envs::BatchedEnv& env, uint64_t seed, const BatchPolicy& policy,
+                             planners::Planner* planner, int num_train_envs,
+                             const std::string& method_name, std::string* csv) {
+  const int E = env.num_envs();
+  // the agent's position in a maze observation: dims 0 and 1
+  const auto xy = [](const float* obs) { return std::array<float, 2>{obs[0], obs[1]}; };
+  std::vector<std::vector<std::array<float, 2>>> path(E);
+  std::vector<std::array<float, 2>> targets;
+  std::vector<uint8_t> done(E, 0);
+  BinaryWriter saved;
+  std::vector<float> goal0(env.spec().obs_dim);
+  if (planner) {
+    planner->SaveState(saved);
+    planner->Allocate(1);
+  }
+  auto eval_policy = [&](nn::CMatRef<float> o, nn::MatRef<float> a) {
+    for (int i = 0; i < E; ++i)
+      if (path[i].empty()) path[i].push_back(xy(o.col(i).data()));
+    if (planner && !done[0]) {
+      planner->Plan(o.col(0).data(), goal0.data());
+      targets.push_back(xy(goal0.data()));
+    }
+    policy(o, a);
+  };
+  auto after_step = [&](const envs::StepBatch& b) {
+    for (int i = 0; i < E; ++i) {
+      if (done[i]) continue;
+      path[i].push_back(xy(b.final_obs.col(i).data()));
+      if (i == 0 && planner) planner->Observe(b.final_obs.col(0).data(), &b.reward[0]);
+      done[i] = b.terminated[i] || b.truncated[i];
+    }
+  };
+  const EvalResult ev = Evaluate(env, seed, eval_policy, after_step);
+  if (planner) {
+    planner->Allocate(num_train_envs);
+    BinaryReader r(saved.bytes(), "planner state");
+    planner->LoadState(r);
+  }
+  *csv = std::string(kTrajectoriesHeader) + "\n";
+  for (int i = 0; i < E; ++i)
+    for (size_t k = 0; k < path[i].size(); ++k) {
+      *csv += fmt::format("{},{},{},{},{},", method_name, i, k, path[i][k][0], path[i][k][1]);
+      if (i == 0 && k < targets.size() && k + 1 < path[i].size())
+        *csv += fmt::format("{},{}", targets[k][0], targets[k][1]);
+      else
+        *csv += ",";
+      *csv += "\n";
+    }
+  return ev;
 }
 
 }  // namespace afb::online

@@ -10,6 +10,7 @@
 #include <csignal>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <thread>
@@ -77,6 +78,11 @@ RunLock::RunLock(const std::string& dir) {
 
 RunLock::~RunLock() {
   if (fd_ >= 0) ::close(fd_);  // releases the flock
+}
+
+void LogEvent(const std::string& dir, const std::string& line) {
+  std::ofstream f(dir + "/events.log", std::ios::app);
+  f << line << "\n";
 }
 
 bool IsRunFolder(const std::string& dir) {

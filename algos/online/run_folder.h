@@ -29,6 +29,9 @@ class RunLock {
   int fd_ = -1;
 };
 
+// Appends one line to <dir>/events.log (best effort; never fails a run).
+void LogEvent(const std::string& dir, const std::string& line);
+
 // True when `dir` holds a config.json that afbench wrote (it names an afbench_version).
 bool IsRunFolder(const std::string& dir);
 

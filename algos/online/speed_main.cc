@@ -18,7 +18,7 @@
 
 #include "algos/online/methods.h"
 #include "algos/online/online_loop.h"
-#include "algos/planners/planner_cache.h"
+#include "algos/planners/planner_kinds.h"
 #include "datasets/cache.h"
 #include "datasets/offline_dataset.h"
 #include "envs/env.h"
@@ -108,16 +108,13 @@ int Main(int argc, char** argv) {
   while (std::getline(ss, m, ',')) {
     const online::MethodSpec& spec = online::FindMethod(m);
     online::OnlineConfig c;
-    c.task = task.name;
-    c.env = task.env;
+    c.task = task;
     c.method = spec.cli_name;
     c.total_steps = steps;
     c.eval_every = std::min<int64_t>(10000, steps);
     c.checkpoint_every = 0;
     c.threads = threads;
     c.planner_threads = planner_threads;
-    c.ref_min = task.ref_min;
-    c.ref_max = task.ref_max;
     c.run_dir = fmt::format("{}/runs/{}-t{}-p{}", work, spec.cli_name, threads, planner_threads);
     c.overwrite = true;
     c.progress = ProgressBar::Mode::kNever;
@@ -127,13 +124,12 @@ int Main(int argc, char** argv) {
       try {
         planners::PlannerLoadOptions o;
         o.updates = planner_updates;
-        planners::LoadCachedPlanner(task.name, kind, o);
+        planners::LoadCachedPlanner(task, kind, o);
       } catch (const Error&) {
-        planners::PretrainConfig pc = planners::DefaultPretrainConfig(task, kind);
-        pc.updates = planner_updates;
-        pc.threads = threads;
         const std::string file = data::FindDatasetFile(task.name, task.d4rl_file);
-        planners::PretrainToCache(task, kind, data::ReadActionFreeView(file), pc);
+        planners::FindPlannerKind(kind).pretrain(
+            task, data::ReadActionFreeView(file),
+            {.updates = planner_updates, .seed = 0, .threads = threads}, {}, nullptr);
       }
     }
     const double cpu0 = CpuSeconds();

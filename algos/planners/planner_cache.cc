@@ -41,8 +41,12 @@ std::string PlannerCacheDir() {
   return std::string(home) + "/.cache/afbench/planners";
 }
 
+uint64_t PlannerKey(uint64_t dataset_hash, const std::string& train_config) {
+  return SeedFor(dataset_hash, train_config);
+}
+
 uint64_t PlannerKey(uint64_t dataset_hash, const PretrainConfig& config) {
-  return SeedFor(dataset_hash, config.Describe());
+  return PlannerKey(dataset_hash, config.Describe());
 }
 
 std::string PlannerCachePath(const std::string& task, const std::string& kind, uint64_t key) {
@@ -149,9 +153,8 @@ PlannerFile LoadPlannerFile(const std::string& path) {
   return f;
 }
 
-namespace {
-int SelectFrom(const std::vector<Checkpoint>& cks, const std::string& task,
-               const std::string& kind, int64_t update) {
+int SelectCheckpoint(const std::vector<Checkpoint>& cks, const std::string& task,
+                     const std::string& kind, int64_t update) {
   AFB_CHECK(!cks.empty(), "planner file for {} has no checkpoints", task);
   const auto finite = [](const Checkpoint& c) {
     return std::isfinite(c.valid_loss) && std::isfinite(c.train_loss);
@@ -177,13 +180,12 @@ int SelectFrom(const std::vector<Checkpoint>& cks, const std::string& task,
   if (best < 0) Fail("planner {}-{}: every checkpoint has a non-finite loss", task, kind);
   return best;
 }
-}  // namespace
 
 int SelectCheckpoint(const PlannerFile& f, int64_t update) {
-  return SelectFrom(f.checkpoints, f.task, f.kind, update);
+  return SelectCheckpoint(f.checkpoints, f.task, f.kind, update);
 }
 int SelectCheckpoint(const TtPlannerFile& f, int64_t update) {
-  return SelectFrom(f.checkpoints, f.task, "tt", update);
+  return SelectCheckpoint(f.checkpoints, f.task, "tt", update);
 }
 
 std::unique_ptr<AfdtPlanner> MakePlanner(const PlannerFile& f, int index,
@@ -224,81 +226,12 @@ PlannerFile PretrainToCache(const TaskSpec& task, const std::string& kind,
   return f;
 }
 
-std::unique_ptr<Planner> LoadCachedPlanner(const std::string& task_name, const std::string& kind,
-                                           const PlannerLoadOptions& options,
-                                           PlannerProvenance* provenance) {
-  const TaskSpec& task = FindTask(task_name);
-  const bool tt = kind == "tt";
-  if (!tt) PlannerUsesRtg(kind);  // names the choices for an unknown kind
-  const std::string data_path = data::FindDatasetFile(task.name, task.d4rl_file);
-  const data::ActionFreeView view =
-      data::ReadActionFreeView(data_path, envs::MakeEnvSpec(task.env).obs_dim);
-  std::string path;
-  PretrainConfig config;
-  uint64_t key = 0;
-  if (tt) {
-    TtPretrainConfig tc = DefaultTtPretrainConfig(task);
-    if (options.updates > 0) tc.updates = options.updates;
-    tc.seed = options.seed;
-    tc.model.state_dim = view.obs_dim();
-    key = TtPlannerKey(view.content_hash(), tc);
-  } else {
-    config = DefaultPretrainConfig(task, kind);
-    if (options.updates > 0) config.updates = options.updates;
-    config.seed = options.seed;
-    config.model.state_dim = view.obs_dim();
-    key = PlannerKey(view.content_hash(), config);
-  }
-  path = PlannerCachePath(task.name, kind, key);
-  std::string extra;
-  if (options.updates > 0) extra += fmt::format(" --updates {}", options.updates);
-  if (options.seed != 0) extra += fmt::format(" --seed {}", options.seed);
-  if (!std::ifstream(path).good())
-    Fail(
-        "no pretrained {} planner for {} in the cache ({}); `afbench pretrain --task {} "
-        "--planner {}{}` makes it",
-        kind, task.name, path, task.name, kind, extra);
-  if (provenance != nullptr) {
-    const std::string bytes = ReadFile(path);
-    provenance->dataset_path = data_path;
-    provenance->dataset_hash = view.content_hash();
-    provenance->planner_key = key;
-    provenance->planner_file_hash = Checksum64(bytes.data(), bytes.size());
-  }
-  if (tt) {
-    const TtPlannerFile f = LoadTtPlannerFile(path);
-    TtPlannerOptions o = options.tt;
-    o.threads = options.planner.threads;
-    // The search must fit the model's window (TtPlanner checks it too; this names the flags).
-    const int window = f.model.context_len;
-    if (o.context_transitions < 0 && o.horizon + 1 > window)
-      Fail(
-          "the {} tt planner's model holds {} transitions: horizon {} + 1 does not fit "
-          "(--tt-horizon at most {})",
-          task.name, window, o.horizon, window - 1);
-    if (o.context_transitions >= 0 && o.context_transitions + o.horizon + 1 > window)
-      Fail(
-          "the {} tt planner's model holds {} transitions: context {} + horizon {} + 1 = {} do "
-          "not fit (--tt-context + --tt-horizon + 1 at most {}; --tt-context -1 takes what the "
-          "window allows)",
-          task.name, window, o.context_transitions, o.horizon,
-          o.context_transitions + o.horizon + 1, window);
-    const int index = SelectCheckpoint(f, options.checkpoint);
-    if (provenance != nullptr) provenance->checkpoint_update = f.checkpoints[index].update;
-    return MakeTtPlanner(f, index, o);
-  }
-  const PlannerFile f = LoadPlannerFile(path);
-  const int index = SelectCheckpoint(f, options.checkpoint);
-  if (provenance != nullptr) provenance->checkpoint_update = f.checkpoints[index].update;
-  return MakePlanner(f, index, options.planner);
-}
-
 // --- AFTT ----------------------------------------------------------------------------------------
 
 TtPretrainConfig DefaultTtPretrainConfig(const TaskSpec& /*task*/) { return TtPretrainConfig{}; }
 
 uint64_t TtPlannerKey(uint64_t dataset_hash, const TtPretrainConfig& config) {
-  return SeedFor(dataset_hash, config.Describe());
+  return PlannerKey(dataset_hash, config.Describe());
 }
 
 namespace {

@@ -47,7 +47,9 @@ PretrainConfig DefaultPretrainConfig(const TaskSpec& task, const std::string& ki
 
 // $AFBENCH_CACHE/planners (default ~/.cache/afbench/planners).
 std::string PlannerCacheDir();
-// hash(dataset hash, config.Describe()).
+// hash(dataset hash, training config text): the cache key of every planner kind.
+uint64_t PlannerKey(uint64_t dataset_hash, const std::string& train_config);
+// PlannerKey(dataset hash, config.Describe()).
 uint64_t PlannerKey(uint64_t dataset_hash, const PretrainConfig& config);
 // <cache>/planners/<task>-<kind>-<key as 16 hex digits>.afb
 std::string PlannerCachePath(const std::string& task, const std::string& kind, uint64_t key);
@@ -56,7 +58,10 @@ void SavePlannerFile(const std::string& path, const PlannerFile& file);
 PlannerFile LoadPlannerFile(const std::string& path);
 
 // Index of the checkpoint to use: `update` > 0 selects that update count (an error lists the
-// ones present); 0 selects the lowest validation loss.
+// ones present, or names a non-finite loss); 0 selects the lowest finite validation loss. task and
+// kind name the planner in errors.
+int SelectCheckpoint(const std::vector<Checkpoint>& checkpoints, const std::string& task,
+                     const std::string& kind, int64_t update = 0);
 int SelectCheckpoint(const PlannerFile& file, int64_t update = 0);
 
 // A planner with the weights of checkpoint `index`.
@@ -120,10 +125,10 @@ struct PlannerProvenance {
   int64_t checkpoint_update = 0;   // update count of the checkpoint loaded
 };
 
-// The factory the online loop calls (kind "afdt", "imi" or "tt"): finds the task's dataset,
-// computes the cache key and loads the cached planner. Throws afb::Error saying `afbench pretrain
+// The factory the online loop calls (kind "afdt", "imi" or "tt", planner_kinds.h): finds the
+// task's dataset, computes the cache key and loads the cached planner. Throws afb::Error saying `afbench pretrain
 // --task T --planner P` makes it when it is not there. `provenance`, when given, is filled in.
-std::unique_ptr<Planner> LoadCachedPlanner(const std::string& task, const std::string& kind,
+std::unique_ptr<Planner> LoadCachedPlanner(const TaskSpec& task, const std::string& kind,
                                            const PlannerLoadOptions& options = {},
                                            PlannerProvenance* provenance = nullptr);
 

@@ -10,7 +10,7 @@ namespace {
 // maze2d-large collection: controller + batched env stepping + array filling (no file I/O).
 void BM_Maze2d_Collect(benchmark::State& state) {
   afb::data::Maze2dRecipe r;
-  r.task = "maze2d-large";
+  r.task = afb::FindTask("maze2d-large");
   r.size = 400000;
   r.num_envs = static_cast<int>(state.range(0));
   r.threads = static_cast<int>(state.range(1));

@@ -64,9 +64,7 @@ struct DatasetArgs {
 void RunInfo(const DatasetArgs& args) {
   const data::DatasetSummary summary = data::SummarizeDatasetFile(args.file);
   const TaskSpec* task = ResolveTask(args.task, summary.task);
-  std::optional<data::ScoreReference> ref;
-  if (task) ref = data::ScoreReference{task->name, task->ref_min, task->ref_max};
-  fmt::print("{}", data::FormatSummary(summary, ref ? &*ref : nullptr));
+  fmt::print("{}", data::FormatSummary(summary, task));
 }
 
 void RunValidate(const DatasetArgs& args) {
@@ -141,7 +139,7 @@ void RunMakeLocomotion(const TaskSpec& task, const MakeArgs& args) {
   if (!args.force && std::filesystem::exists(out))
     Fail("{} exists; pass --force to regenerate it", out);
   data::LocomotionRecipe recipe;
-  recipe.task = task.name;
+  recipe.task = task;
   recipe.size = args.size;
   recipe.seed = args.seed;
   recipe.num_envs = args.num_envs;
@@ -166,7 +164,7 @@ void RunMakeAntMaze(const TaskSpec& task, const MakeArgs& args) {
   if (!args.force && std::filesystem::exists(out))
     Fail("{} exists; pass --force to regenerate it", out);
   data::AntMazeRecipe recipe;
-  recipe.task = task.name;
+  recipe.task = task;
   recipe.size = args.size;
   recipe.seed = args.seed;
   recipe.num_envs = args.num_envs;
@@ -204,7 +202,7 @@ void RunMake(const MakeArgs& args) {
   if (!args.force && std::filesystem::exists(out))
     Fail("{} exists; pass --force to regenerate it", out);
   data::Maze2dRecipe recipe;
-  recipe.task = task.name;
+  recipe.task = task;
   recipe.size = args.size;
   recipe.seed = args.seed;
   recipe.num_envs = args.num_envs;

@@ -7,7 +7,7 @@
 #include <filesystem>
 #include <memory>
 
-#include "algos/planners/planner_cache.h"
+#include "algos/planners/planner_kinds.h"
 #include "datasets/cache.h"
 #include "envs/env_spec.h"
 #include "suite/cli/commands.h"
@@ -49,44 +49,27 @@ void PrintCheckpoints(const std::vector<planners::Checkpoint>& checkpoints, int 
 }
 
 void RunPretrain(const PretrainArgs& a) {
-  // task, dataset and the training config (AFDT / AF-Imitation, or AFTT)
   const TaskSpec& task = FindTask(a.task);
-  const bool tt = a.planner == "tt";
-  planners::PretrainConfig config;
-  planners::TtPretrainConfig tt_config;
-  if (tt) {
-    tt_config = planners::DefaultTtPretrainConfig(task);
-    tt_config.updates = a.updates;
-    tt_config.seed = a.seed;
-    tt_config.threads = a.threads;
-  } else {
-    config = planners::DefaultPretrainConfig(task, a.planner);
-    config.updates = a.updates;
-    config.seed = a.seed;
-    config.threads = a.threads;
-  }
+  const planners::PlannerKind& kind = planners::FindPlannerKind(a.planner);
+  const planners::PretrainRequest request{.updates = a.updates, .seed = a.seed,
+                                          .threads = a.threads};
   const std::string data_path =
       a.dataset.empty() ? data::FindDatasetFile(task.name, task.d4rl_file) : a.dataset;
   const data::ActionFreeView view =
       data::ReadActionFreeView(data_path, envs::MakeEnvSpec(task.env).obs_dim);
-  config.model.state_dim = view.obs_dim();
-  tt_config.model.state_dim = view.obs_dim();
-  const uint64_t key = tt ? planners::TtPlannerKey(view.content_hash(), tt_config)
-                          : planners::PlannerKey(view.content_hash(), config);
-  const std::string path = planners::PlannerCachePath(task.name, a.planner, key);
+  const std::string path = planners::CachedPlannerPath(task, kind, view, request);
   if (!a.force && std::filesystem::exists(path)) {
-    const size_t n = tt ? planners::LoadTtPlannerFile(path).checkpoints.size()
-                        : planners::LoadPlannerFile(path).checkpoints.size();  // validates it
-    fmt::print("{} {} planner already cached ({} checkpoints): {}\n", task.name, a.planner, n,
+    const size_t n = kind.checkpoints(path).size();  // reads the whole file: validates it
+    fmt::print("{} {} planner already cached ({} checkpoints): {}\n", task.name, kind.name, n,
                path);
     return;
   }
-  fmt::print("pretraining {} on {} ({} transitions, {} trajectories, obs_dim {}): {}\n", a.planner,
+  fmt::print("pretraining {} on {} ({} transitions, {} trajectories, obs_dim {}): {}\n", kind.name,
              task.name, view.size(), view.num_trajectories(), view.obs_dim(),
-             tt ? tt_config.Describe() : config.Describe());
+             kind.train_config(task, view.obs_dim(), request));
 
   // train with a progress bar (loss = running mean over about 100 updates), write the file
-  ProgressBar bar("pretrain " + a.planner, a.updates, ProgressMode(a.progress));
+  ProgressBar bar("pretrain " + kind.name, a.updates, ProgressMode(a.progress));
   double ema = 0;
   Stopwatch watch;
   std::string written;
@@ -94,19 +77,11 @@ void RunPretrain(const PretrainArgs& a) {
     ema = step == 1 ? loss : 0.99 * ema + 0.01 * loss;
     if (step % 10 == 0 || step == a.updates) bar.Update(step, fmt::format("loss {:.4f}", ema));
   };
-  if (tt) {
-    const planners::TtPlannerFile f =
-        planners::TtPretrainToCache(task, view, tt_config, progress, &written);
-    bar.Finish();
-    PrintCheckpoints(f.checkpoints, planners::SelectCheckpoint(f), "CE", a.updates,
-                     watch.Seconds(), written);
-  } else {
-    const planners::PlannerFile f =
-        planners::PretrainToCache(task, a.planner, view, config, progress, &written);
-    bar.Finish();
-    PrintCheckpoints(f.checkpoints, planners::SelectCheckpoint(f), "L1", a.updates,
-                     watch.Seconds(), written);
-  }
+  const std::vector<planners::Checkpoint> cks =
+      kind.pretrain(task, view, request, progress, &written);
+  bar.Finish();
+  PrintCheckpoints(cks, planners::SelectCheckpoint(cks, task.name, kind.name), kind.loss.c_str(),
+                   a.updates, watch.Seconds(), written);
 }
 
 }  // namespace

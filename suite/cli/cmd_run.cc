@@ -202,7 +202,7 @@ void RunCommand(const RunArgs& a, const std::vector<std::string>& raw_argv) {
     if (!data.runs.empty()) {
       reports::WriteReport(data, o);
       // The headline numbers on the terminal.
-      const bool scored = task.ref_max > task.ref_min;
+      const bool scored = task.scored();
       const auto sums = reports::Summaries(
           data.rows, scored ? reports::kReportEvalScore : reports::kReportEvalReturn, o.last_k);
       fmt::print("\n{} after {} env steps ({}, mean ± std over seeds of the last {} evaluations):\n",

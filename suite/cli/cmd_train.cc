@@ -1,14 +1,18 @@
 // afbench train: one (task or env, method, seed) online run, the unit of work that `run` and
 // `sweep` schedule. Resumes from the run folder's checkpoint when there is one.
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <memory>
+#include <set>
 
 #include "algos/online/methods.h"
 #include "algos/online/online_loop.h"
 #include "envs/env_spec.h"
+#include "core/atomic_file.h"
 #include "core/provenance.h"
 #include "suite/cli/commands.h"
 #include "core/error.h"
@@ -30,6 +34,21 @@ ProgressBar::Mode ParseProgress(const std::string& s) {
   if (s == "always") return ProgressBar::Mode::kAlways;
   if (s == "never") return ProgressBar::Mode::kNever;
   Fail("--progress must be auto, always or never (got '{}')", s);
+}
+
+// Flags that leave a run's numbers alone: all `train --run-dir DIR` takes beside DIR.
+const std::set<std::string> kHostFlags = {"--threads", "--planner-threads", "--planner-lag",
+                                          "--progress", "--commit"};
+
+void Report(const online::OnlineConfig& c, const online::OnlineResult& r) {
+  if (r.already_finished) {
+    fmt::print("{}: already finished ({} env steps); pass --overwrite to run it again\n",
+               c.run_dir, r.env_steps);
+    return;
+  }
+  fmt::print("{}: {} env steps in {:.1f} s{}; last eval return {:.2f} (± {:.2f})\n", c.run_dir,
+             r.env_steps, r.wall_s, r.resumed ? " (resumed)" : "", r.last_eval.mean_return,
+             r.last_eval.std_return);
 }
 
 }  // namespace
@@ -126,29 +145,37 @@ void AddTrainCommand(CLI::App& app) {
                 "Continue a shorter run in the folder to --steps (needs an explicit "
                 "--buffer-size, kept from its start)");
   cmd->add_option("--progress", a->progress, "auto | always | never")->capture_default_str();
-  cmd->callback([a] {
-    online::OnlineConfig c = a->c;
-    if (a->task.empty() == a->env.empty()) Fail("train needs --task T or --env E");
-    if (!a->task.empty()) {
-      const TaskSpec& t = FindTask(a->task);
-      c.task = t.name;
-      c.env = t.env;
-      c.ref_min = t.ref_min;
-      c.ref_max = t.ref_max;
-    } else {
-      c.task = envs::MakeEnvSpec(a->env).name;  // validates the name
-      c.env = c.task;
-      // Score references of the env's first task (the locomotion tasks share them).
-      for (const TaskSpec& t : AllTasks())
-        if (t.env == c.env) {
-          c.ref_min = t.ref_min;
-          c.ref_max = t.ref_max;
-          break;
-        }
+  cmd->callback([a, cmd] {
+    // `train --run-dir DIR` alone continues the run DIR/config.json describes: the run contract
+    // the parent of `run` and `sweep` cells writes. Only the flags that do not change the run's
+    // numbers may come with it.
+    if (a->task.empty() && a->env.empty() && !a->run_dir.empty() &&
+        std::filesystem::exists(a->run_dir + "/config.json")) {
+      for (const CLI::Option* o : cmd->get_options())
+        if (o->count() > 0 && o->get_name() != "--run-dir" && !kHostFlags.count(o->get_name()))
+          Fail("{}: the run in {} takes its settings from its config.json; only {} may come "
+               "with --run-dir",
+               o->get_name(), a->run_dir, fmt::join(kHostFlags, ", "));
+      online::OnlineConfig c =
+          online::OnlineConfig::FromJson(ReadFile(a->run_dir + "/config.json"),
+                                         a->run_dir + "/config.json");
+      c.run_dir = a->run_dir;
+      c.threads = a->c.threads;
+      c.planner_threads = a->c.planner_threads;
+      c.planner_lag = a->c.planner_lag;
+      c.progress = ParseProgress(a->progress);
+      c.commit = a->c.commit.empty() ? SourceCommit() : a->c.commit;
+      Report(c, online::RunOnline(c));
+      return;
     }
+    online::OnlineConfig c = a->c;
+    if (a->task.empty() == a->env.empty())
+      Fail("train needs --task T or --env E (or --run-dir DIR of a run with a config.json)");
+    c.task = !a->task.empty() ? FindTask(a->task)
+                              : EnvTask(envs::MakeEnvSpec(a->env).name);  // validates the name
     const online::MethodSpec& m = online::FindMethod(a->method);
     c.method = m.cli_name;
-    c.run_dir = a->run_dir.empty() ? fmt::format("runs/{}/{}/seed-{}", c.task, m.cli_name, c.seed)
+    c.run_dir = a->run_dir.empty() ? fmt::format("runs/{}/{}/seed-{}", c.task.name, m.cli_name, c.seed)
                                    : a->run_dir;
     c.progress = ParseProgress(a->progress);
     if (a->capsule_inertia == "legacy")
@@ -161,15 +188,7 @@ void AddTrainCommand(CLI::App& app) {
            a->tt.First(), m.report_name);
     c.tt_search = a->tt.Resolve(c.preset.empty() ? TtSearch{} : FindPreset(c.preset).tt_search);
     if (c.commit.empty()) c.commit = SourceCommit();
-    const online::OnlineResult r = online::RunOnline(c);
-    if (r.already_finished) {
-      fmt::print("{}: already finished ({} env steps); pass --overwrite to run it again\n",
-                 c.run_dir, r.env_steps);
-      return;
-    }
-    fmt::print("{}: {} env steps in {:.1f} s{}; last eval return {:.2f} (± {:.2f})\n", c.run_dir,
-               r.env_steps, r.wall_s, r.resumed ? " (resumed)" : "", r.last_eval.mean_return,
-               r.last_eval.std_return);
+    Report(c, online::RunOnline(c));
   });
 }
 

@@ -138,7 +138,7 @@ class AntMazeRecipeTest : public ::testing::Test {
   }
   static AntMazeRecipe Small(const std::string& task) {
     AntMazeRecipe r;
-    r.task = task;
+    r.task = FindTask(task);
     r.size = 1500;
     r.seed = 11;
     r.num_envs = 3;

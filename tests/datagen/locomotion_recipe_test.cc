@@ -271,7 +271,7 @@ TEST(BehaviorTrainTest, MediumReplayAndItsDeterministicRegeneration) {
     fs::copy_file(c.out + "/" + f, dir + "/behavior/hopper/" + f,
                   fs::copy_options::overwrite_existing);
   LocomotionRecipe recipe;
-  recipe.task = "hopper-medium-replay";
+  recipe.task = FindTask("hopper-medium-replay");
   recipe.behavior_dir = dir + "/behavior";
   recipe.work_dir = dir + "/work";
   recipe.progress = ProgressBar::Mode::kNever;

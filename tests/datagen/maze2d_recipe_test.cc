@@ -65,7 +65,7 @@ TEST(Maze2dControllerTest, ReachesRandomTargetsInAllMazes) {
 
 TEST(Maze2dRecipeTest, SmallDatasetFollowsTheRecipeAndValidates) {
   Maze2dRecipe r;
-  r.task = "maze2d-umaze";
+  r.task = FindTask("maze2d-umaze");
   r.size = 6000;
   r.num_envs = 8;
   r.seed = 4;
@@ -103,7 +103,7 @@ TEST(Maze2dRecipeTest, SmallDatasetFollowsTheRecipeAndValidates) {
 
 TEST(Maze2dRecipeTest, SameSeedSameDataAtAnyThreadCount) {
   Maze2dRecipe r;
-  r.task = "maze2d-medium";
+  r.task = FindTask("maze2d-medium");
   r.size = 4000;
   r.num_envs = 16;
   r.threads = 1;
@@ -117,7 +117,7 @@ TEST(Maze2dRecipeTest, SameSeedSameDataAtAnyThreadCount) {
 
 TEST(Maze2dRecipeTest, NonMazeTaskIsRejected) {
   Maze2dRecipe r;
-  r.task = "hopper-medium";
+  r.task = FindTask("hopper-medium");
   EXPECT_THROW(MakeMaze2dDataset(r), Error);
   EXPECT_EQ(Maze2dDefaultSize("maze2d-large"), 4000000);
 }

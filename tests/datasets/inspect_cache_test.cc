@@ -38,7 +38,9 @@ TEST(SummaryTest, CountsEpisodesReturnsAndScores) {
   // Returns: sum(0..12)/2 = 39, sum(13..19)/2 = 56, sum(20..25)/2 = 67.5.
   EXPECT_DOUBLE_EQ(s.return_mean, (39 + 56 + 67.5) / 3);
   EXPECT_EQ(s.task, "hopper-medium");
-  const ScoreReference ref{"hopper-medium", 0.0, 100.0};
+  TaskSpec ref = FindTask("hopper-medium");
+  ref.ref_min = 0.0;
+  ref.ref_max = 100.0;
   const std::string text = FormatSummary(s, &ref);
   EXPECT_THAT(text, HasSubstr("26 transitions, obs dim 3, act dim 2"));
   EXPECT_THAT(text, HasSubstr("observations           (26, 3)          float32  chunked gzip "

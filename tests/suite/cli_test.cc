@@ -119,6 +119,49 @@ TEST(CliTest, SigkilledTrainRunResumesToIdenticalMetrics) {
   fs::remove_all(root);
 }
 
+// A run folder's config.json is the run: `train --run-dir DIR` alone runs what it says (a copy
+// of it in a new folder gives the same rows), a flag that would change the run is refused in one
+// line, and a key no afbench knows is refused with the file named.
+TEST(CliTest, TrainRunDirAloneRunsItsConfigJson) {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::temp_directory_path() / ("afb_cli_contract_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  const std::string a = (root / "a").string(), b = (root / "b").string();
+  Result r = RunCli("train --env hopper --seed 4 --steps 600 --eval-every 200 --eval-episodes 2 "
+                    "--batch-size 32 --train-every 3 --progress never --run-dir " + a);
+  ASSERT_EQ(r.code, 0) << r.out;
+  fs::create_directories(b);
+  fs::copy_file(a + "/config.json", b + "/config.json");
+  r = RunCli("train --run-dir " + b + " --threads 2 --progress never");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto values = [](const std::string& dir) {
+    std::vector<std::tuple<int64_t, std::string, double>> v;
+    for (const auto& row : afb::reports::ReadMetrics(dir + "/progress.csv"))
+      if (row.metric.rfind("time/", 0) != 0) v.emplace_back(row.env_step, row.metric, row.value);
+    return v;
+  };
+  EXPECT_GT(values(a).size(), 10u);
+  EXPECT_EQ(values(a), values(b));
+  r = RunCli("train --run-dir " + b);
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("already finished (600 env steps)"), std::string::npos) << r.out;
+  r = RunCli("train --run-dir " + b + " --seed 5");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("afbench: error: --seed: the run in " + b +
+                       " takes its settings from its config.json"),
+            std::string::npos)
+      << r.out;
+  std::string text = afb::ReadFile(b + "/config.json");
+  text.insert(text.find('{') + 1, "\n  \"reward_scale\": 2,");
+  afb::WriteFileAtomic(b + "/config.json", text);
+  r = RunCli("train --run-dir " + b);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("config.json: key 'reward_scale' is not one this afbench"),
+            std::string::npos)
+      << r.out;
+  fs::remove_all(root);
+}
+
 // The same with a guided method: the planner's context and caches are in the checkpoint. The
 // dataset and a tiny planner are made with the CLI in a private cache.
 TEST(CliTest, SigkilledGuidedRunResumesToIdenticalMetrics) {

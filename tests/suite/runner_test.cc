@@ -19,12 +19,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The value after `flag` in argv, "" when the flag is absent.
-std::string After(const std::vector<std::string>& argv, const std::string& flag) {
-  const auto it = std::find(argv.begin(), argv.end(), flag);
-  return it == argv.end() || it + 1 == argv.end() ? "" : *(it + 1);
-}
-
 TEST(RunnerTtTest, PresetsGiveTheirSearchAndFlagsGoOverIt) {
   const TtSearch paper = FindPreset("paper").tt_search;
   EXPECT_EQ(paper, TtSearch{});
@@ -67,6 +61,7 @@ TEST(RunnerTtTest, PresetsGiveTheirSearchAndFlagsGoOverIt) {
   EXPECT_THROW(flags.Resolve(FindPreset("smoke").tt_search), Error);
 }
 
+// The cell's config.json is its run: the parent writes it, the train child gets only the folder.
 TEST(RunnerTtTest, TrainCommandAndFolderCheckCarryTheSearch) {
   const fs::path root = fs::temp_directory_path() / ("afb_runner_tt_" + std::to_string(::getpid()));
   fs::remove_all(root);
@@ -75,27 +70,23 @@ TEST(RunnerTtTest, TrainCommandAndFolderCheckCarryTheSearch) {
   CellSpec tt = MakeCell(task, online::FindMethod("af-guide-tt"), 0, smoke, 0, root.string());
   EXPECT_EQ(tt.tt_search, smoke.tt_search);
   tt.tt_search.beam_width = 6;
-  const std::vector<std::string> argv = TrainArgv(tt, 1, "abc", "/bin/afbench");
-  const std::vector<std::pair<std::string, std::string>> want = {
-      {"--tt-beam", "6"},    {"--tt-expansion", "1"},    {"--tt-horizon", "2"},
-      {"--tt-context", "2"}, {"--tt-replan-every", "2"}, {"--tt-top-k", "10"},
-      {"--preset", "smoke"}, {"--method", "af-guide-tt"}};
-  for (const auto& [flag, value] : want) EXPECT_EQ(After(argv, flag), value) << flag;
-  const CellSpec guide = MakeCell(task, online::FindMethod("af-guide"), 0, smoke, 0, root.string());
-  for (const std::string& a : TrainArgv(guide, 1, "abc", "/bin/afbench"))
-    EXPECT_EQ(a.rfind("--tt-", 0), std::string::npos) << a;
+  tt.train_settings = {{"batch-size", "64"}};
+  const online::OnlineConfig config = CellConfig(tt, "abc");
+  EXPECT_EQ(config.tt_search, tt.tt_search);
+  EXPECT_EQ(config.preset, "smoke");
+  EXPECT_EQ(config.method, "af-guide-tt");
+  EXPECT_EQ(config.batch_size, 64);
+  EXPECT_EQ(config.planner_updates, smoke.planner_updates);
+  EXPECT_EQ(config.total_steps, tt.total_steps);
+  const std::vector<std::string> argv = TrainArgv(tt, 2, "abc", "/bin/afbench");
+  const std::vector<std::string> want = {"/bin/afbench", "train",   "--run-dir", tt.dir,
+                                         "--threads",    "2",       "--progress", "never",
+                                         "--commit",     "abc"};
+  EXPECT_EQ(argv, want);
 
-  // the run folder: the same search is this cell's run, another one or none is not
-  nlohmann::json config = {{"method", "af-guide-tt"},
-                           {"seed", 0},
-                           {"total_steps", tt.total_steps},
-                           {"eval_every", tt.EvalEvery()},
-                           {"eval_episodes", smoke.eval_episodes},
-                           {"preset", "smoke"}};
-  for (const TtSearchField& f : kTtSearchFields)
-    config["tt_search"][f.key] = tt.tt_search.*f.member;
+  // the run folder: the same run is this cell's, another search or none is not
   MakeDirs(tt.dir);
-  WriteFileAtomic(tt.dir + "/config.json", config.dump(2));
+  WriteFileAtomic(tt.dir + "/config.json", config.ToJson());
   EXPECT_EQ(InspectRunFolder(tt).state, FolderCheck::State::kPartial);
   CellSpec other = tt;
   other.tt_search.horizon = 3;
@@ -103,11 +94,23 @@ TEST(RunnerTtTest, TrainCommandAndFolderCheckCarryTheSearch) {
   EXPECT_EQ(check.state, FolderCheck::State::kDifferent);
   EXPECT_NE(check.differs.find("tt_search"), std::string::npos) << check.differs;
   EXPECT_NE(check.differs.find("\"horizon\":3"), std::string::npos) << check.differs;
-  config.erase("tt_search");
-  WriteFileAtomic(tt.dir + "/config.json", config.dump(2));
+  other = tt;
+  other.train_settings = {};
+  check = InspectRunFolder(other);
+  EXPECT_EQ(check.state, FolderCheck::State::kDifferent);
+  EXPECT_NE(check.differs.find("batch_size 64 (this run: 256)"), std::string::npos) << check.differs;
+  nlohmann::json old = nlohmann::json::parse(config.ToJson());
+  old.erase("tt_search");
+  WriteFileAtomic(tt.dir + "/config.json", old.dump(2));
   check = InspectRunFolder(tt);
   EXPECT_EQ(check.state, FolderCheck::State::kDifferent);
   EXPECT_NE(check.differs.find("before its search settings were recorded"), std::string::npos)
+      << check.differs;
+  old = nlohmann::json::parse(config.ToJson());
+  old["reward_scale"] = 2;  // a key this build does not know: another version's file
+  WriteFileAtomic(tt.dir + "/config.json", old.dump(2));
+  check = InspectRunFolder(tt);
+  EXPECT_NE(check.differs.find("key 'reward_scale' is not one this afbench"), std::string::npos)
       << check.differs;
   fs::remove_all(root);
 }

@@ -200,8 +200,8 @@ TEST(SweepTest, SlurmDryRunWritesTheArrayScriptsWithoutSbatch) {
 }
 
 // AF-Guide[TT]'s search: the preset's with the --tt-* flags over it, recorded in sweep.json and
-// in the command; every cell (a Slurm array task runs `sweep cell DIR --index i`) starts its
-// train child with all of it; another search for the same folder is refused.
+// in the command; every cell (a Slurm array task runs `sweep cell DIR --index i`) writes all of
+// it into the config.json its train child runs; another search for the same folder is refused.
 TEST(SweepTest, TtSearchIsRecordedAndReachesEveryCell) {
   const Sandbox box("sweep_tt");
   const std::string dir = box.Out() + "/tt";
@@ -224,15 +224,14 @@ TEST(SweepTest, TtSearchIsRecordedAndReachesEveryCell) {
       << m["command"];
   ASSERT_EQ(m["cells"][1]["method"], "af-guide-tt");
 
-  // the cell as an array task runs it (here it stops at the missing dataset, after logging the
-  // train command)
+  // the cell as an array task runs it: its config.json (the run its train child reads back)
+  // holds the search (here the child stops at the missing dataset)
   r = box.Cli("sweep cell " + dir + " --index 1");
   EXPECT_EQ(r.code, 1) << r.out;
-  const std::string log = afb::ReadFile(dir + "/maze2d-umaze/af-guide-tt/seed-0/train.log");
-  EXPECT_TRUE(Has(log,
-                  "--tt-beam 8 --tt-expansion 1 --tt-horizon 2 --tt-context -1 "
-                  "--tt-replan-every 2 --tt-top-k 10 --tt-weight-bits 16"))
-      << log;
+  const std::string run = dir + "/maze2d-umaze/af-guide-tt/seed-0";
+  EXPECT_TRUE(Has(afb::ReadFile(run + "/train.log"), "train --run-dir " + run + " --threads"));
+  EXPECT_EQ(nlohmann::json::parse(afb::ReadFile(run + "/config.json"))["tt_search"],
+            m["tt_search"]);
 
   // the same folder with another search: refused, one line
   r = box.Cli(sweep + " --tt-beam 4");

@@ -112,7 +112,7 @@ class Cache {
   static data::OfflineDataset MakeData(const TaskSpec& task) {
     if (task.family == "maze2d") {
       data::Maze2dRecipe r;
-      r.task = task.name;
+      r.task = task;
       r.size = 3000;
       r.num_envs = 4;
       r.progress = ProgressBar::Mode::kNever;
@@ -149,8 +149,7 @@ inline OnlineConfig SmallRun(const std::string& task_name, const std::string& me
                  const std::string& dir) {
   const TaskSpec& t = FindTask(task_name);
   OnlineConfig c;
-  c.task = t.name;
-  c.env = t.env;
+  c.task = t;
   c.method = method;
   c.seed = 3;
   c.total_steps = 600;
@@ -160,8 +159,6 @@ inline OnlineConfig SmallRun(const std::string& task_name, const std::string& me
   c.eval_episodes = 2;
   c.checkpoint_every = 200;
   c.batch_size = 32;
-  c.ref_min = t.ref_min;
-  c.ref_max = t.ref_max;
   c.planner_updates = Cache::kPlannerUpdates;
   c.run_dir = dir;
   c.progress = ProgressBar::Mode::kNever;

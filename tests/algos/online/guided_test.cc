@@ -125,8 +125,8 @@ TEST(PlannerStateTest, SaveLoadContinuesBitwise) {
   planners::PlannerLoadOptions o;
   o.updates = Cache::kPlannerUpdates;
   o.planner.threads = 2;
-  auto a = planners::LoadCachedPlanner("hopper-medium", "afdt", o);
-  auto b = planners::LoadCachedPlanner("hopper-medium", "afdt", o);
+  auto a = planners::LoadCachedPlanner(FindTask("hopper-medium"), "afdt", o);
+  auto b = planners::LoadCachedPlanner(FindTask("hopper-medium"), "afdt", o);
   const int N = 3, D = a->obs_dim();
   a->Allocate(N);
   Rng rng(5);
@@ -155,7 +155,7 @@ TEST(PlannerStateTest, SaveLoadContinuesBitwise) {
     for (int i = 0; i < D * N; ++i) ASSERT_EQ(ga[i], gb[i]) << "step " << t << " entry " << i;
   }
   // a state for another env count is one clear error
-  auto c = planners::LoadCachedPlanner("hopper-medium", "afdt", o);
+  auto c = planners::LoadCachedPlanner(FindTask("hopper-medium"), "afdt", o);
   c->Allocate(N + 1);
   BinaryReader r2(w.bytes(), "state");
   EXPECT_THROW(c->LoadState(r2), Error);
@@ -170,7 +170,7 @@ TEST(PlannerStateTest, ThreadCountDoesNotChangeGoals) {
     planners::PlannerLoadOptions o;
     o.updates = Cache::kPlannerUpdates;
     o.planner.threads = threads;
-    p.push_back(planners::LoadCachedPlanner("hopper-medium", "imi", o));
+    p.push_back(planners::LoadCachedPlanner(FindTask("hopper-medium"), "imi", o));
     p.back()->Allocate(N);
   }
   const int D = p[0]->obs_dim();
@@ -408,8 +408,7 @@ TEST(GuidedConfigTest, BadGuidanceSettingsAreClearErrors) {
   }
   // a guided method on a bare env has no dataset for its planner
   c = SmallRun("maze2d-umaze", "af-guide", "/tmp/afb_never_written");
-  c.task = "hopper";
-  c.env = "hopper";
+  c.task = EnvTask("hopper");
   try {
     RunOnline(c);
     ADD_FAILURE();

@@ -32,8 +32,7 @@ std::string TempDir(const std::string& name) {
 // A small but complete run: random steps, updates, three evaluations, checkpoints.
 OnlineConfig Small(const std::string& dir) {
   OnlineConfig c;
-  c.task = "hopper";
-  c.env = "hopper";
+  c.task = EnvTask("hopper");  // scored with hopper's D4RL references
   c.seed = 5;
   c.total_steps = 600;
   c.learning_starts = 100;
@@ -42,8 +41,6 @@ OnlineConfig Small(const std::string& dir) {
   c.eval_episodes = 2;
   c.checkpoint_every = 200;
   c.batch_size = 32;
-  c.ref_min = -20.272305;
-  c.ref_max = 3234.3;
   c.run_dir = dir;
   c.progress = ProgressBar::Mode::kNever;
   return c;

@@ -261,13 +261,13 @@ TEST(PlannerCacheTest, PretrainThenLoadCachedPlanner) {
   EXPECT_EQ(f.stats.rtg_target, task.rtg_target);
   PlannerLoadOptions o;
   o.updates = 3;
-  const auto planner = LoadCachedPlanner("maze2d-medium", "afdt", o);
+  const auto planner = LoadCachedPlanner(FindTask("maze2d-medium"), "afdt", o);
   EXPECT_EQ(planner->kind(), "afdt");
   EXPECT_EQ(planner->obs_dim(), 4);
   planner->Allocate(2);
   o.seed = 5;
   try {
-    LoadCachedPlanner("maze2d-medium", "afdt", o);
+    LoadCachedPlanner(FindTask("maze2d-medium"), "afdt", o);
     ADD_FAILURE() << "expected an error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("afbench pretrain --task maze2d-medium --planner afdt"),

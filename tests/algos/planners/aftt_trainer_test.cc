@@ -154,7 +154,7 @@ TEST(TtTrainerTest, PlannerFileRoundTripAndKinds) {
 }
 
 // The factory end to end for "tt": a tiny maze2d-medium-shaped file in a private dataset cache,
-// TtPretrainToCache with the default model, LoadCachedPlanner("tt") plans with it; another
+// TtPretrainToCache with the default model, LoadCachedPlanner(FindTask("tt")) plans with it; another
 // seed is an error naming the command.
 TEST(TtTrainerTest, PretrainThenLoadCachedPlanner) {
   const auto dir = std::filesystem::temp_directory_path() / "afb-aftt-factory-test";
@@ -190,10 +190,10 @@ TEST(TtTrainerTest, PretrainThenLoadCachedPlanner) {
   PlannerLoadOptions o;
   o.updates = 2;
   o.tt.beam_width = 4;
-  EXPECT_THROW(LoadCachedPlanner("maze2d-medium", "tt", o), Error);  // valid_batches differs
+  EXPECT_THROW(LoadCachedPlanner(FindTask("maze2d-medium"), "tt", o), Error);  // valid_batches differs
   config.valid_batches = TtPretrainConfig{}.valid_batches;
   TtPretrainToCache(task, view, config, {}, &path);
-  const auto planner = LoadCachedPlanner("maze2d-medium", "tt", o);
+  const auto planner = LoadCachedPlanner(FindTask("maze2d-medium"), "tt", o);
   EXPECT_EQ(planner->kind(), "tt");
   EXPECT_EQ(planner->obs_dim(), 4);
   planner->Allocate(1);
@@ -202,7 +202,7 @@ TEST(TtTrainerTest, PretrainThenLoadCachedPlanner) {
   for (int k = 0; k < 4; ++k) EXPECT_TRUE(std::isfinite(goal[k]));
   o.seed = 5;
   try {
-    LoadCachedPlanner("maze2d-medium", "tt", o);
+    LoadCachedPlanner(FindTask("maze2d-medium"), "tt", o);
     ADD_FAILURE() << "expected an error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("afbench pretrain --task maze2d-medium --planner tt"),
