@@ -66,13 +66,13 @@ std::string OptionalMessage(fmt::format_string<Args...> format, Args&&... args) 
   } while (0)
 
 // AFB_CHECK_EQ(a, b, ...) and friends: the message also carries both values.
-#define AFB_CHECK_OP_(op, a, b, ...)                                                     \
-  do {                                                                                   \
-    const auto& afb_a_ = (a);                                                            \
-    const auto& afb_b_ = (b);                                                            \
-    if (!(afb_a_ op afb_b_)) [[unlikely]]                                                \
+#define AFB_CHECK_OP_(op, a, b, ...)                                                          \
+  do {                                                                                        \
+    const auto& afb_a_ = (a);                                                                 \
+    const auto& afb_b_ = (b);                                                                 \
+    if (!(afb_a_ op afb_b_)) [[unlikely]]                                                     \
       ::afb::detail::ThrowCompare(#a " " #op " " #b, #op, __FILE__, __LINE__, afb_a_, afb_b_, \
-                                  ::afb::detail::OptionalMessage(__VA_ARGS__));          \
+                                  ::afb::detail::OptionalMessage(__VA_ARGS__));               \
   } while (0)
 #define AFB_CHECK_EQ(a, b, ...) AFB_CHECK_OP_(==, a, b __VA_OPT__(, ) __VA_ARGS__)
 #define AFB_CHECK_NE(a, b, ...) AFB_CHECK_OP_(!=, a, b __VA_OPT__(, ) __VA_ARGS__)

@@ -6,16 +6,16 @@
 #include <cmath>
 #include <vector>
 
-#include "datagen/antmaze_waypoints.h"
-#include "datagen/locomotion_recipe.h"
-#include "datagen/policy_rollout.h"
-#include "envs/env.h"
-#include "envs/maze_layout.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/rng.h"
 #include "core/timer.h"
+#include "datagen/antmaze_waypoints.h"
+#include "datagen/locomotion_recipe.h"
+#include "datagen/policy_rollout.h"
 #include "datasets/tasks.h"
+#include "envs/env.h"
+#include "envs/maze_layout.h"
 
 namespace afb::data {
 namespace {
@@ -102,7 +102,8 @@ OfflineDataset MakeAntMazeDataset(const AntMazeRecipe& recipe, AntMazeStats* sta
 
   // per-env streams: targets, waypoint noise and action noise; one for the policy's samples
   std::vector<Rng> rngs;
-  for (int i = 0; i < n_env; ++i) rngs.emplace_back(SeedFor(recipe.seed, fmt::format("antmaze/{}", i)));
+  for (int i = 0; i < n_env; ++i)
+    rngs.emplace_back(SeedFor(recipe.seed, fmt::format("antmaze/{}", i)));
   Rng policy_rng(SeedFor(recipe.seed, "antmaze/policy"));
   std::vector<Eigen::Vector2d> targets(n_env);
   // after a reach: a target on any open cell but the reached target's own
@@ -233,8 +234,7 @@ OfflineDataset MakeAntMazeDataset(const AntMazeRecipe& recipe, AntMazeStats* sta
       random_goals ? "any open cell" : "the 'G' cells",
       pass_through ? "a new target on any open cell whenever the ant is within 0.5 of its target"
                    : "one target per episode",
-      recipe.max_episode_steps + 1,
-      eval_goal.x(), eval_goal.y(), n_env));
+      recipe.max_episode_steps + 1, eval_goal.x(), eval_goal.y(), n_env));
   d.metadata[kMetaSeed] = static_cast<int64_t>(recipe.seed);
   d.metadata[kMetaTask] = task.name;
   d.metadata["afbench/num_envs"] = static_cast<int64_t>(n_env);
@@ -243,7 +243,8 @@ OfflineDataset MakeAntMazeDataset(const AntMazeRecipe& recipe, AntMazeStats* sta
   d.metadata["afbench/policy"] = policy_path;
   d.metadata["afbench/policy_hash"] = HashToHex(HashString(ReadFile(policy_path)));
   for (const char* key : {"git_commit", "env_steps"})
-    if (policy_info.contains(key)) d.metadata[fmt::format("afbench/policy_{}", key)] = policy_info[key].dump();
+    if (policy_info.contains(key))
+      d.metadata[fmt::format("afbench/policy_{}", key)] = policy_info[key].dump();
   d.metadata["afbench/episodes"] = stats.episodes;
   d.metadata["afbench/reached_target"] = stats.reached_target;
   d.metadata["afbench/targets_reached"] = stats.targets_reached;

@@ -38,14 +38,14 @@
 namespace afb::data {
 
 struct AntMazeRecipe {
-  TaskSpec task;       // an antmaze task: antmaze-umaze, antmaze-umaze-diverse, ...-{play,diverse}
-  int64_t size = 0;    // transitions; 0 = D4RL's 1M
+  TaskSpec task;     // an antmaze task: antmaze-umaze, antmaze-umaze-diverse, ...-{play,diverse}
+  int64_t size = 0;  // transitions; 0 = D4RL's 1M
   uint64_t seed = 0;
-  int num_envs = 64;   // envs stepped together (and the policy's batch)
-  int threads = 1;     // env threads (0: all)
-  std::string policy;  // goal reacher; "" = <DefaultBehaviorDir()>/ant-goal/reacher.policy
-  bool noisy = true;   // N(0, 0.2^2) action noise (D4RL --noisy)
-  bool deterministic = false;    // tanh(mean) instead of sampled actions
+  int num_envs = 64;           // envs stepped together (and the policy's batch)
+  int threads = 1;             // env threads (0: all)
+  std::string policy;          // goal reacher; "" = <DefaultBehaviorDir()>/ant-goal/reacher.policy
+  bool noisy = true;           // N(0, 0.2^2) action noise (D4RL --noisy)
+  bool deterministic = false;  // tanh(mean) instead of sampled actions
   int max_episode_steps = 1000;  // timeout when the step counter reaches it (1001-step episodes)
   // What the ant does once it reaches its target: kPassThrough (within reach_radius) draws its
   // next target on another open cell, so the ant passes through the goal region and keeps
@@ -59,15 +59,15 @@ struct AntMazeRecipe {
 
 // What the generation saw (also stored in the dataset's metadata).
 struct AntMazeStats {
-  int64_t episodes = 0;         // stored episodes (the cut last one included)
-  int64_t reached_target = 0;   // of them, the ant reached its first target (within the reach
-                                // radius; one target: within 0.5)
-  int64_t targets_reached = 0;  // targets reached in all (pass-through: several per episode)
+  int64_t episodes = 0;              // stored episodes (the cut last one included)
+  int64_t reached_target = 0;        // of them, the ant reached its first target (within the reach
+                                     // radius; one target: within 0.5)
+  int64_t targets_reached = 0;       // targets reached in all (pass-through: several per episode)
   int64_t episodes_with_reward = 0;  // of them, with a relabelled reward (eval goal visited)
-  double mean_return = 0;       // relabelled reward per episode
+  double mean_return = 0;            // relabelled reward per episode
   double std_return = 0;
-  int64_t diverged = 0;         // env steps whose physics diverged (the env was reset)
-  double seconds = 0;           // generation wall time
+  int64_t diverged = 0;  // env steps whose physics diverged (the env was reset)
+  double seconds = 0;    // generation wall time
 };
 
 // True for the tasks this recipe makes (TaskSpec family "antmaze").

@@ -54,7 +54,8 @@ Eigen::Vector2d AntMazeWaypointDriver::Waypoint(const Eigen::Vector2d& xy,
   Cell next;
   if (!FindNext(envs::AntMazeCellAtD4rl(xy), target_cell, &next)) {
     // D4RL would raise here; we steer from the true cell instead
-    next = layout_.NextCellToward(envs::AntMazeCellAt(layout_, xy), envs::AntMazeCellAt(layout_, target));
+    next = layout_.NextCellToward(envs::AntMazeCellAt(layout_, xy),
+                                  envs::AntMazeCellAt(layout_, target));
     if (next == envs::AntMazeCellAt(layout_, target)) return target;
   }
   if (next == target_cell) return target;

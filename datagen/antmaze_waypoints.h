@@ -13,8 +13,8 @@
 
 #include <Eigen/Core>
 
-#include "envs/maze_layout.h"
 #include "core/rng.h"
+#include "envs/maze_layout.h"
 
 namespace afb::data {
 

@@ -11,16 +11,16 @@
 
 #include "algos/online/online_loop.h"
 #include "algos/sac/sac.h"
-#include "datagen/antmaze_recipe.h"
-#include "datagen/locomotion_recipe.h"
-#include "datagen/policy_rollout.h"
-#include "envs/env.h"
 #include "core/atomic_file.h"
 #include "core/build_info.h"
 #include "core/error.h"
 #include "core/rng.h"
 #include "core/timer.h"
+#include "datagen/antmaze_recipe.h"
+#include "datagen/locomotion_recipe.h"
+#include "datagen/policy_rollout.h"
 #include "datasets/tasks.h"
+#include "envs/env.h"
 
 namespace afb::data {
 namespace {
@@ -90,8 +90,8 @@ BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config) {
   oc.eval_every = config.eval_every;
   oc.eval_episodes = config.eval_episodes;
   oc.checkpoint_every = config.checkpoint_every;
-  oc.buffer_size = config.buffer_size > 0 ? config.buffer_size
-                                          : std::min<int64_t>(config.total_steps, 1000000);
+  oc.buffer_size =
+      config.buffer_size > 0 ? config.buffer_size : std::min<int64_t>(config.total_steps, 1000000);
   oc.extend = config.extend;
   oc.threads = config.threads;
   oc.run_dir = out + "/run";
@@ -156,8 +156,9 @@ BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config) {
         stoch_env, SeedFor(stoch_seed, uint64_t(step)),
         [&](nn::CMatRef<float> o, nn::MatRef<float> a) { policy.Act(o, false, noise, a); });
     Json info;
-    info["format"] = "afbench behavior policy: SAC actor (SacAgent::SavePolicy), 2x256 ReLU, "
-                     "tanh-Gaussian";
+    info["format"] =
+        "afbench behavior policy: SAC actor (SacAgent::SavePolicy), 2x256 ReLU, "
+        "tanh-Gaussian";
     info["env"] = config.env;
     info["label"] = "snapshot";
     info["env_steps"] = step;
@@ -173,8 +174,8 @@ BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config) {
     // Medium: the first evaluation reaching the threshold; its replay buffer is medium-replay
     // (written first: medium.policy marks both as done).
     const bool replay_now = config.replay_at > 0 && step == config.replay_at;
-    const bool medium_now = config.replay_at == 0 && result.medium_step < 0 &&
-                            medium_score >= 0 && score >= medium_score;
+    const bool medium_now = config.replay_at == 0 && result.medium_step < 0 && medium_score >= 0 &&
+                            score >= medium_score;
     if (replay_now || medium_now) {
       ReplaySource src{config.env, oc.num_envs, config.seed, config.threads};
       OfflineDataset replay = ReplayBufferToDataset(agent.buffer(), src);
@@ -210,9 +211,9 @@ BehaviorTrainResult TrainBehavior(const BehaviorTrainConfig& config) {
         expert_info["label"] = "expert";
       }
       Json& e = expert_info;
-      e["selection"] = fmt::format(
-          "best sampled-action evaluation among those up to env step {} of {}", step,
-          config.total_steps);
+      e["selection"] =
+          fmt::format("best sampled-action evaluation among those up to env step {} of {}", step,
+                      config.total_steps);
       e["evaluated_up_to"] = step;
       e["training_finished"] = step >= config.total_steps;
       WriteFileAtomic(PolicySidecarPath(expert_path), e.dump(2) + "\n");

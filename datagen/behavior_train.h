@@ -40,12 +40,12 @@ struct BehaviorTrainConfig {
   int64_t eval_every = 10000;  // total_steps must be a multiple
   int eval_episodes = 10;
   int64_t checkpoint_every = 50000;
-  int64_t buffer_size = 0;     // 0 = SB3's 1M (total_steps when shorter)
+  int64_t buffer_size = 0;  // 0 = SB3's 1M (total_steps when shorter)
   int threads = 1;
-  double medium_score = -1;    // < 0: DefaultMediumScore(env) (none if that is < 0 too)
+  double medium_score = -1;  // < 0: DefaultMediumScore(env) (none if that is < 0 too)
   std::string out;
-  std::string command;         // recorded in every sidecar
-  std::string gemm;            // matrix kernel for a new run (OnlineConfig::gemm); "" = default
+  std::string command;  // recorded in every sidecar
+  std::string gemm;     // matrix kernel for a new run (OnlineConfig::gemm); "" = default
   // Medium-replay regeneration: stop after this step's evaluation and write the buffer there as
   // the medium-replay file, whatever the score (0: off).
   int64_t replay_at = 0;
@@ -90,13 +90,13 @@ struct ExpertSelectConfig {
   int episodes = 100;  // sampled-action episodes per candidate (run as one batch)
   uint64_t seed = 0;
   int threads = 1;
-  std::string out;     // policy path to write; "" = <run>/expert-selected.policy
-  std::string command; // recorded in the sidecar
+  std::string out;      // policy path to write; "" = <run>/expert-selected.policy
+  std::string command;  // recorded in the sidecar
 };
 
 struct ExpertCandidate {
   int64_t step = 0;
-  double training_return = 0;  // the snapshot's 10-episode sampled evaluation
+  double training_return = 0;              // the snapshot's 10-episode sampled evaluation
   double mean_return = 0, std_return = 0;  // the re-evaluation
   double normalized_score = 0;             // of mean_return (0 without D4RL references)
   double success_rate = -1;                // ant-goal: umaze success (-1: not measured)

@@ -9,15 +9,15 @@
 #include <nlohmann/json.hpp>
 
 #include "algos/sac/replay_buffer.h"
-#include "datasets/cache.h"
-#include "datagen/behavior_train.h"
-#include "datagen/policy_rollout.h"
-#include "envs/env.h"
 #include "core/atomic_file.h"
 #include "core/binary_io.h"
 #include "core/error.h"
 #include "core/rng.h"
+#include "datagen/behavior_train.h"
+#include "datagen/policy_rollout.h"
+#include "datasets/cache.h"
 #include "datasets/tasks.h"
+#include "envs/env.h"
 
 namespace afb::data {
 namespace {
@@ -71,8 +71,9 @@ OfflineDataset MediumReplay(const LocomotionRecipe& r, const TaskSpec& task,
                             const std::string& dir) {
   const std::string env = task.env;
   // 1. a file beside the policies (or from an earlier regeneration)
-  const std::string work =
-      r.work_dir.empty() ? fmt::format("{}/behavior-replay/{}", DatasetCacheDir(), env) : r.work_dir;
+  const std::string work = r.work_dir.empty()
+                               ? fmt::format("{}/behavior-replay/{}", DatasetCacheDir(), env)
+                               : r.work_dir;
   for (const std::string& path : {MediumReplayPath(dir, env), MediumReplayPath(work, env)})
     if (fs::exists(path)) return ReadDataset(path);
   // 2. rerun the deterministic training to the medium policy's step
@@ -101,9 +102,10 @@ OfflineDataset MediumReplay(const LocomotionRecipe& r, const TaskSpec& task,
   // The rerun must reproduce the committed medium policy bit for bit.
   const std::string snap = fmt::format("{}/snapshots/step-{}.policy", work, c.total_steps);
   if (ReadFile(snap) != ReadFile(medium))
-    Fail("{}: the rerun's policy at env step {} differs from {}; this build does not reproduce "
-         "the behavior training (other compiler or CPU?), so medium-replay cannot be regenerated",
-         snap, c.total_steps, medium);
+    Fail(
+        "{}: the rerun's policy at env step {} differs from {}; this build does not reproduce "
+        "the behavior training (other compiler or CPU?), so medium-replay cannot be regenerated",
+        snap, c.total_steps, medium);
   return ReadDataset(MediumReplayPath(work, env));
 }
 
@@ -195,8 +197,8 @@ OfflineDataset ReplayBufferToDataset(const sac::ReplayBuffer& buffer, const Repl
   options.num_threads = source.threads;
   envs::BatchedEnv env(source.env, N, options);
   const envs::EnvSpec& spec = env.spec();
-  AFB_CHECK(spec.obs_dim == O && spec.act_dim == A, "replay buffer is {}x{}, env {} is {}x{}", O,
-            A, source.env, spec.obs_dim, spec.act_dim);
+  AFB_CHECK(spec.obs_dim == O && spec.act_dim == A, "replay buffer is {}x{}, env {} is {}x{}", O, A,
+            source.env, spec.obs_dim, spec.act_dim);
   const int nq = spec.nq, nv = spec.nv;
   const int64_t steps = size / N;
   std::vector<float> qpos(size_t(nq) * size), qvel(size_t(nv) * size);
@@ -205,9 +207,10 @@ OfflineDataset ReplayBufferToDataset(const sac::ReplayBuffer& buffer, const Repl
   env.Reset(SeedFor(uint64_t(source.seed), "train"), &batch);
   Eigen::MatrixXf actions(A, N);
   auto mismatch = [&](int64_t row, const char* what) {
-    Fail("replaying the {} replay buffer: {} of row {} differs from the env's (the buffer was not "
-         "made by seed {}'s train envs, or the env is not deterministic)",
-         source.env, what, row, source.seed);
+    Fail(
+        "replaying the {} replay buffer: {} of row {} differs from the env's (the buffer was not "
+        "made by seed {}'s train envs, or the env is not deterministic)",
+        source.env, what, row, source.seed);
   };
   for (int64_t s = 0; s < steps; ++s) {
     for (int i = 0; i < N; ++i) {
@@ -265,9 +268,10 @@ OfflineDataset MakeLocomotionDataset(const LocomotionRecipe& recipe) {
   for (const std::string& p : {medium, expert}) {
     if (p == expert && task.dataset != "medium-expert") continue;
     if (!fs::exists(p))
-      Fail("{}: no such behavior policy; train it with datasets/behavior/train_all.sh "
-           "or point --behavior-dir at a folder holding {}/{}",
-           p, task.env, fs::path(p).filename().string());
+      Fail(
+          "{}: no such behavior policy; train it with datasets/behavior/train_all.sh "
+          "or point --behavior-dir at a folder holding {}/{}",
+          p, task.env, fs::path(p).filename().string());
   }
   OfflineDataset d;
   std::string how;

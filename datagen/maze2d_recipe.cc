@@ -6,12 +6,12 @@
 #include <cmath>
 #include <limits>
 
-#include "datagen/maze2d_controller.h"
-#include "envs/env.h"
-#include "envs/maze_layout.h"
 #include "core/error.h"
 #include "core/rng.h"
+#include "datagen/maze2d_controller.h"
 #include "datasets/tasks.h"
+#include "envs/env.h"
+#include "envs/maze_layout.h"
 
 namespace afb::data {
 

@@ -6,9 +6,9 @@
 #include <filesystem>
 
 #include "algos/sac/sac.h"
-#include "envs/env.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "envs/env.h"
 
 namespace afb::data {
 namespace {

@@ -15,14 +15,13 @@
 
 #include <cstdint>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 
-#include <nlohmann/json.hpp>
-
 #include "algos/nn/param_store.h"
-#include "datasets/offline_dataset.h"
 #include "core/progress.h"
 #include "core/rng.h"
+#include "datasets/offline_dataset.h"
 
 namespace afb::sac {
 class SacAgent;

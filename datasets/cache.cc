@@ -6,10 +6,10 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
-#include "datasets/action_free_view.h"
-#include "datasets/hdf5_file.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "datasets/action_free_view.h"
+#include "datasets/hdf5_file.h"
 
 namespace afb::data {
 namespace fs = std::filesystem;

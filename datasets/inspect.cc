@@ -7,10 +7,10 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
-#include "datasets/action_free_view.h"
-#include "datasets/cache.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "datasets/action_free_view.h"
+#include "datasets/cache.h"
 
 namespace afb::data {
 namespace {

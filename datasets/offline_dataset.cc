@@ -6,10 +6,10 @@
 #include <filesystem>
 #include <optional>
 
-#include "datasets/hdf5_file.h"
 #include "core/atomic_file.h"
 #include "core/binary_io.h"
 #include "core/error.h"
+#include "datasets/hdf5_file.h"
 
 namespace afb::data {
 namespace {

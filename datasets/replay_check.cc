@@ -6,8 +6,8 @@
 #include <cmath>
 #include <vector>
 
-#include "envs/env.h"
 #include "core/error.h"
+#include "envs/env.h"
 
 namespace afb::data {
 

@@ -18,8 +18,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "datasets/action_free_view.h"
 #include "core/rng.h"
+#include "datasets/action_free_view.h"
 
 namespace afb::data {
 

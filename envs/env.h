@@ -21,12 +21,12 @@
 #include <string>
 #include <vector>
 
+#include "core/binary_io.h"
+#include "core/rng.h"
 #include "envs/env_options.h"
 #include "envs/env_spec.h"
 #include "envs/model_loader.h"
 #include "envs/tasks/task.h"
-#include "core/binary_io.h"
-#include "core/rng.h"
 
 namespace afb::envs {
 

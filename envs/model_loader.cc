@@ -53,8 +53,9 @@ bool GeomUnitInertia(const mjModel* m, int g, bool legacy, double* volume, doubl
       } else {  // the cylinder plus two hemispheres (parallel-axis theorem)
         const double cyl = pi * r * r * height, sph = 4.0 / 3.0 * pi * r * r * r;
         *volume = cyl + sph;
-        inertia[0] = inertia[1] = cyl * (3.0 * r * r + height * height) / 12.0 +
-                                  sph * (0.4 * r * r + height * height / 4.0 + 3.0 * height * r / 8.0);
+        inertia[0] = inertia[1] =
+            cyl * (3.0 * r * r + height * height) / 12.0 +
+            sph * (0.4 * r * r + height * height / 4.0 + 3.0 * height * r / 8.0);
         inertia[2] = cyl * r * r / 2.0 + sph * 0.4 * r * r;
       }
       return true;
@@ -87,8 +88,8 @@ bool GeomUnitInertia(const mjModel* m, int g, bool legacy, double* volume, doubl
 
 // Body b's geoms at `density` combined: mass, centre of mass and full inertia tensor about it,
 // in the body frame.
-void BodyInertia(const mjModel* m, int b, double density, bool legacy, double* mass,
-                 double com[3], double tensor[9]) {
+void BodyInertia(const mjModel* m, int b, double density, bool legacy, double* mass, double com[3],
+                 double tensor[9]) {
   *mass = 0;
   for (int k = 0; k < 3; ++k) com[k] = 0;
   for (int k = 0; k < 9; ++k) tensor[k] = 0;
@@ -138,9 +139,10 @@ void UseLegacyCapsuleInertia(mjModel* m, const std::string& name, double total_m
     for (int g = g0; g < g0 + ng; ++g) {
       double v, in[3];
       if (!GeomUnitInertia(m, g, false, &v, in))
-        Fail("{}: legacy capsule inertia: body {} has a geom of type {} (only spheres, capsules, "
-             "cylinders, boxes and ellipsoids)",
-             name, b, m->geom_type[g]);
+        Fail(
+            "{}: legacy capsule inertia: body {} has a geom of type {} (only spheres, capsules, "
+            "cylinders, boxes and ellipsoids)",
+            name, b, m->geom_type[g]);
       volume += v;
     }
     const double density = m->body_mass[b] / volume;
@@ -156,13 +158,15 @@ void UseLegacyCapsuleInertia(mjModel* m, const std::string& name, double total_m
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) {
         double t = 0;
-        for (int k = 0; k < 3; ++k) t += rot[3 * i + k] * m->body_inertia[3 * b + k] * rot[3 * j + k];
+        for (int k = 0; k < 3; ++k)
+          t += rot[3 * i + k] * m->body_inertia[3 * b + k] * rot[3 * j + k];
         worst = std::fmax(worst, std::fabs(t - tensor[3 * i + j]) / scale);
       }
     if (!(worst < 1e-6))
-      Fail("{}: legacy capsule inertia: body {}'s compiled inertia is not its geoms' at one density "
-           "(explicit <inertial> or mixed densities); mismatch {:.3g}",
-           name, b, worst);
+      Fail(
+          "{}: legacy capsule inertia: body {}'s compiled inertia is not its geoms' at one density "
+          "(explicit <inertial> or mixed densities); mismatch {:.3g}",
+          name, b, worst);
     // the old rule
     BodyInertia(m, b, density, true, &mass, com, tensor);
     double eigval[3], eigvec[9], quat[4];

@@ -16,7 +16,6 @@ namespace {
 const char* const kPaperOrder[] = {"SAC", "AF-Guide", "AF-Guide[SAC]", "AF-Guide[Imi]",
                                    "AF-Guide[TT]"};
 
-
 double Mean(const std::vector<double>& v) {
   double s = 0;
   for (double x : v) s += x;
@@ -47,7 +46,7 @@ std::vector<Key> KeysInOrder(const std::vector<MetricRow>& rows, std::string_vie
 
 // One (task, method)'s values of `metric`: seed -> env step -> value (a later row wins).
 std::map<int, std::map<int64_t, double>> SeriesBySeed(const std::vector<MetricRow>& rows,
-                                                       std::string_view metric, const Key& k) {
+                                                      std::string_view metric, const Key& k) {
   std::map<int, std::map<int64_t, double>> by_seed;
   for (const MetricRow& r : rows)
     if (r.metric == metric && r.task == k.first && r.method == k.second)
@@ -258,8 +257,10 @@ std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
   // Round the y range out to "nice" ticks (1, 2 or 5 times a power of ten).
   const double raw = (y1 - y0) / 4;
   const double mag = std::pow(10.0, std::floor(std::log10(raw)));
-  const double tick = raw <= mag ? mag : raw <= 2 * mag ? 2 * mag : raw <= 5 * mag ? 5 * mag
-                                                                                   : 10 * mag;
+  const double tick = raw <= mag       ? mag
+                      : raw <= 2 * mag ? 2 * mag
+                      : raw <= 5 * mag ? 5 * mag
+                                       : 10 * mag;
   y0 = std::floor(y0 / tick) * tick;
   y1 = std::ceil(y1 / tick) * tick;
   const int y_ticks = static_cast<int>(std::lround((y1 - y0) / tick));

@@ -51,11 +51,11 @@ struct Stat {
 
 // One benchmark instance (its run_name), its repetitions folded.
 struct Case {
-  std::string family;              // "BM_Env_Step"
-  std::vector<std::string> pos;    // name parts without ':' ("halfcheetah")
+  std::string family;               // "BM_Env_Step"
+  std::vector<std::string> pos;     // name parts without ':' ("halfcheetah")
   std::map<std::string, int> args;  // "num_envs" -> 8, "threads" -> 2 (numeric parts only)
-  Stat real_s;                     // wall seconds per iteration
-  Stat cpu_s;                      // CPU seconds per iteration (GB's threads summed)
+  Stat real_s;                      // wall seconds per iteration
+  Stat cpu_s;                       // CPU seconds per iteration (GB's threads summed)
   std::map<std::string, Stat> counters;
 
   int arg(const std::string& k, int fallback = -1) const {
@@ -99,9 +99,10 @@ std::vector<Case> ParseGbench(const std::string& text, const std::string& what) 
   const json j = ParseJson(text, what);
   if (!j.contains("benchmarks") || !j["benchmarks"].is_array())
     Fail("{}: no \"benchmarks\" array (not Google Benchmark JSON)", what);
-  static const std::set<std::string> kNotCounters = {
-      "family_index", "per_family_instance_index", "repetitions", "repetition_index", "threads",
-      "iterations",   "real_time",                 "cpu_time"};
+  static const std::set<std::string> kNotCounters = {"family_index", "per_family_instance_index",
+                                                     "repetitions",  "repetition_index",
+                                                     "threads",      "iterations",
+                                                     "real_time",    "cpu_time"};
   std::vector<Case> cases;
   std::map<std::string, size_t> index;
   for (const json& b : j["benchmarks"]) {
@@ -289,8 +290,8 @@ class Renderer {
     Line(h);
     Line(sep);
     for (const Row& r : rows) {
-      std::string line = fmt::format("| {} | {} | {} | {} | {} | {} |", r.label, r.threads,
-                                     r.value, r.spread, r.reference, r.ratio);
+      std::string line = fmt::format("| {} | {} | {} | {} | {} | {} |", r.label, r.threads, r.value,
+                                     r.spread, r.reference, r.ratio);
       if (flops) line += fmt::format(" {} | {} |", r.gflops, r.pct);
       Line(line);
     }
@@ -300,23 +301,23 @@ class Renderer {
   void Header() {
     Line("# Timing benchmarks");
     Line();
-    Line("Every benchmark of the suite beside its reference, measured in the same run: the "
-         "machine's fp32 peak (a register-only FMA loop), the bare `mj_step` loop, and the "
-         "PyTorch peer scripts. Made by:");
+    Line(
+        "Every benchmark of the suite beside its reference, measured in the same run: the "
+        "machine's fp32 peak (a register-only FMA loop), the bare `mj_step` loop, and the "
+        "PyTorch peer scripts. Made by:");
     Line();
     Line("    " + c_.command);
     Line();
     Line(fmt::format("- Date: {}; commit `{}`; the run took {:.0f} s.", c_.date_utc, c_.commit,
                      c_.wall_s));
     Line(fmt::format("- Machine: {}.", c_.machine));
-    std::string load = fmt::format("- Load average (1, 5, 15 min): {} before, {} after", c_.load_before,
-                                   c_.load_after);
+    std::string load = fmt::format("- Load average (1, 5, 15 min): {} before, {} after",
+                                   c_.load_before, c_.load_after);
     if (c_.other_cpu_s >= 0 && c_.wall_s > 0)
       load += fmt::format(
           "; other processes used {:.0f} CPU-s during the run ({:.0f}% of the machine's {} "
           "cores)",
-          c_.other_cpu_s, 100 * c_.other_cpu_s / (c_.wall_s * std::max(1, c_.cores)),
-          c_.cores);
+          c_.other_cpu_s, 100 * c_.other_cpu_s / (c_.wall_s * std::max(1, c_.cores)), c_.cores);
     Line(load + ".");
     double before = kNaN;
     try {
@@ -324,34 +325,37 @@ class Renderer {
     } catch (const std::exception&) {
     }
     if (std::isfinite(before) && c_.cores > 0 && before > 0.25 * c_.cores)
-      Line("  **The machine was not idle**: every timing, the 2-thread ones most, is slower and "
-           "noisier than on a quiet machine; re-run the command above on one to compare.");
+      Line(
+          "  **The machine was not idle**: every timing, the 2-thread ones most, is slower and "
+          "noisier than on a quiet machine; re-run the command above on one to compare.");
     std::string threads;
     for (int t : c_.threads) threads += (threads.empty() ? "" : ", ") + std::to_string(t);
     Line(fmt::format("- Threads: {}.", threads));
-    Line(fmt::format("- Measurement: {}. Values are medians over the repetitions; \"spread\" "
-                     "is (max − min) / median of the afbench value.",
-                     c_.measurement));
+    Line(
+        fmt::format("- Measurement: {}. Values are medians over the repetitions; \"spread\" "
+                    "is (max − min) / median of the afbench value.",
+                    c_.measurement));
     Line(fmt::format("- Every benchmark process (C++ and PyTorch) ran with `{}`.", c_.child_env));
     if (c_.torch_note.empty())
-      Line(fmt::format("- PyTorch peers: torch {} from /usr/bin/python3{}, `OMP_NUM_THREADS` = "
-                       "the row's thread count{}.",
-                       c_.torch_version, blas_.empty() ? "" : ", BLAS " + blas_,
-                       c_.torch_env.empty()
-                           ? ""
-                           : ", `" + c_.torch_env +
-                                 "` (OpenMP waits spin briefly, then sleep, as afbench's own "
-                                 "thread team does" +
-                                 (c_.torch_env.find("OPENBLAS_CORETYPE") != std::string::npos
-                                      ? "; OpenBLAS picks its kernels for the CPU it "
-                                        "detects, whatever core type the machine's "
-                                        "environment names"
-                                      : "") +
-                                 ")"));
+      Line(fmt::format(
+          "- PyTorch peers: torch {} from /usr/bin/python3{}, `OMP_NUM_THREADS` = "
+          "the row's thread count{}.",
+          c_.torch_version, blas_.empty() ? "" : ", BLAS " + blas_,
+          c_.torch_env.empty() ? ""
+                               : ", `" + c_.torch_env +
+                                     "` (OpenMP waits spin briefly, then sleep, as afbench's own "
+                                     "thread team does" +
+                                     (c_.torch_env.find("OPENBLAS_CORETYPE") != std::string::npos
+                                          ? "; OpenBLAS picks its kernels for the CPU it "
+                                            "detects, whatever core type the machine's "
+                                            "environment names"
+                                          : "") +
+                                     ")"));
     else
       Line(fmt::format("- PyTorch peers: not run ({}).", c_.torch_note));
-    Line(fmt::format("- Raw data: the Google Benchmark JSON and the peers' output in [`{0}/`]({0}/).",
-                     c_.json_dir));
+    Line(fmt::format(
+        "- Raw data: the Google Benchmark JSON and the peers' output in [`{0}/`]({0}/).",
+        c_.json_dir));
     Line();
   }
 
@@ -359,9 +363,10 @@ class Renderer {
     if (peak_.empty()) return;
     Line("## fp32 peak (reference for \"% of fp32 peak\")");
     Line();
-    Line(fmt::format("`BM_Fp32Peak` in nn_bench: independent FMA chains held in registers, one "
-                     "chain per register, no memory traffic; {}. {}",
-                     PeakIsa(), RawLink("peak")));
+    Line(
+        fmt::format("`BM_Fp32Peak` in nn_bench: independent FMA chains held in registers, one "
+                    "chain per register, no memory traffic; {}. {}",
+                    PeakIsa(), RawLink("peak")));
     Line();
     Line("| threads | GFLOP/s (wall) | spread | per thread | vs 1 thread | GFLOP per CPU-second |");
     Line("|---|---:|---:|---:|---:|---:|");
@@ -374,9 +379,10 @@ class Renderer {
                        Gflops(g / t), t == 1 ? "—" : Ratio(g / one), Gflops(per_cpu)));
     }
     Line();
-    Line("The wall-clock rate is the reference (every afbench figure is wall-clock). GFLOP per "
-         "CPU-second is the rate while the loop's threads were on a core; well above the wall "
-         "rate means other processes took the cores during the run.");
+    Line(
+        "The wall-clock rate is the reference (every afbench figure is wall-clock). GFLOP per "
+        "CPU-second is the rate while the loop's threads were on a core; well above the wall "
+        "rate means other processes took the cores during the run.");
     Line();
   }
 
@@ -439,17 +445,18 @@ class Renderer {
     if (!Ran("nn")) return;
     Line("## nn: one Linear layer, 256 × 256 on a batch of 256 (oneDNN and Eigen GEMM kernels)");
     Line();
-    Line(fmt::format("nn_bench `BM_Linear_*`; reference = the fp32 peak at the same thread "
-                     "count (ratio = GFLOP/s / peak). {}",
-                     RawLink("nn")));
+    Line(
+        fmt::format("nn_bench `BM_Linear_*`; reference = the fp32 peak at the same thread "
+                    "count (ratio = GFLOP/s / peak). {}",
+                    RawLink("nn")));
     Line();
     std::vector<Row> rows;
     for (const Case& c : Suite("nn")) {
       if (c.family.rfind("BM_Linear_", 0) != 0) continue;
       Row r;
-      r.label = c.family == "BM_Linear_Forward" ? "Linear forward (1 GEMM)"
+      r.label = c.family == "BM_Linear_Forward"    ? "Linear forward (1 GEMM)"
                 : c.family == "BM_Linear_Backward" ? "Linear backward (dW + dx, 2 GEMMs)"
-                                                    : c.family;
+                                                   : c.family;
       r.label += KernelSuffix(c.arg("onednn"));
       r.threads = 1;
       r.value = Seconds(c.real_s.median());
@@ -566,8 +573,11 @@ class Renderer {
             for (int n : {1, 8, 64}) {
               if (parts == 2 && (mode != 1 || blocks != 3 || n != 1)) continue;
               const Case* c = Find("planner", "BM_Planner_Plan",
-                                   {{"N", n}, {"blocks", blocks}, {"incremental", mode},
-                                    {"threads", t}, {"parts", parts}});
+                                   {{"N", n},
+                                    {"blocks", blocks},
+                                    {"incremental", mode},
+                                    {"threads", t},
+                                    {"parts", parts}});
               if (c == nullptr && parts == 1)  // JSON from before the parts argument
                 c = Find("planner", "BM_Planner_Plan",
                          {{"N", n}, {"blocks", blocks}, {"incremental", mode}, {"threads", t}});
@@ -576,9 +586,9 @@ class Renderer {
               const char* how = mode == 1   ? "exact KV cache"
                                 : mode == 0 ? "recompute window"
                                             : "sliding cache (approximate)";
-              r.label = fmt::format("AFDT plan, {} block{}, {}, N = {}{}", blocks,
-                                    blocks > 1 ? "s" : "", how, n,
-                                    parts > 1 ? ", columns in 2 parts" : "");
+              r.label =
+                  fmt::format("AFDT plan, {} block{}, {}, N = {}{}", blocks, blocks > 1 ? "s" : "",
+                              how, n, parts > 1 ? ", columns in 2 parts" : "");
               r.threads = t;
               const double us = c->counter("us_per_env");
               r.value = Sig3(us) + " µs/env";

@@ -24,10 +24,10 @@ const std::vector<BenchSuite>& BenchSuites();
 // (a suite that did not run is absent); values are the text of the --benchmark_out JSON files.
 struct BenchInputs {
   std::map<std::string, std::string> gbench_json;
-  std::vector<std::string> sac_torch_lines;        // sac_update_torch.py's JSON lines
+  std::vector<std::string> sac_torch_lines;       // sac_update_torch.py's JSON lines
   std::map<int, std::string> planner_torch_json;  // afdt_torch.py --json, per thread count
   std::map<std::string, std::string> files;       // suite or "sac_torch"/"planner_torch_t<T>"
-                                                   // -> file name inside json_dir (for links)
+                                                  // -> file name inside json_dir (for links)
 };
 
 // Where and how the numbers were made, printed above the tables.
@@ -35,7 +35,7 @@ struct BenchContext {
   std::string command;   // exactly as typed, e.g. "./afbench bench"
   std::string date_utc;  // "2026-12-14 10:00 UTC"
   std::string commit;
-  std::string machine;  // CPU model, cores, vector ISA
+  std::string machine;                  // CPU model, cores, vector ISA
   std::string load_before, load_after;  // /proc/loadavg's three averages
   double other_cpu_s = -1;  // CPU seconds other processes used during the run (< 0: unknown)
   double wall_s = 0;        // length of the run

@@ -12,11 +12,11 @@
 #include <set>
 #include <sstream>
 
-#include "envs/maze_layout.h"
-#include "reports/aggregate.h"
-#include "core/provenance.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/provenance.h"
+#include "envs/maze_layout.h"
+#include "reports/aggregate.h"
 
 namespace afb::reports {
 namespace {
@@ -145,8 +145,9 @@ std::string Protocol(const std::vector<const RunInfo*>& runs) {
     lo = std::min(lo, r->steps_done);
     hi = std::max(hi, r->steps_done);
   }
-  const std::string ran = runs.empty() ? "0" : lo == hi ? std::to_string(hi)
-                                                        : fmt::format("{}-{}", lo, hi);
+  const std::string ran = runs.empty() ? "0"
+                          : lo == hi   ? std::to_string(hi)
+                                       : fmt::format("{}-{}", lo, hi);
   return fmt::format(
       "_preset {} · env steps run {} (budget {}) · seeds {} · eval {} · {} · commit {}_\n",
       Join(presets, "unrecorded"), ran, Join(budgets, "unrecorded"), SeedList(seeds),
@@ -225,7 +226,6 @@ double ParseField(const std::string& s) {
   return std::stod(s);
 }
 
-
 // ---------------------------------------------------------------------------------------------
 // The paper's claims, checked against whatever runs are present.
 
@@ -245,27 +245,56 @@ const std::vector<Claim>& PaperClaims() {
   static const std::vector<Claim> claims = {
       {"AF-Guide outperforms SAC in all evaluated locomotion and ball maze environments in "
        "terms of learning speed",
-       "AF-Guide", "SAC", ClaimRelation::kBetter, ClaimMetric::kAuc,
+       "AF-Guide",
+       "SAC",
+       ClaimRelation::kBetter,
+       ClaimMetric::kAuc,
        {"halfcheetah", "hopper", "walker2d", "maze2d"}},
       {"SAC struggles to complete Antmaze-Umaze, AF-Guide solves it (80% success rate with the "
        "Antmaze-Umaze dataset, 60% with Antmaze-Umaze-Diverse, at 1M steps)",
-       "AF-Guide", "SAC", ClaimRelation::kBetter, ClaimMetric::kSuccess, {"antmaze-umaze"}},
+       "AF-Guide",
+       "SAC",
+       ClaimRelation::kBetter,
+       ClaimMetric::kSuccess,
+       {"antmaze-umaze"}},
       {"AF-Guide[SAC] (r_g added to the env reward) does not work in Halfcheetah and Walker2d: "
        "worse than AF-Guide",
-       "AF-Guide", "AF-Guide[SAC]", ClaimRelation::kBetter, ClaimMetric::kFinal,
+       "AF-Guide",
+       "AF-Guide[SAC]",
+       ClaimRelation::kBetter,
+       ClaimMetric::kFinal,
        {"halfcheetah", "walker2d"}},
-      {"AF-Guide[SAC] performs similarly to SAC in Maze2d-Medium", "AF-Guide[SAC]", "SAC",
-       ClaimRelation::kSimilar, ClaimMetric::kFinal, {"maze2d-medium"}},
+      {"AF-Guide[SAC] performs similarly to SAC in Maze2d-Medium",
+       "AF-Guide[SAC]",
+       "SAC",
+       ClaimRelation::kSimilar,
+       ClaimMetric::kFinal,
+       {"maze2d-medium"}},
       {"AF-Guide[Imi] performs worse than AF-Guide in Walker2d and Maze2d-Large (medium-replay "
        "data for Walker2d)",
-       "AF-Guide", "AF-Guide[Imi]", ClaimRelation::kBetter, ClaimMetric::kFinal,
+       "AF-Guide",
+       "AF-Guide[Imi]",
+       ClaimRelation::kBetter,
+       ClaimMetric::kFinal,
        {"walker2d", "maze2d-large"}},
-      {"AF-Guide[Imi] is close to AF-Guide in Halfcheetah (medium-replay data)", "AF-Guide[Imi]",
-       "AF-Guide", ClaimRelation::kSimilar, ClaimMetric::kFinal, {"halfcheetah"}},
-      {"AF-Guide[TT] performs worse than AF-Guide in Halfcheetah", "AF-Guide", "AF-Guide[TT]",
-       ClaimRelation::kBetter, ClaimMetric::kFinal, {"halfcheetah"}},
-      {"AF-Guide[TT] has a clear advantage over AF-Guide in Hopper and Walker2d", "AF-Guide[TT]",
-       "AF-Guide", ClaimRelation::kBetter, ClaimMetric::kFinal, {"hopper", "walker2d"}},
+      {"AF-Guide[Imi] is close to AF-Guide in Halfcheetah (medium-replay data)",
+       "AF-Guide[Imi]",
+       "AF-Guide",
+       ClaimRelation::kSimilar,
+       ClaimMetric::kFinal,
+       {"halfcheetah"}},
+      {"AF-Guide[TT] performs worse than AF-Guide in Halfcheetah",
+       "AF-Guide",
+       "AF-Guide[TT]",
+       ClaimRelation::kBetter,
+       ClaimMetric::kFinal,
+       {"halfcheetah"}},
+      {"AF-Guide[TT] has a clear advantage over AF-Guide in Hopper and Walker2d",
+       "AF-Guide[TT]",
+       "AF-Guide",
+       ClaimRelation::kBetter,
+       ClaimMetric::kFinal,
+       {"hopper", "walker2d"}},
   };
   return claims;
 }
@@ -311,8 +340,8 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
       if (a == nullptr || b == nullptr) continue;
       const SeedStat& sa = c.metric == ClaimMetric::kAuc ? a->auc : a->final_value;
       const SeedStat& sb = c.metric == ClaimMetric::kAuc ? b->auc : b->final_value;
-      const DifferenceInterval diff = MeanDifference(sa.per_seed, sb.per_seed,
-                                                     o.bootstrap_samples, /*seed=*/index);
+      const DifferenceInterval diff =
+          MeanDifference(sa.per_seed, sb.per_seed, o.bootstrap_samples, /*seed=*/index);
       std::string verdict;
       if (a->seeds.size() < 2 || b->seeds.size() < 2) {
         verdict = "*not resolved* (needs 2 or more seeds of each method)";
@@ -326,42 +355,45 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
           ++contradicted;
         } else {
           verdict = diff.diff == 0 ? std::string("*not resolved* (no difference)")
-                    : fmt::format("*not resolved* (mean difference {})",
-                                  diff.diff > 0 ? "in the claimed direction" : "against the claim");
+                                   : fmt::format("*not resolved* (mean difference {})",
+                                                 diff.diff > 0 ? "in the claimed direction"
+                                                               : "against the claim");
           ++unresolved;
         }
       } else if (diff.lo <= 0 && diff.hi >= 0) {
         verdict = "**consistent**";
         ++supported;
       } else {
-        verdict = fmt::format("**contradicted** ({} is {})", c.first,
-                              diff.diff > 0 ? "better" : "worse");
+        verdict =
+            fmt::format("**contradicted** ({} is {})", c.first, diff.diff > 0 ? "better" : "worse");
         ++contradicted;
       }
       const char* quantity = m == kReportEvalScore ? "score" : "return";
       const std::string what = c.metric == ClaimMetric::kSuccess ? "success rate"
-                               : c.metric == ClaimMetric::kAuc
-                                   ? fmt::format("AUC of {}", quantity)
-                                   : fmt::format("final {}", quantity);
+                               : c.metric == ClaimMetric::kAuc ? fmt::format("AUC of {}", quantity)
+                                                               : fmt::format("final {}", quantity);
       const int digits = c.metric == ClaimMetric::kSuccess ? 2 : 1;
-      rows += fmt::format("| {} | {} | {:.{}f} ± {:.{}f} ({}) | {:.{}f} ± {:.{}f} ({}) | {:+.{}f} "
-                          "[{:+.{}f}, {:+.{}f}] | {} | {} |\n",
-                          task, what, sa.mean, digits, sa.std, digits, a->seeds.size(), sb.mean,
-                          digits, sb.std, digits, b->seeds.size(), diff.diff, digits, diff.lo,
-                          digits, diff.hi, digits, verdict, ShortProtocol(RunsOf(d, task)));
+      rows += fmt::format(
+          "| {} | {} | {:.{}f} ± {:.{}f} ({}) | {:.{}f} ± {:.{}f} ({}) | {:+.{}f} "
+          "[{:+.{}f}, {:+.{}f}] | {} | {} |\n",
+          task, what, sa.mean, digits, sa.std, digits, a->seeds.size(), sb.mean, digits, sb.std,
+          digits, b->seeds.size(), diff.diff, digits, diff.lo, digits, diff.hi, digits, verdict,
+          ShortProtocol(RunsOf(d, task)));
     }
     if (rows.empty()) {
       md += "Not tested here: no task it covers has runs of both methods.\n\n";
       continue;
     }
-    md += fmt::format("| task | metric | {} mean ± std (seeds) | {} mean ± std (seeds) | "
-                      "difference [95% CI] | verdict | protocol |\n",
-                      c.first, c.second);
+    md += fmt::format(
+        "| task | metric | {} mean ± std (seeds) | {} mean ± std (seeds) | "
+        "difference [95% CI] | verdict | protocol |\n",
+        c.first, c.second);
     md += "|---|---|---|---|---|---|---|\n" + rows + "\n";
-    md += fmt::format("{} of {} task(s) {}, {} contradicted, {} not resolved.\n\n", supported,
-                      supported + contradicted + unresolved,
-                      c.relation == ClaimRelation::kBetter ? "support it" : "are consistent with it",
-                      contradicted, unresolved);
+    md +=
+        fmt::format("{} of {} task(s) {}, {} contradicted, {} not resolved.\n\n", supported,
+                    supported + contradicted + unresolved,
+                    c.relation == ClaimRelation::kBetter ? "support it" : "are consistent with it",
+                    contradicted, unresolved);
   }
   return md;
 }
@@ -542,13 +574,15 @@ std::string TrajectoriesSvg(const std::string& env, const std::string& title,
     const char* color = MethodColor(panel.method);
     std::map<int, std::vector<const TrajectoryPoint*>> episodes;
     for (const TrajectoryPoint& t : panel.points) episodes[t.episode].push_back(&t);
-    s += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" fill=\"{}\">{} (seed {}, {} episodes)</text>\n",
-                     ox, oy - 8, color, panel.method, panel.seed, episodes.size());
+    s += fmt::format(
+        "<text x=\"{:.1f}\" y=\"{:.1f}\" fill=\"{}\">{} (seed {}, {} episodes)</text>\n", ox,
+        oy - 8, color, panel.method, panel.seed, episodes.size());
     // paths: episode 0 last so it is drawn on top
     for (auto it = episodes.rbegin(); it != episodes.rend(); ++it) {
       auto pts = it->second;
-      std::sort(pts.begin(), pts.end(),
-                [](const TrajectoryPoint* a, const TrajectoryPoint* b) { return a->step < b->step; });
+      std::sort(pts.begin(), pts.end(), [](const TrajectoryPoint* a, const TrajectoryPoint* b) {
+        return a->step < b->step;
+      });
       std::string line;
       for (const TrajectoryPoint* t : pts) {
         const auto [cf, rf] = frame.ToCell(t->x, t->y);
@@ -595,9 +629,10 @@ std::string SummaryMarkdown(const ReportData& d, const ReportOptions& o) {
       o.last_k, o.bootstrap_samples);
   md += "- computed from the run folders' progress.csv rows alone\n\n";
   if (!d.diverged.empty()) {
-    md += fmt::format("**{} run(s) diverged and are not scored** (their folders hold "
-                      "failed.json):\n\n",
-                      d.diverged.size());
+    md += fmt::format(
+        "**{} run(s) diverged and are not scored** (their folders hold "
+        "failed.json):\n\n",
+        d.diverged.size());
     for (const std::string& line : d.diverged) md += "- " + line + "\n";
     md += "\n";
   }
@@ -625,13 +660,13 @@ std::string SummaryMarkdown(const ReportData& d, const ReportOptions& o) {
       std::string succ;
       if (!success.empty()) {
         const MethodSummary* s = FindSummary(success, m.method);
-        succ = s ? fmt::format(" {:.2f} ± {:.2f} |", s->final_value.mean, s->final_value.std)
-                 : " — |";
+        succ =
+            s ? fmt::format(" {:.2f} ± {:.2f} |", s->final_value.mean, s->final_value.std) : " — |";
       }
-      md += fmt::format("| {} | {} ({}) | {} | {} | {} | {} | {} | {} | {} |{}\n", m.method,
-                        m.seeds.size(), SeedList(m.seeds), m.env_step, Stat(m.final_value),
-                        Iqm(m.final_value), Stat(m.best), Iqm(m.best), Stat(m.auc), Iqm(m.auc),
-                        succ);
+      md +=
+          fmt::format("| {} | {} ({}) | {} | {} | {} | {} | {} | {} | {} |{}\n", m.method,
+                      m.seeds.size(), SeedList(m.seeds), m.env_step, Stat(m.final_value),
+                      Iqm(m.final_value), Stat(m.best), Iqm(m.best), Stat(m.auc), Iqm(m.auc), succ);
     }
     md += "\n";
 
@@ -646,8 +681,8 @@ std::string SummaryMarkdown(const ReportData& d, const ReportOptions& o) {
           "{:.1f} vs {:.1f} ({:+.1f}) |\n",
           a.other, a.differs, guide->final_value.mean, other->final_value.mean,
           guide->final_value.mean - other->final_value.mean, guide->final_value.iqm,
-          other->final_value.iqm, guide->final_value.iqm - other->final_value.iqm,
-          guide->auc.mean, other->auc.mean, guide->auc.mean - other->auc.mean);
+          other->final_value.iqm, guide->final_value.iqm - other->final_value.iqm, guide->auc.mean,
+          other->auc.mean, guide->auc.mean - other->auc.mean);
     }
     if (!ablation.empty()) {
       md += fmt::format("### {}: ablation views (AF-Guide against each variant)\n\n", task);
@@ -673,9 +708,8 @@ std::string SummaryMarkdown(const ReportData& d, const ReportOptions& o) {
     for (const std::string& task : scored)
       for (const MethodSummary& m : per_task[task]) methods.insert(m.method);
     std::vector<std::string> ordered(methods.begin(), methods.end());
-    std::stable_sort(ordered.begin(), ordered.end(), [](const auto& a, const auto& b) {
-      return MethodRank(a) < MethodRank(b);
-    });
+    std::stable_sort(ordered.begin(), ordered.end(),
+                     [](const auto& a, const auto& b) { return MethodRank(a) < MethodRank(b); });
     std::vector<const RunInfo*> runs;
     for (const std::string& task : scored)
       for (const RunInfo* r : RunsOf(d, task)) runs.push_back(r);
@@ -701,10 +735,11 @@ std::string SummaryMarkdown(const ReportData& d, const ReportOptions& o) {
 
   // Every run folder, so a partial set is visible as such.
   md += "## Run folders\n\n" + Protocol([&] {
-    std::vector<const RunInfo*> v;
-    for (const RunInfo& r : d.runs) v.push_back(&r);
-    return v;
-  }()) + "\n";
+          std::vector<const RunInfo*> v;
+          for (const RunInfo& r : d.runs) v.push_back(&r);
+          return v;
+        }()) +
+        "\n";
   md += "| task | method | seed | env steps | budget | finished | folder |\n";
   md += "|---|---|---|---|---|---|---|\n";
   for (const RunInfo& r : d.runs)
@@ -736,9 +771,9 @@ std::string TimingMarkdown(const ReportData& d, const ReportOptions& o) {
         if (std::isfinite(u)) update.push_back(u);
         if (std::isfinite(p)) planner.push_back(p);
         if (!r->planner.empty())
-          pretrain = fmt::format("{} {} updates, {}", r->planner, r->planner_updates,
-                                 r->pretrain_s >= 0 ? Duration(r->pretrain_s)
-                                                    : std::string("time not recorded"));
+          pretrain = fmt::format(
+              "{} {} updates, {}", r->planner, r->planner_updates,
+              r->pretrain_s >= 0 ? Duration(r->pretrain_s) : std::string("time not recorded"));
       }
       const auto [lo, hi] = std::minmax_element(walls.begin(), walls.end());
       md += fmt::format("| {} | {} | {} ({}-{}) | {} | {} | {} | {} |\n", method, runs.size(),

@@ -7,11 +7,11 @@
 namespace afb {
 
 // The one table of budgets. quick: a 100k-step maze2d run took 11 (SAC) and 13 (AF-Guide)
-// minutes on the 2-core VM at load 11, i.e. a fraction of a core (reports/results/run-quick-sample);
-// from the benchmarked update cost (5.6 ms per SAC step, one every 5 env steps) an unloaded core
-// needs about 3. antmaze gets twice the steps as the paper needs more there. Its 3000
-// pretraining updates are the paper's first planner checkpoint. smoke and quick
-// run AF-Guide[TT] only when asked for, and then with the cheap search (presets.h).
+// minutes on the 2-core VM at load 11, i.e. a fraction of a core
+// (reports/results/run-quick-sample); from the benchmarked update cost (5.6 ms per SAC step, one
+// every 5 env steps) an unloaded core needs about 3. antmaze gets twice the steps as the paper
+// needs more there. Its 3000 pretraining updates are the paper's first planner checkpoint. smoke
+// and quick run AF-Guide[TT] only when asked for, and then with the cheap search (presets.h).
 const std::vector<Preset>& AllPresets() {
   static const std::vector<std::string> kWithoutTt = {"sac", "af-guide", "af-guide-sac",
                                                       "af-guide-imi"};
@@ -57,8 +57,8 @@ int64_t PresetSteps(const Preset& preset, const TaskSpec& task) {
 
 std::string PresetTable() {
   std::string s = fmt::format("  {:<7} {:>10} {:>8} {:>8} {:>10} {:>8} {:>10} {:>5} {:>8}  {}\n",
-                              "preset", "locomotion", "maze2d", "antmaze", "eval every",
-                              "episodes", "checkpoint", "seeds", "planner", "purpose");
+                              "preset", "locomotion", "maze2d", "antmaze", "eval every", "episodes",
+                              "checkpoint", "seeds", "planner", "purpose");
   for (const Preset& p : AllPresets())
     s += fmt::format("  {:<7} {:>10} {:>8} {:>8} {:>10} {:>8} {:>10} {:>5} {:>8}  {}\n", p.name,
                      p.steps_locomotion, p.steps_maze2d, p.steps_antmaze, p.eval_every,

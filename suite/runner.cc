@@ -23,12 +23,12 @@
 #include <set>
 #include <thread>
 
+#include "core/atomic_file.h"
+#include "core/error.h"
 #include "datasets/cache.h"
 #include "reports/aggregate.h"
 #include "reports/metric_sink.h"
 #include "reports/report.h"
-#include "core/atomic_file.h"
-#include "core/error.h"
 
 namespace afb::runner {
 
@@ -384,7 +384,7 @@ std::string LastLogLine(const std::string& path) {
 
 std::vector<std::string> TrainArgv(const CellSpec& c, int threads, const std::string& commit,
                                    const std::string& self) {
-  return {self,      "train", "--run-dir", c.dir,   "--threads", std::to_string(threads),
+  return {self,         "train", "--run-dir", c.dir, "--threads", std::to_string(threads),
           "--progress", "never", "--commit",  commit};
 }
 
@@ -465,9 +465,10 @@ void CheckTrainSetting(const std::string& key, const std::string& value) {
       if (!s.ok(value)) Fail("--set {}={}: {} must be {} (--set)", key, value, key, s.range);
       return;
     }
-  Fail("--set {}: not a train setting a sweep can set (it can set: {}; steps, evaluation, "
-       "checkpoints and the planner budget are the preset's) (--set)",
-       key, fmt::format("{}", fmt::join(SettableTrainKeys(), ", ")));
+  Fail(
+      "--set {}: not a train setting a sweep can set (it can set: {}; steps, evaluation, "
+      "checkpoints and the planner budget are the preset's) (--set)",
+      key, fmt::format("{}", fmt::join(SettableTrainKeys(), ", ")));
 }
 
 online::OnlineConfig CellConfig(const CellSpec& c, const std::string& commit) {

@@ -26,8 +26,8 @@
 #include "algos/online/run_config.h"
 #include "core/progress.h"
 #include "core/timer.h"
-#include "suite/presets.h"
 #include "datasets/tasks.h"
+#include "suite/presets.h"
 
 namespace afb::runner {
 

@@ -19,9 +19,7 @@ inline bool Has(const std::string& text, const std::string& part) {
 }
 
 // Exactly one line (the error contract's shape).
-inline bool OneLine(const std::string& s) {
-  return !s.empty() && s.find('\n') == s.size() - 1;
-}
+inline bool OneLine(const std::string& s) { return !s.empty() && s.find('\n') == s.size() - 1; }
 
 inline CommandResult RunCommand(const std::string& command) {
   CommandResult r;

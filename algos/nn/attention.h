@@ -143,7 +143,8 @@ class CausalSelfAttention {
         // scores S(j, i) = k_j . q_i / sqrt(hs)
         P.noalias() = K.transpose() * Q;
         // causal softmax over keys j <= pos(i), per query column i
-        for (int i = 0; i < Tq; ++i) CausalSoftmaxColumn<T>(P.col(i).data(), lay.Pos(i) + 1, TT, scale);
+        for (int i = 0; i < Tq; ++i)
+          CausalSoftmaxColumn<T>(P.col(i).data(), lay.Pos(i) + 1, TT, scale);
         // attention dropout (drawn for the visible keys only), then y_h = V P
         auto Pd = c->att_drop.middleCols(col, Tq);
         if (drop) {
@@ -314,8 +315,10 @@ class GptBlock {
     ln1_.Backward(ps, &c->ln1, c->dh1, c->dr1, grads, /*overwrite_dx=*/true);
     const QueryLayout& lay = c->attn.layout;
     if (dx.size()) {
-      if (lay.full()) dx += c->dr1;
-      else ScatterAddQueries<T>(lay, c->attn.B, c->attn.T_, c->dr1, dx);
+      if (lay.full())
+        dx += c->dr1;
+      else
+        ScatterAddQueries<T>(lay, c->attn.B, c->attn.T_, c->dr1, dx);
     }
     attn_.Backward(ps, x, &c->attn, c->dr1, dx, grads);
   }

@@ -21,8 +21,8 @@
 #include "algos/nn/param_store.h"
 
 #ifdef AFB_HAVE_DNNL
-#include <oneapi/dnnl/dnnl.h>
 #include <omp.h>
+#include <oneapi/dnnl/dnnl.h>
 #endif
 
 namespace afb::nn {
@@ -41,7 +41,9 @@ inline std::atomic<GemmBackend>& GemmBackendFlag() {
   }()};
   return flag;
 }
-inline GemmBackend CurrentGemmBackend() { return GemmBackendFlag().load(std::memory_order_relaxed); }
+inline GemmBackend CurrentGemmBackend() {
+  return GemmBackendFlag().load(std::memory_order_relaxed);
+}
 inline bool GemmBackendAvailable(GemmBackend b) {
 #ifdef AFB_HAVE_DNNL
   return true;
@@ -62,12 +64,17 @@ inline bool SetGemmBackend(GemmBackend b) {
   GemmBackendFlag().store(b);
   return true;
 }
-inline const char* GemmBackendName(GemmBackend b) { return b == GemmBackend::kDnnl ? "onednn" : "eigen"; }
+inline const char* GemmBackendName(GemmBackend b) {
+  return b == GemmBackend::kDnnl ? "onednn" : "eigen";
+}
 // "eigen" or "onednn"; false for anything else.
 inline bool ParseGemmBackend(std::string_view name, GemmBackend* b) {
-  if (name == "eigen") *b = GemmBackend::kEigen;
-  else if (name == "onednn") *b = GemmBackend::kDnnl;
-  else return false;
+  if (name == "eigen")
+    *b = GemmBackend::kEigen;
+  else if (name == "onednn")
+    *b = GemmBackend::kDnnl;
+  else
+    return false;
   return true;
 }
 // For cache keys of trained models: empty for Eigen (the keys made before oneDNN stay valid).
@@ -104,9 +111,9 @@ void Gemm(CMatRef<T> A, bool ta, CMatRef<T> B, bool tb, MatRef<T> C, bool accumu
       // C^T = op(B)^T op(A)^T, whose row-major operands are B and A as stored.
       const int threads = omp_get_max_threads();
       if (threads != 1) omp_set_num_threads(1);  // this thread's OpenMP setting only
-      const dnnl_status_t st =
-          dnnl_sgemm(tb ? 'T' : 'N', ta ? 'T' : 'N', n, m, k, 1.0f, B.data(), B.outerStride(),
-                     A.data(), A.outerStride(), accumulate ? 1.0f : 0.0f, C.data(), C.outerStride());
+      const dnnl_status_t st = dnnl_sgemm(tb ? 'T' : 'N', ta ? 'T' : 'N', n, m, k, 1.0f, B.data(),
+                                          B.outerStride(), A.data(), A.outerStride(),
+                                          accumulate ? 1.0f : 0.0f, C.data(), C.outerStride());
       if (threads != 1) omp_set_num_threads(threads);
       AFB_CHECK(st == dnnl_success, "oneDNN sgemm failed (status {})", int(st));
       return;
@@ -114,17 +121,25 @@ void Gemm(CMatRef<T> A, bool ta, CMatRef<T> B, bool tb, MatRef<T> C, bool accumu
   }
 #endif
   if (ta && tb) {
-    if (accumulate) C.noalias() += A.transpose() * B.transpose();
-    else C.noalias() = A.transpose() * B.transpose();
+    if (accumulate)
+      C.noalias() += A.transpose() * B.transpose();
+    else
+      C.noalias() = A.transpose() * B.transpose();
   } else if (ta) {
-    if (accumulate) C.noalias() += A.transpose() * B;
-    else C.noalias() = A.transpose() * B;
+    if (accumulate)
+      C.noalias() += A.transpose() * B;
+    else
+      C.noalias() = A.transpose() * B;
   } else if (tb) {
-    if (accumulate) C.noalias() += A * B.transpose();
-    else C.noalias() = A * B.transpose();
+    if (accumulate)
+      C.noalias() += A * B.transpose();
+    else
+      C.noalias() = A * B.transpose();
   } else {
-    if (accumulate) C.noalias() += A * B;
-    else C.noalias() = A * B;
+    if (accumulate)
+      C.noalias() += A * B;
+    else
+      C.noalias() = A * B;
   }
 }
 

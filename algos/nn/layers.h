@@ -9,11 +9,10 @@
 // - Shapes: N samples (or B*T tokens), C channels; (C x N) means C rows, N columns.
 #pragma once
 
+#include <Eigen/QR>
 #include <cmath>
 #include <cstdint>
 #include <string>
-
-#include <Eigen/QR>
 
 #include "algos/nn/gemm.h"
 #include "algos/nn/param_store.h"
@@ -51,8 +50,7 @@ class Linear {
   // zero: rows [row0, row0 + rows) of W become gain * (orthonormal rows if rows <= in, else
   // orthonormal columns), from the QR factorisation of a standard normal matrix with R's
   // diagonal made positive. Several row blocks (fused heads) are initialised independently.
-  void InitOrthogonal(ParamStore<T>* ps, Rng& rng, double gain, int row0 = 0,
-                      int rows = -1) const {
+  void InitOrthogonal(ParamStore<T>* ps, Rng& rng, double gain, int row0 = 0, int rows = -1) const {
     if (rows < 0) rows = out_ - row0;
     AFB_CHECK(row0 >= 0 && rows > 0 && row0 + rows <= out_, "InitOrthogonal: rows out of range");
     const int big = std::max(rows, in_), small = std::min(rows, in_);
@@ -66,8 +64,7 @@ class Linear {
       if (r(j, j) < 0) q.col(j) *= -1.0;
     auto w = ps->Param(w_);
     for (int o = 0; o < rows; ++o)
-      for (int i = 0; i < in_; ++i)
-        w(row0 + o, i) = T(gain * (rows >= in_ ? q(o, i) : q(i, o)));
+      for (int i = 0; i < in_; ++i) w(row0 + o, i) = T(gain * (rows >= in_ ? q(o, i) : q(i, o)));
     if (has_bias_) ps->Param(b_).middleRows(row0, rows).setZero();
   }
 
@@ -272,8 +269,10 @@ class LayerNorm {
       const T m2 = cache->dxhat.col(n).dot(cache->xhat.col(n)) / T(C_);
       const auto d =
           cache->rstd(0, n) * (cache->dxhat.col(n).array() - m1 - cache->xhat.col(n).array() * m2);
-      if (overwrite_dx) dx.col(n).array() = d;
-      else dx.col(n).array() += d;
+      if (overwrite_dx)
+        dx.col(n).array() = d;
+      else
+        dx.col(n).array() += d;
     }
   }
 

@@ -43,8 +43,7 @@ class Mlp {
   void InitOrthogonal(ParamStore<T>* ps, Rng& rng, double hidden_gain,
                       const std::vector<int>& out_blocks = {},
                       const std::vector<double>& out_gains = {}) const {
-    for (size_t l = 0; l + 1 < layers_.size(); ++l)
-      layers_[l].InitOrthogonal(ps, rng, hidden_gain);
+    for (size_t l = 0; l + 1 < layers_.size(); ++l) layers_[l].InitOrthogonal(ps, rng, hidden_gain);
     if (out_blocks.empty()) {
       layers_.back().InitOrthogonal(ps, rng, 1.0);
       return;

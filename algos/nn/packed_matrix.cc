@@ -58,16 +58,22 @@ void PackedMatrix::Pack(CMatRef<float> W, const float* bias, WeightFormat format
   const int64_t size = int64_t{rows_padded_} * cols_;
   w32_.clear();
   w16_.clear();
-  if (format == WeightFormat::kFp32) w32_.assign(size, 0.f);
-  else w16_.assign(size, 0);
+  if (format == WeightFormat::kFp32)
+    w32_.assign(size, 0.f);
+  else
+    w16_.assign(size, 0);
   for (int i = 0; i < cols_; ++i)
     for (int r = 0; r < rows_; ++r) {
       const float w = W(r, i);
       AFB_CHECK(std::isfinite(w), "PackedMatrix: weight {} at ({}, {})", w, r, i);
       const int64_t o = Offset(r, i);
       switch (format) {
-        case WeightFormat::kFp32: w32_[o] = w; break;
-        case WeightFormat::kBf16: w16_[o] = FloatToBf16(w); break;
+        case WeightFormat::kFp32:
+          w32_[o] = w;
+          break;
+        case WeightFormat::kBf16:
+          w16_[o] = FloatToBf16(w);
+          break;
         case WeightFormat::kFp16:
           AFB_CHECK(std::abs(w) <= 65504.f,
                     "PackedMatrix: weight {} at ({}, {}) is outside fp16's range (use bf16)", w, r,
@@ -93,15 +99,16 @@ void PackedMatrix::Pack(CMatRef<float> W, const float* bias, WeightFormat format
 float PackedMatrix::Weight(int r, int i) const {
   const int64_t o = Offset(r, i);
   switch (format_) {
-    case WeightFormat::kBf16: return Bf16ToFloat(w16_[o]);
-    case WeightFormat::kFp16: return Fp16ToFloat(w16_[o]);
-    default: return w32_[o];
+    case WeightFormat::kBf16:
+      return Bf16ToFloat(w16_[o]);
+    case WeightFormat::kFp16:
+      return Fp16ToFloat(w16_[o]);
+    default:
+      return w32_[o];
   }
 }
 
-int64_t PackedMatrix::bytes() const {
-  return int64_t(w32_.size()) * 4 + int64_t(w16_.size()) * 2;
-}
+int64_t PackedMatrix::bytes() const { return int64_t(w32_.size()) * 4 + int64_t(w16_.size()) * 2; }
 
 // --- the product --------------------------------------------------------------------------------
 
@@ -124,8 +131,8 @@ inline __m512 Load16(const void* p) {
 // One panel of R x 16 rows times NC columns: acc(r, j) = sum_i w(r, i) x(i, j), in order i.
 // w: the panel (cols x 16R stored values); y rows beyond `valid` are not written.
 template <WeightFormat F, int R, int NC>
-void PanelKernel(const void* w, int cols, const float* x, int64_t ldx, const float* bias,
-                 float* y, int64_t ldy, int valid) {
+void PanelKernel(const void* w, int cols, const float* x, int64_t ldx, const float* bias, float* y,
+                 int64_t ldy, int valid) {
   using Elem = std::conditional_t<F == WeightFormat::kFp32, float, uint16_t>;
   const Elem* wp = static_cast<const Elem*>(w);
   __m512 acc[R][NC];
@@ -156,10 +163,17 @@ void PanelColumns(const void* w, int cols, const float* x, int64_t ldx, int n, c
   for (; j + 4 <= n; j += 4)
     PanelKernel<F, R, 4>(w, cols, x + j * ldx, ldx, bias, y + j * ldy, ldy, valid);
   switch (n - j) {
-    case 3: PanelKernel<F, R, 3>(w, cols, x + j * ldx, ldx, bias, y + j * ldy, ldy, valid); break;
-    case 2: PanelKernel<F, R, 2>(w, cols, x + j * ldx, ldx, bias, y + j * ldy, ldy, valid); break;
-    case 1: PanelKernel<F, R, 1>(w, cols, x + j * ldx, ldx, bias, y + j * ldy, ldy, valid); break;
-    default: break;
+    case 3:
+      PanelKernel<F, R, 3>(w, cols, x + j * ldx, ldx, bias, y + j * ldy, ldy, valid);
+      break;
+    case 2:
+      PanelKernel<F, R, 2>(w, cols, x + j * ldx, ldx, bias, y + j * ldy, ldy, valid);
+      break;
+    case 1:
+      PanelKernel<F, R, 1>(w, cols, x + j * ldx, ldx, bias, y + j * ldy, ldy, valid);
+      break;
+    default:
+      break;
   }
 }
 
@@ -167,10 +181,18 @@ template <WeightFormat F>
 void PanelDispatch(int R, const void* w, int cols, const float* x, int64_t ldx, int n,
                    const float* bias, float* y, int64_t ldy, int valid) {
   switch (R) {
-    case 4: PanelColumns<F, 4>(w, cols, x, ldx, n, bias, y, ldy, valid); break;
-    case 3: PanelColumns<F, 3>(w, cols, x, ldx, n, bias, y, ldy, valid); break;
-    case 2: PanelColumns<F, 2>(w, cols, x, ldx, n, bias, y, ldy, valid); break;
-    default: PanelColumns<F, 1>(w, cols, x, ldx, n, bias, y, ldy, valid); break;
+    case 4:
+      PanelColumns<F, 4>(w, cols, x, ldx, n, bias, y, ldy, valid);
+      break;
+    case 3:
+      PanelColumns<F, 3>(w, cols, x, ldx, n, bias, y, ldy, valid);
+      break;
+    case 2:
+      PanelColumns<F, 2>(w, cols, x, ldx, n, bias, y, ldy, valid);
+      break;
+    default:
+      PanelColumns<F, 1>(w, cols, x, ldx, n, bias, y, ldy, valid);
+      break;
   }
 }
 #endif

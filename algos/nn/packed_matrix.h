@@ -68,7 +68,7 @@ class PackedMatrix {
   // fp32 panels (16-bit formats too in a build without AVX-512: their widened values)
   std::vector<float, Eigen::aligned_allocator<float>> w32_;
   std::vector<uint16_t, Eigen::aligned_allocator<uint16_t>> w16_;  // bf16 / fp16 panels
-  std::vector<float, Eigen::aligned_allocator<float>> bias_;      // (rows_padded), zero padded
+  std::vector<float, Eigen::aligned_allocator<float>> bias_;       // (rows_padded), zero padded
   bool has_bias_ = false;
 
   int64_t Offset(int r, int i) const;  // index of W(r, i) in the panels

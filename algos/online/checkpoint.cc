@@ -26,9 +26,9 @@ std::string LoopPath(const std::string& ckpt_dir, int64_t at) {
 }
 
 // Reads generation `at` (agent, then the loop's state) over everything.
-void LoadCheckpoint(const std::string& ckpt_dir, int64_t at, LoopState* state,
-                    sac::SacAgent& agent, envs::BatchedEnv& env, envs::StepBatch& batch,
-                    planners::Planner* planner, const std::string& method_name) {
+void LoadCheckpoint(const std::string& ckpt_dir, int64_t at, LoopState* state, sac::SacAgent& agent,
+                    envs::BatchedEnv& env, envs::StepBatch& batch, planners::Planner* planner,
+                    const std::string& method_name) {
   agent.Load(AgentPath(ckpt_dir, at));
   const std::string loop_path = LoopPath(ckpt_dir, at);
   const std::string payload = LoadBinaryFile(loop_path, kLoopMagic, kLoopVersion, "checkpoint");
@@ -58,9 +58,9 @@ void LoadCheckpoint(const std::string& ckpt_dir, int64_t at, LoopState* state,
 
 }  // namespace
 
-void SaveCheckpoint(const std::string& ckpt_dir, const LoopState& state,
-                    const sac::SacAgent& agent, const envs::BatchedEnv& env,
-                    planners::Planner* planner, reports::MetricSink& sink) {
+void SaveCheckpoint(const std::string& ckpt_dir, const LoopState& state, const sac::SacAgent& agent,
+                    const envs::BatchedEnv& env, planners::Planner* planner,
+                    reports::MetricSink& sink) {
   const int64_t step = state.step;
   agent.Save(AgentPath(ckpt_dir, step));
   BinaryWriter w;
@@ -101,9 +101,10 @@ bool ResumeNewestCheckpoint(const std::string& ckpt_dir, LoopState* state, sac::
     for (auto it = steps.rbegin(); it != steps.rend(); ++it)
       if (at < 0 || *it < at) candidates.push_back(*it);
     if (candidates.empty())
-      Fail("{}: corrupt checkpoint pointer '{}' and no checkpoint to fall back on; pass "
-           "--overwrite to start again",
-           latest_path, latest);
+      Fail(
+          "{}: corrupt checkpoint pointer '{}' and no checkpoint to fall back on; pass "
+          "--overwrite to start again",
+          latest_path, latest);
   }
   if (candidates.empty()) return false;
   std::string first_error;
@@ -121,8 +122,7 @@ bool ResumeNewestCheckpoint(const std::string& ckpt_dir, LoopState* state, sac::
                      static_cast<long long>(candidates[k + 1]));
     }
   }
-  Fail("cannot resume {}: {}", std::filesystem::path(ckpt_dir).parent_path().string(),
-       first_error);
+  Fail("cannot resume {}: {}", std::filesystem::path(ckpt_dir).parent_path().string(), first_error);
 }
 
 }  // namespace afb::online

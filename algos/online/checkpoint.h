@@ -61,8 +61,8 @@ struct IntervalStats {
     w.Put<int64_t>(episodes);
   }
   void Load(BinaryReader& r) {
-    for (double* v : {&guide_reward, &episode_return, &env_s, &planner_s, &planner_wait_s,
-                      &update_s})
+    for (double* v :
+         {&guide_reward, &episode_return, &env_s, &planner_s, &planner_wait_s, &update_s})
       *v = r.Get<double>();
     env_steps = r.Get<int64_t>();
     episodes = r.Get<int64_t>();
@@ -85,9 +85,9 @@ struct LoopState {
 // Writes the generation at state.step (progress.csv flushed with it), reads it back, then points
 // LATEST at it and drops generations older than the previous one. The planner (nullptr: none)
 // must be idle.
-void SaveCheckpoint(const std::string& ckpt_dir, const LoopState& state,
-                    const sac::SacAgent& agent, const envs::BatchedEnv& env,
-                    planners::Planner* planner, reports::MetricSink& sink);
+void SaveCheckpoint(const std::string& ckpt_dir, const LoopState& state, const sac::SacAgent& agent,
+                    const envs::BatchedEnv& env, planners::Planner* planner,
+                    reports::MetricSink& sink);
 
 // Resumes from the newest generation that reads back (LATEST's, else an older complete one, with
 // a warning line on stderr): the agent, `state`, every env (and `batch`'s observations) and the

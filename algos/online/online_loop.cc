@@ -1,6 +1,7 @@
 #include "algos/online/online_loop.h"
 
 #include <fmt/format.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -11,7 +12,6 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <thread>
-#include <unistd.h>
 #include <utility>
 
 #include "algos/nn/gemm.h"
@@ -21,15 +21,15 @@
 #include "algos/online/run_folder.h"
 #include "algos/planners/planner_cache.h"
 #include "algos/sac/sac.h"
-#include "envs/env.h"
-#include "envs/env_spec.h"
-#include "reports/metric_sink.h"
 #include "core/atomic_file.h"
 #include "core/binary_io.h"
 #include "core/error.h"
 #include "core/rng.h"
 #include "core/timer.h"
 #include "datasets/tasks.h"
+#include "envs/env.h"
+#include "envs/env_spec.h"
+#include "reports/metric_sink.h"
 
 namespace afb::online {
 namespace {
@@ -48,8 +48,8 @@ const char* NonFinite(const sac::SacStats& s) {
 }
 
 double NonFiniteValue(const sac::SacStats& s) {
-  for (double v : {s.critic_loss, s.actor_loss, s.q_mean, s.alpha, s.alpha_loss, s.guide_loss,
-                   s.guide_q_mean})
+  for (double v :
+       {s.critic_loss, s.actor_loss, s.q_mean, s.alpha, s.alpha_loss, s.guide_loss, s.guide_q_mean})
     if (!std::isfinite(v)) return v;
   return 0;
 }
@@ -70,9 +70,9 @@ const char* NonFiniteParams(sac::SacAgent& agent, bool guided) {
 
 // What an evaluation's progress rows hold for a run.
 struct Row {
-  const TaskSpec& task;  // scored tasks get eval/normalized_score
-  sac::GuideMode guide;  // kCritic: the guide critic's loss and Q
-  bool planner = false;  // r_g and the planner's times
+  const TaskSpec& task;   // scored tasks get eval/normalized_score
+  sac::GuideMode guide;   // kCritic: the guide critic's loss and Q
+  bool planner = false;   // r_g and the planner's times
   bool has_goal = false;  // eval/success_rate
 };
 
@@ -215,11 +215,11 @@ OnlineResult RunOnline(const OnlineConfig& config) {
   // Planning runs behind the env on its own thread (declared after the planner and the agent:
   // destroyed first). Its r_g reach the replay buffer as the jobs finish.
   if (planner) {
-    pipe = std::make_unique<PlanPipeline>(
-        planner.get(), N, D, config.planner_lag, [&](const float* rg) {
-          agent.buffer().FillGuideRewards(rg, N);
-          for (int i = 0; i < N; ++i) iv.guide_reward += rg[i];
-        });
+    pipe = std::make_unique<PlanPipeline>(planner.get(), N, D, config.planner_lag,
+                                          [&](const float* rg) {
+                                            agent.buffer().FillGuideRewards(rg, N);
+                                            for (int i = 0; i < N; ++i) iv.guide_reward += rg[i];
+                                          });
     agent.buffer().DeferGuideRewards([&] { pipe->CollectOne(); });
   }
   auto drain_planner = [&] {
@@ -235,9 +235,10 @@ OnlineResult RunOnline(const OnlineConfig& config) {
     MarkFailed(dir, {.reason = "diverged", .step = step, .quantity = what, .value = value});
     LogEvent(dir, fmt::format("diverged step={} quantity=\"{}\" value={}", step, what, value));
     const std::string kept = fs::exists(latest_path) ? ReadFile(latest_path) : "none";
-    Fail("run diverged at env step {}: {} is {}; the run folder is marked failed, its last good "
-         "checkpoint (step {}) is kept ({})",
-         step, what, value, kept, dir);
+    Fail(
+        "run diverged at env step {}: {} is {}; the run folder is marked failed, its last good "
+        "checkpoint (step {}) is kept ({})",
+        step, what, value, kept, dir);
   };
 
   // --- the loop: plan, act, step, guide reward, store, update, evaluate, checkpoint ---
@@ -261,8 +262,8 @@ OnlineResult RunOnline(const OnlineConfig& config) {
     env.Step(actions, &batch);
     iv.env_s += phase.Seconds();
     // (r_g nullptr: pending until the planner's job gives it, or 0 without a planner)
-    agent.buffer().Add(obs, actions, batch.reward.data(), batch.final_obs,
-                       batch.terminated.data(), nullptr);
+    agent.buffer().Add(obs, actions, batch.reward.data(), batch.final_obs, batch.terminated.data(),
+                       nullptr);
     for (int i = 0; i < N; ++i) {
       episode_return[i] += batch.reward[i];
       ended[i] = batch.terminated[i] || batch.truncated[i];
@@ -315,10 +316,12 @@ OnlineResult RunOnline(const OnlineConfig& config) {
         ev = Evaluate(eval_env, seed, policy);
       }
       const double eval_s = phase.Seconds();
-      const Row row{.task = config.task, .guide = method.guide, .planner = planner != nullptr,
+      const Row row{.task = config.task,
+                    .guide = method.guide,
+                    .planner = planner != nullptr,
                     .has_goal = spec.has_goal};
-      const double score = LogRows(sink, row, step, wall.Seconds(), ev, stats, iv, eval_s,
-                                   interval.Seconds());
+      const double score =
+          LogRows(sink, row, step, wall.Seconds(), ev, stats, iv, eval_s, interval.Seconds());
       interval.Restart();
       stats = TrainStats();
       iv = IntervalStats();

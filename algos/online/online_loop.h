@@ -45,13 +45,13 @@ namespace afb::online {
 // Metric names written to progress.csv (fixed; reports and tests rely on them). One row of each
 // per evaluation (every eval_every env steps); train/* and time/* average over the env steps
 // and updates since the previous row.
-inline constexpr const char* kEvalReturn = "eval/return";               // mean episode return
-inline constexpr const char* kEvalReturnStd = "eval/return_std";        // std over episodes
-inline constexpr const char* kEvalScore = "eval/normalized_score";      // D4RL score x100
-inline constexpr const char* kEvalSuccess = "eval/success_rate";        // maze tasks: [0, 1]
-inline constexpr const char* kEvalLength = "eval/episode_length";       // mean steps
+inline constexpr const char* kEvalReturn = "eval/return";                   // mean episode return
+inline constexpr const char* kEvalReturnStd = "eval/return_std";            // std over episodes
+inline constexpr const char* kEvalScore = "eval/normalized_score";          // D4RL score x100
+inline constexpr const char* kEvalSuccess = "eval/success_rate";            // maze tasks: [0, 1]
+inline constexpr const char* kEvalLength = "eval/episode_length";           // mean steps
 inline constexpr const char* kTrainEpisodeReturn = "train/episode_return";  // ended train eps
-inline constexpr const char* kTrainCriticLoss = "train/critic_loss";    // 0.5 sum_j MSE(Q_e,j)
+inline constexpr const char* kTrainCriticLoss = "train/critic_loss";        // 0.5 sum_j MSE(Q_e,j)
 inline constexpr const char* kTrainActorLoss = "train/actor_loss";
 inline constexpr const char* kTrainAlpha = "train/alpha";               // entropy coefficient
 inline constexpr const char* kTrainQMean = "train/q_mean";              // mean Q_e(s, a)
@@ -64,9 +64,8 @@ inline constexpr const char* kTimePlannerUs = "time/planner_us";  // Plan+Observ
 // Time the loop waited for the planner's thread (at evaluations, for a free job slot, and in an
 // update whose batch drew a pending r_g: that wait is in update_ms too).
 inline constexpr const char* kTimePlannerWaitUs = "time/planner_wait_us";
-inline constexpr const char* kTimeEnvUs = "time/env_us";          // BatchedEnv::Step per env step
-inline constexpr const char* kTimeEvalS = "time/eval_s";          // this evaluation
-
+inline constexpr const char* kTimeEnvUs = "time/env_us";  // BatchedEnv::Step per env step
+inline constexpr const char* kTimeEvalS = "time/eval_s";  // this evaluation
 
 struct OnlineResult {
   int64_t env_steps = 0;

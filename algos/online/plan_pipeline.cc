@@ -12,9 +12,10 @@ std::unique_ptr<planners::Planner> LoadRunPlanner(const OnlineConfig& config, Ru
   const MethodSpec& method = FindMethod(config.method);
   if (method.planner == PlannerKind::kNone) return nullptr;
   if (!config.task.has_dataset())
-    Fail("method {} needs a task with a dataset for its planner (--task, e.g. {}-medium); '{}' "
-         "is not one",
-         method.report_name, config.task.env, config.task.name);
+    Fail(
+        "method {} needs a task with a dataset for its planner (--task, e.g. {}-medium); '{}' "
+        "is not one",
+        method.report_name, config.task.env, config.task.name);
   planners::PlannerLoadOptions po;
   po.updates = config.planner_updates;
   po.seed = config.planner_seed;

@@ -6,10 +6,10 @@
 #include <cmath>
 #include <filesystem>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <set>
 #include <type_traits>
-#include <nlohmann/json.hpp>
 
 #include "algos/nn/gemm.h"
 #include "algos/online/methods.h"
@@ -62,10 +62,11 @@ void OnlineConfig::Validate() const {
     const envs::EnvSpec spec = envs::MakeEnvSpec(task.env);
     const double bytes = double(capacity) * 4.0 * (2.0 * spec.obs_dim + spec.act_dim + 3.0);
     const double ram = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
-    AFB_CHECK(ram <= 0 || bytes <= 0.8 * ram,
-              "a replay capacity of {} transitions needs {:.1f} GB, more than this machine's {:.1f} "
-              "GB of memory allows (--steps, or --buffer-size to cap the capacity)",
-              capacity, bytes / 1e9, ram / 1e9);
+    AFB_CHECK(
+        ram <= 0 || bytes <= 0.8 * ram,
+        "a replay capacity of {} transitions needs {:.1f} GB, more than this machine's {:.1f} "
+        "GB of memory allows (--steps, or --buffer-size to cap the capacity)",
+        capacity, bytes / 1e9, ram / 1e9);
   }
   const MethodSpec& m = FindMethod(method);
   if (m.planner == PlannerKind::kTrajectory) tt_search.Validate();
@@ -139,17 +140,42 @@ OnlineConfig OnlineConfig::FromJson(const std::string& text, const std::string& 
   if (j.is_discarded() || !j.is_object())
     Fail("{}: not a run's config file (it does not parse as a JSON object)", path);
   // every key a config.json may hold; one this build does not know came from another version
-  static const std::set<std::string> kKeys = {
-      "task", "env", "method", "seed", "total_steps", "num_envs", "learning_starts",
-      "train_every", "eval_every", "eval_episodes", "checkpoint_every", "buffer_size",
-      "batch_size", "capsule_inertia", "target_entropy", "init", "ref_min", "ref_max", "planner",
-      "guide", "beta", "planner_updates", "planner_checkpoint", "planner_seed", "tt_search",
-      "data", "preset", "commit", "gemm", "afbench_version"};
+  static const std::set<std::string> kKeys = {"task",
+                                              "env",
+                                              "method",
+                                              "seed",
+                                              "total_steps",
+                                              "num_envs",
+                                              "learning_starts",
+                                              "train_every",
+                                              "eval_every",
+                                              "eval_episodes",
+                                              "checkpoint_every",
+                                              "buffer_size",
+                                              "batch_size",
+                                              "capsule_inertia",
+                                              "target_entropy",
+                                              "init",
+                                              "ref_min",
+                                              "ref_max",
+                                              "planner",
+                                              "guide",
+                                              "beta",
+                                              "planner_updates",
+                                              "planner_checkpoint",
+                                              "planner_seed",
+                                              "tt_search",
+                                              "data",
+                                              "preset",
+                                              "commit",
+                                              "gemm",
+                                              "afbench_version"};
   for (const auto& [key, value] : j.items())
     if (!kKeys.count(key))
-      Fail("{}: key '{}' is not one this afbench ({}) knows; the run was made by another "
-           "version",
-           path, key, AFB_VERSION);
+      Fail(
+          "{}: key '{}' is not one this afbench ({}) knows; the run was made by another "
+          "version",
+          path, key, AFB_VERSION);
   const auto get = [&]<typename T>(const char* key, T fallback, bool required) -> T {
     if (!j.contains(key)) {
       if (required) Fail("{}: no '{}'; not a run's config file", path, key);
@@ -197,9 +223,10 @@ OnlineConfig OnlineConfig::FromJson(const std::string& text, const std::string& 
   c.planner_seed = get.operator()<uint64_t>("planner_seed", 0, true);
   if (m.planner == PlannerKind::kTrajectory) {
     if (!j.contains("tt_search") || !j["tt_search"].is_object())
-      Fail("{}: an AF-Guide[TT] run from before its search settings were recorded (it searched "
-           "with beam 32 x 2, horizon 5 and sampling seed 0); pass --overwrite to start it again",
-           path);
+      Fail(
+          "{}: an AF-Guide[TT] run from before its search settings were recorded (it searched "
+          "with beam 32 x 2, horizon 5 and sampling seed 0); pass --overwrite to start it again",
+          path);
     for (const TtSearchField& f : kTtSearchFields) {
       if (!j["tt_search"].contains(f.key) || !j["tt_search"][f.key].is_number_integer())
         Fail("{}: tt_search has no whole number '{}'", path, f.key);
@@ -296,21 +323,24 @@ void CheckSameData(const std::string& old_json, const RunData& now, const std::s
   const nlohmann::json old = nlohmann::json::parse(old_json, nullptr, false);
   if (old.is_discarded()) return;  // not a config file: OnlineConfig::FromJson reports it
   if (!old.contains("data") || !old["data"].is_object())
-    Fail("run folder {} does not record the dataset and planner it trained on; pass --overwrite "
-         "to start it again (config.json)", dir);
+    Fail(
+        "run folder {} does not record the dataset and planner it trained on; pass --overwrite "
+        "to start it again (config.json)",
+        dir);
   const nlohmann::json& d = old["data"];
   const auto text = [&](const char* k) { return d.value(k, std::string("?")); };
   const bool same_data = text("dataset_hash") == Hex64(now.dataset_hash);
-  const bool same_planner = text("planner_key") == Hex64(now.planner_key) &&
-                            text("planner_file_hash") == Hex64(now.planner_file_hash) &&
-                            d.value("planner_checkpoint_update", int64_t{-1}) ==
-                                now.planner_checkpoint_update;
+  const bool same_planner =
+      text("planner_key") == Hex64(now.planner_key) &&
+      text("planner_file_hash") == Hex64(now.planner_file_hash) &&
+      d.value("planner_checkpoint_update", int64_t{-1}) == now.planner_checkpoint_update;
   if (same_data && same_planner) return;
-  Fail("run folder {} trained on dataset {} {} with planner key {} file {} (update {}), but the "
-       "cache now gives {}; resuming would mix two runs (--overwrite starts it again) "
-       "(config.json)",
-       dir, text("dataset_file"), text("dataset_hash"), text("planner_key"),
-       text("planner_file_hash"), d.value("planner_checkpoint_update", int64_t{-1}), now.ToText());
+  Fail(
+      "run folder {} trained on dataset {} {} with planner key {} file {} (update {}), but the "
+      "cache now gives {}; resuming would mix two runs (--overwrite starts it again) "
+      "(config.json)",
+      dir, text("dataset_file"), text("dataset_hash"), text("planner_key"),
+      text("planner_file_hash"), d.value("planner_checkpoint_update", int64_t{-1}), now.ToText());
 }
 
 std::unique_ptr<RunLock> OpenRunFolder(const OnlineConfig& config, const std::string& config_json,
@@ -341,7 +371,8 @@ std::unique_ptr<RunLock> OpenRunFolder(const OnlineConfig& config, const std::st
     // A folder whose config.json its parent wrote (`run`, `sweep`) and that has not trained yet
     // learns its data now; one that has trained must go on with the data it started with.
     const bool records_data = nlohmann::json::parse(old_json, nullptr, false).contains("data");
-    const bool trained = fs::exists(dir + "/checkpoint/LATEST") || fs::exists(dir + "/progress.csv");
+    const bool trained =
+        fs::exists(dir + "/checkpoint/LATEST") || fs::exists(dir + "/progress.csv");
     if (data != nullptr && (records_data || trained)) CheckSameData(old_json, *data, dir);
     const int64_t extend_from = ExtensionOf(old, config);
     if (extend_from > 0) {

@@ -13,8 +13,8 @@
 
 #include "algos/nn/gemm.h"
 #include "algos/online/evaluate.h"
-#include "algos/sac/sac.h"
 #include "algos/planners/tt_search.h"
+#include "algos/sac/sac.h"
 #include "core/progress.h"
 #include "datasets/tasks.h"
 #include "envs/env_options.h"
@@ -36,7 +36,7 @@ struct RunData {
   uint64_t planner_key = 0;        // planner cache key
   uint64_t planner_file_hash = 0;  // hash of the planner file's bytes
   int64_t planner_checkpoint_update = 0;
-  std::string ToText() const;      // "dataset F hash H, planner key K file F update U"
+  std::string ToText() const;  // "dataset F hash H, planner key K file F update U"
 };
 
 struct OnlineConfig {
@@ -60,7 +60,7 @@ struct OnlineConfig {
   double target_entropy = std::numeric_limits<double>::quiet_NaN();
   // Weight initialisation (sac::SacConfig::init). Recorded in config.json only when not "torch".
   std::string init = "torch";
-  int threads = 1;                  // learner and env threads (results do not depend on it)
+  int threads = 1;  // learner and env threads (results do not depend on it)
   // Env dynamics: MuJoCo 2.2's capsule inertias, or the older ones D4RL's data was made with.
   // Recorded in config.json ("capsule_inertia") only when legacy, so other files are unchanged.
   envs::CapsuleInertia capsule_inertia = envs::CapsuleInertia::kExact;

@@ -1,8 +1,9 @@
 #include "algos/online/run_folder.h"
 
 #include <fcntl.h>
-#include <sys/file.h>
+#include <fmt/format.h>
 #include <pthread.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -15,8 +16,6 @@
 #include <set>
 #include <thread>
 
-#include <fmt/format.h>
-
 #include "core/atomic_file.h"
 #include "core/error.h"
 
@@ -27,9 +26,9 @@ namespace {
 
 // What afbench writes into a run folder (see the header).
 const std::set<std::string>& OwnEntries() {
-  static const std::set<std::string> kOwn = {"config.json",      "progress.csv", "events.log",
-                                             "trajectories.csv", "checkpoint",   "failed.json",
-                                             ".lock"};
+  static const std::set<std::string> kOwn = {
+      "config.json", "progress.csv", "events.log", "trajectories.csv",
+      "checkpoint",  "failed.json",  ".lock"};
   return kOwn;
 }
 
@@ -66,9 +65,10 @@ RunLock::RunLock(const std::string& dir) {
     if (err != EWOULDBLOCK) Fail("cannot lock {}: {}", path, std::strerror(err));
     std::string holder = n > 0 ? std::string(buf, size_t(n)) : std::string("?");
     holder.erase(std::remove(holder.begin(), holder.end(), '\n'), holder.end());
-    Fail("run folder {} is in use by another afbench process (pid {}); wait for it or stop it "
-         "({})",
-         dir, holder, path);
+    Fail(
+        "run folder {} is in use by another afbench process (pid {}); wait for it or stop it "
+        "({})",
+        dir, holder, path);
   }
   const std::string pid = std::to_string(::getpid()) + "\n";
   if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, pid.data(), pid.size(), 0) < 0) {
@@ -104,9 +104,10 @@ void ClearRunFolder(const std::string& dir) {
   for (const auto& e : fs::directory_iterator(dir))
     only_own = only_own && OwnEntries().count(e.path().filename().string()) > 0;
   if (!only_own && !IsRunFolder(dir))
-    Fail("{} is not an afbench run folder (no config.json of afbench's); --overwrite removes "
-         "only run folders (--run-dir)",
-         dir);
+    Fail(
+        "{} is not an afbench run folder (no config.json of afbench's); --overwrite removes "
+        "only run folders (--run-dir)",
+        dir);
   for (const auto& e : fs::directory_iterator(dir)) {
     const std::string name = e.path().filename().string();
     if (!OwnEntries().count(name) || name == ".lock") continue;  // the lock stays: we hold it

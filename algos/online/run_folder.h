@@ -41,7 +41,7 @@ void ClearRunFolder(const std::string& dir);
 
 // Checkpoint generations in <dir>/checkpoint: agent-<step>.bin + loop-<step>.bin, LATEST naming
 // the newest. The two newest complete generations are kept.
-std::vector<int64_t> CheckpointSteps(const std::string& ckpt_dir);  // complete ones, ascending
+std::vector<int64_t> CheckpointSteps(const std::string& ckpt_dir);   // complete ones, ascending
 void PruneCheckpoints(const std::string& ckpt_dir, int64_t newest);  // keep newest + previous
 
 // The failure mark (failed.json): a run that diverged. `report` shows such a run as diverged
@@ -65,9 +65,9 @@ class StopSignals {
   StopSignals(const StopSignals&) = delete;
   StopSignals& operator=(const StopSignals&) = delete;
   static bool Requested();
-  static int Signal();      // the signal that asked (0: none)
-  static void Clear();      // tests
-  static void Raise(int);   // as if the signal had arrived (tests)
+  static int Signal();     // the signal that asked (0: none)
+  static void Clear();     // tests
+  static void Raise(int);  // as if the signal had arrived (tests)
 };
 
 }  // namespace afb::online

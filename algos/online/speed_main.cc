@@ -9,7 +9,6 @@
 //       --methods sac,af-guide --synthetic   (one command line)
 // prints one Markdown table row per method.
 #include <fmt/format.h>
-
 #include <sys/resource.h>
 
 #include <CLI/CLI.hpp>
@@ -19,13 +18,13 @@
 #include "algos/online/methods.h"
 #include "algos/online/online_loop.h"
 #include "algos/planners/planner_kinds.h"
-#include "datasets/cache.h"
-#include "datasets/offline_dataset.h"
-#include "envs/env.h"
-#include "reports/metric_sink.h"
 #include "core/error.h"
 #include "core/malloc_config.h"
+#include "datasets/cache.h"
+#include "datasets/offline_dataset.h"
 #include "datasets/tasks.h"
+#include "envs/env.h"
+#include "reports/metric_sink.h"
 
 namespace afb {
 namespace {
@@ -85,7 +84,8 @@ int Main(int argc, char** argv) {
   app.add_option("--steps", steps)->capture_default_str();
   app.add_option("--threads", threads)->capture_default_str();
   app.add_option("--planner-threads", planner_threads)->capture_default_str();
-  app.add_option("--planner-updates", planner_updates, "Pretraining length of the --synthetic planner")
+  app.add_option("--planner-updates", planner_updates,
+                 "Pretraining length of the --synthetic planner")
       ->capture_default_str();
   app.add_option("--work", work, "Folder for runs (and the synthetic data and cache)")
       ->capture_default_str();
@@ -100,9 +100,10 @@ int Main(int argc, char** argv) {
     const std::string file = work + "/data/" + task.d4rl_file;
     if (!fs::exists(file)) data::WriteDataset(file, RandomRollouts(task, 50000, 1));
   }
-  fmt::print("| method | threads | planner threads | env steps | wall s | env steps/s | CPU s "
-             "| update ms | planner us/step | planner wait us/step | env us/step | eval s (total) "
-             "|\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  fmt::print(
+      "| method | threads | planner threads | env steps | wall s | env steps/s | CPU s "
+      "| update ms | planner us/step | planner wait us/step | env us/step | eval s (total) "
+      "|\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   std::stringstream ss(methods);
   std::string m;
   while (std::getline(ss, m, ',')) {

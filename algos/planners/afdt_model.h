@@ -54,9 +54,9 @@ struct AfdtConfig {
 template <typename T>
 struct AfdtCache {
   int B = 0, S = 0, TT = 0;
-  nn::Mat<T> es, er, et;      // (C x B*S) state, rtg, timestep embeddings
-  nn::Mat<T> h0;              // (C x B*T) stacked tokens before embed_ln
-  nn::LayerNormCache<T> ln;   //
+  nn::Mat<T> es, er, et;     // (C x B*S) state, rtg, timestep embeddings
+  nn::Mat<T> h0;             // (C x B*T) stacked tokens before embed_ln
+  nn::LayerNormCache<T> ln;  //
   // blocks + 1: embed_ln out, block outs, (C x B*T) each but the last block's, which is
   // (C x B*S): that block outputs only the head tokens (the RTG tokens, or every state token
   // without them), the only ones the loss reads

@@ -100,7 +100,7 @@ class AfdtPlanner : public Planner {
   PlannerStats stats_;
   AfdtPlannerOptions options_;
   int num_envs_ = 0;
-  int TK_ = 0;    // tokens in a full window
+  int TK_ = 0;     // tokens in a full window
   int parts_ = 1;  // token parts per group (Allocate)
 
   // --- per env context ---

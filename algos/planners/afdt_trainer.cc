@@ -2,10 +2,9 @@
 
 #include <fmt/format.h>
 
-#include "algos/nn/gemm.h"
-
 #include <algorithm>
 
+#include "algos/nn/gemm.h"
 #include "core/error.h"
 
 namespace afb::planners {
@@ -14,10 +13,10 @@ std::string PretrainConfig::Describe() const {
   std::string ck;
   for (int64_t c : checkpoints) ck += fmt::format("{},", c);
   return fmt::format(
-      "{} | B={} updates={} lr={} wd={} warmup={} clip={} rtg_scale={} ckpt={} valid={} "
-      "seed={} shards={}",
-      model.Describe(), batch_size, updates, lr, weight_decay, warmup(), grad_clip, rtg_scale,
-      ck, valid_batches, seed, shards) +
+             "{} | B={} updates={} lr={} wd={} warmup={} clip={} rtg_scale={} ckpt={} valid={} "
+             "seed={} shards={}",
+             model.Describe(), batch_size, updates, lr, weight_decay, warmup(), grad_clip,
+             rtg_scale, ck, valid_batches, seed, shards) +
          nn::GemmKeySuffix();
 }
 

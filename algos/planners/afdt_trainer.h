@@ -22,8 +22,8 @@
 #include "algos/nn/optim.h"
 #include "algos/nn/task_team.h"
 #include "algos/planners/afdt_model.h"
-#include "datasets/action_free_view.h"
 #include "core/error.h"
+#include "datasets/action_free_view.h"
 #include "datasets/window_sampler.h"
 
 namespace afb::planners {

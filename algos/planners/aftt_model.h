@@ -43,7 +43,7 @@ struct TtConfig {
   double dropout = 0.1;  // embedding, attention, residual and MLP dropout
   int context_len = 10;  // transitions per training window (the position table covers them)
 
-  int transition_dim() const { return state_dim + 2; }             // M
+  int transition_dim() const { return state_dim + 2; }            // M
   int seq_len() const { return context_len * transition_dim(); }  // position table size
   std::string Describe() const {
     return fmt::format("aftt d={} V={} C={} L={} NH={} p={} K={}", state_dim, bins, hidden, layers,
@@ -54,8 +54,8 @@ struct TtConfig {
     AFB_CHECK(bins >= 2, "TtConfig: bins {} must be >= 2", bins);
     AFB_CHECK(hidden > 0 && heads > 0 && hidden % heads == 0,
               "TtConfig: hidden {} not divisible by heads {}", hidden, heads);
-    AFB_CHECK(layers >= 1 && context_len >= 2, "TtConfig: layers {} must be >= 1, context_len {} >= 2",
-              layers, context_len);
+    AFB_CHECK(layers >= 1 && context_len >= 2,
+              "TtConfig: layers {} must be >= 1, context_len {} >= 2", layers, context_len);
     AFB_CHECK(dropout >= 0 && dropout < 1, "TtConfig: dropout {} not in [0, 1)", dropout);
   }
 };
@@ -86,7 +86,8 @@ class Discretizer {
     for (int64_t i = 0; i < n; ++i)
       for (int d = 0; d < dims; ++d) {
         const float v = x[i * dims + d];
-        AFB_CHECK(std::isfinite(v), "Discretizer::Fit: value {} at point {}, dimension {}", v, i, d);
+        AFB_CHECK(std::isfinite(v), "Discretizer::Fit: value {} at point {}, dimension {}", v, i,
+                  d);
         lo[d] = std::min(lo[d], v);
         hi[d] = std::max(hi[d], v);
       }
@@ -127,20 +128,20 @@ template <typename T>
 struct TtCache {
   int B = 0, TT = 0;
   bool training = false;
-  std::vector<int32_t> ids;       // (B*T) embedding rows (type * V + token)
-  nn::Mat<T> bias, vis;           // (T x T) attention mask: 0 / -1e30 and 1 / 0 (key j, query i)
+  std::vector<int32_t> ids;  // (B*T) embedding rows (type * V + token)
+  nn::Mat<T> bias, vis;      // (T x T) attention mask: 0 / -1e30 and 1 / 0 (key j, query i)
   Eigen::Matrix<T, 1, Eigen::Dynamic> colmax;  // (1 x T) softmax workspace
-  nn::Mat<T> e, emask;            // (C x BT) token + position embedding, its dropout mask
-  std::vector<nn::Mat<T>> x;      // L + 1 of (C x BT): block inputs, last block's output
+  nn::Mat<T> e, emask;        // (C x BT) token + position embedding, its dropout mask
+  std::vector<nn::Mat<T>> x;  // L + 1 of (C x BT): block inputs, last block's output
   std::vector<TtBlockCache<T>> blk;
   nn::LayerNormCache<T> lnf;
-  nn::Mat<T> z;                   // (C x BT) final LayerNorm output
+  nn::Mat<T> z;                        // (C x BT) final LayerNorm output
   std::vector<std::vector<int>> cols;  // per token type m: the columns with t % M == m
   std::vector<nn::Mat<T>> zg, lg;      // per type: gathered z (C x n_m), logits (V x n_m)
   nn::Mat<T> logits;                   // (V x BT)
   // backward workspace
-  std::vector<nn::Mat<T>> dx;          // L + 1 of (C x BT)
-  nn::Mat<T> dz, dzg, dlg;             // (C x BT), per-type scratch
+  std::vector<nn::Mat<T>> dx;  // L + 1 of (C x BT)
+  nn::Mat<T> dz, dzg, dlg;     // (C x BT), per-type scratch
 };
 
 template <typename T>
@@ -229,9 +230,9 @@ class TtNet {
     for (auto& b : c->blk) {
       b.ln1.Allocate(C, BT);
       b.ln2.Allocate(C, BT);
-      for (nn::Mat<T>* m : {&b.h1, &b.q, &b.k, &b.v, &b.yh, &b.a, &b.amask, &b.x1, &b.h2, &b.m,
-                            &b.mmask, &b.dx1, &b.dm, &b.dh2, &b.da, &b.dyh, &b.dq, &b.dk, &b.dv,
-                            &b.dh1})
+      for (nn::Mat<T>* m :
+           {&b.h1,    &b.q,   &b.k,  &b.v,   &b.yh, &b.a,   &b.amask, &b.x1, &b.h2, &b.m,
+            &b.mmask, &b.dx1, &b.dm, &b.dh2, &b.da, &b.dyh, &b.dq,    &b.dk, &b.dv, &b.dh1})
         m->resize(C, BT);
       for (nn::Mat<T>* m : {&b.fz, &b.fh, &b.dfh}) m->resize(4 * C, BT);
       for (nn::Mat<T>* m : {&b.att, &b.att_mask, &b.att_drop}) m->resize(TT, TT * B * NH);
@@ -354,8 +355,8 @@ class TtNet {
       for (int h = 0; h < NH; ++h) {
         const int col = (b * NH + h) * TT;
         auto P = bc.att.middleCols(col, TT);
-        P.noalias() = bc.k.block(h * hs, b * TT, hs, TT).transpose() *
-                      bc.q.block(h * hs, b * TT, hs, TT);
+        P.noalias() =
+            bc.k.block(h * hs, b * TT, hs, TT).transpose() * bc.q.block(h * hs, b * TT, hs, TT);
         // softmax per query column over its visible keys, vectorised: hidden keys get -1e30
         // before the column max and exactly 0 after exp
         P.array() = P.array() * scale + c->bias.array();

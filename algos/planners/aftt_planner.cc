@@ -26,10 +26,18 @@ constexpr int kJoint = 4;  // columns sharing a prefix that read its keys and va
 template <typename F>
 void WithCount(int n, F&& f) {
   switch (n) {
-    case 1: f(std::integral_constant<int, 1>{}); break;
-    case 2: f(std::integral_constant<int, 2>{}); break;
-    case 3: f(std::integral_constant<int, 3>{}); break;
-    default: f(std::integral_constant<int, 4>{}); break;
+    case 1:
+      f(std::integral_constant<int, 1>{});
+      break;
+    case 2:
+      f(std::integral_constant<int, 2>{});
+      break;
+    case 3:
+      f(std::integral_constant<int, 3>{});
+      break;
+    default:
+      f(std::integral_constant<int, 4>{});
+      break;
   }
 }
 
@@ -67,15 +75,15 @@ void PrefixValues(const float* v0, int64_t ld, int len, const float* const* p, V
 // One column of an incremental feed: where its keys live and where its own key goes.
 struct TtPlanner::Col {
   int env = 0;
-  int pos = 0;       // position in the window (position embedding)
-  int pre_len = 0;   // prefix keys 0..pre_len-1 (value positions hidden)
-  int levels = 0;    // ancestor chunks at levels 0..levels-1, found through anc_[cur_]
-  int beam = -1;     // global beam index whose ancestry is used
-  int level = -1;    // own chunk level (-1: none)
-  int cand = 0;      // own global candidate index
-  int chk_len = 0;   // own chunk keys visible (including this token when written)
-  int write = 0;     // 0: none, 1: prefix slot `pos`, 2: own chunk slot chk_len - 1
-  int type = 0;      // token type of the fed token (embedding block)
+  int pos = 0;      // position in the window (position embedding)
+  int pre_len = 0;  // prefix keys 0..pre_len-1 (value positions hidden)
+  int levels = 0;   // ancestor chunks at levels 0..levels-1, found through anc_[cur_]
+  int beam = -1;    // global beam index whose ancestry is used
+  int level = -1;   // own chunk level (-1: none)
+  int cand = 0;     // own global candidate index
+  int chk_len = 0;  // own chunk keys visible (including this token when written)
+  int write = 0;    // 0: none, 1: prefix slot `pos`, 2: own chunk slot chk_len - 1
+  int type = 0;     // token type of the fed token (embedding block)
 };
 
 // Workspace of one thread: envs [e0, e1) for the prefix, candidates [c0, c1) for the beams.
@@ -83,7 +91,7 @@ struct TtPlanner::Group {
   int e0 = 0, e1 = 0, c0 = 0, c1 = 0;
   std::vector<Col> cols;
   std::vector<int32_t> tok;
-  std::vector<int32_t> ids;  // active envs (prefix) or candidates (beams) of this call
+  std::vector<int32_t> ids;           // active envs (prefix) or candidates (beams) of this call
   Mat<float> x, h1, y, a, h2, m2, z;  // (C x W)
   Mat<float> qkv;                     // (3C x W) queries, new keys, new values
   Mat<float> f;                       // (4C x W)
@@ -153,7 +161,8 @@ TtPlanner::TtPlanner(std::shared_ptr<const TtNet<float>> net, Discretizer disc,
     pack(&w_[l].fc2, b.fc2);
   }
   head_w_.resize(M_);
-  for (int m = 0; m < M_; ++m) head_w_[m].Pack(ps.Param(net_->heads()[m].weight()), nullptr, o.weights);
+  for (int m = 0; m < M_; ++m)
+    head_w_[m].Pack(ps.Param(net_->heads()[m].weight()), nullptr, o.weights);
   // attention bias per prefix position: value tokens are hidden
   key_bias_.setZero(PM_);
   key_vis_.setOnes(PM_);
@@ -184,7 +193,8 @@ void TtPlanner::Allocate(int num_envs) {
   pre_k_.assign(L_, Mat<float>::Zero(int64_t{PM_} * N + kPad, C_));
   pre_v_.assign(L_, Mat<float>::Zero(C_, int64_t{PM_} * N + 1));
   env_logits_.setZero(V_, N);
-  chk_k_.assign(H_, std::vector<Mat<float>>(L_, Mat<float>::Zero(int64_t{KC_} * N * BE_ + kPad, C_)));
+  chk_k_.assign(H_,
+                std::vector<Mat<float>>(L_, Mat<float>::Zero(int64_t{KC_} * N * BE_ + kPad, C_)));
   chk_v_.assign(H_, std::vector<Mat<float>>(L_, Mat<float>::Zero(C_, int64_t{KC_} * N * BE_ + 1)));
   cand_logits_.setZero(V_, int64_t{N} * BE_);
   cand_tok_.assign(size_t(M_) * N * BE_, 0);
@@ -289,9 +299,10 @@ void TtPlanner::LoadState(BinaryReader& r) {
   int shape[5];
   for (int& v : shape) v = r.Get<int32_t>();
   if (shape[0] != B_ || shape[1] != E_ || shape[2] != H_ || shape[3] != CX_ || shape[4] != M_)
-    Fail("{}: planner state is for beam {} x {}, horizon {}, context {}, {} tokens per transition; "
-         "this planner has {} x {}, {}, {}, {}",
-         r.what(), shape[0], shape[1], shape[2], shape[3], shape[4], B_, E_, H_, CX_, M_);
+    Fail(
+        "{}: planner state is for beam {} x {}, horizon {}, context {}, {} tokens per transition; "
+        "this planner has {} x {}, {}, {}, {}",
+        r.what(), shape[0], shape[1], shape[2], shape[3], shape[4], B_, E_, H_, CX_, M_);
   const uint64_t seed = r.Get<uint64_t>();
   if (seed != options_.seed)
     Fail("{}: planner state was made with sampling seed {}, this planner has {}", r.what(), seed,
@@ -444,9 +455,7 @@ void TtPlanner::Feed(Group* g, int n, int n_head) {
         // prefix scores s[i] = k_i . q, 16 keys at a time as sums of key-column pieces (the key
         // matrices have kPad spare rows, so the last piece may read past the run)
         const float* k0 = Kp.data() + int64_t{hh} * hs * Kp.outerStride() + pslot;
-        WithCount(nc, [&](auto NC) {
-          PrefixScores<NC()>(k0, Kp.outerStride(), pl, hs, q, sc);
-        });
+        WithCount(nc, [&](auto NC) { PrefixScores<NC()>(k0, Kp.outerStride(), pl, hs, q, sc); });
         // chunk scores, per column (four partial sums over d)
         for (int jj = 0; jj < nc; ++jj)
           for (int r = 0, o = pl; r < nr[jj]; o += runs[jj][r++].len) {
@@ -483,9 +492,7 @@ void TtPlanner::Feed(Group* g, int n, int n_head) {
             acc2[jj].setZero();
           }
           const float* v0 = Vp.data() + pslot * Vp.outerStride() + hh * hs + d0;
-          WithCount(nc, [&](auto NC) {
-            PrefixValues<NC()>(v0, Vp.outerStride(), pl, sc, acc);
-          });
+          WithCount(nc, [&](auto NC) { PrefixValues<NC()>(v0, Vp.outerStride(), pl, sc, acc); });
           for (int jj = 0; jj < nc; ++jj) {
             for (int r = 0, o = pl; r < nr[jj]; o += runs[jj][r++].len) {
               const Run& run = runs[jj][r];
@@ -523,7 +530,7 @@ void TtPlanner::Feed(Group* g, int n, int n_head) {
   head_w_[type].Apply(g->z.leftCols(n_head), g->logits.leftCols(n_head));
 }
 
-// --- planning -------------------------------------------------------------------------------------
+// --- planning ------------------------------------------------------------------------------------
 
 // A column feeding env e's prefix token at position pos (of token type `type`): it attends to
 // the prefix up to itself and writes its key/value to prefix slot pos.
@@ -550,8 +557,8 @@ void TtPlanner::PrefixGroup(Group* g) {
       const int e = g->ids[i], np = n_past_[e], P0 = np * M_ + D_;
       int32_t* pt = pre_tok_.data() + size_t(e) * PM_;
       if (pass == 0) {
-        std::copy(hist_.begin() + size_t(e) * CX_ * M_,
-                  hist_.begin() + (size_t(e) * CX_ + np) * M_, pt);
+        std::copy(hist_.begin() + size_t(e) * CX_ * M_, hist_.begin() + (size_t(e) * CX_ + np) * M_,
+                  pt);
         std::copy(cur_state_.begin() + size_t(e) * D_, cur_state_.begin() + size_t(e + 1) * D_,
                   pt + np * M_);
       }
@@ -572,7 +579,8 @@ void TtPlanner::PrefixGroup(Group* g) {
   for (int i = 0; i < ne; ++i) {
     const int e = g->ids[i], P0 = n_past_[e] * M_ + D_;
     int32_t* pt = pre_tok_.data() + size_t(e) * PM_;
-    pt[P0 + 1] = Sample(g->logits.col(i).data(), options_.top_k_reward, DrawKey(e, 0, 0, D_ + 1), e);
+    pt[P0 + 1] =
+        Sample(g->logits.col(i).data(), options_.top_k_reward, DrawKey(e, 0, 0, D_ + 1), e);
     cur_value_[e] = pt[P0 + 1];
     Col& c = g->cols[i];
     c.pos = P0 + 1;
@@ -656,7 +664,8 @@ void TtPlanner::Select(int e, int h) {
     std::copy(cand_tok_.begin() + size_t(gc) * M_, cand_tok_.begin() + size_t(gc + 1) * M_,
               beam_tok_[nxt].begin() + size_t(nb) * HM + (h - 1) * M_);
     // ancestry: the parent's chunks, then this candidate's
-    for (int lv = 0; lv < h - 1; ++lv) anc_[nxt][size_t(lv) * NB + nb] = anc_[cur_][size_t(lv) * NB + pb];
+    for (int lv = 0; lv < h - 1; ++lv)
+      anc_[nxt][size_t(lv) * NB + nb] = anc_[cur_][size_t(lv) * NB + pb];
     anc_[nxt][size_t(h - 1) * NB + nb] = gc;
     if (h < H_) beam_logits_[nxt].col(nb) = cand_logits_.col(gc);
   }

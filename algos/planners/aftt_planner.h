@@ -111,7 +111,7 @@ class TtPlanner : public Planner {
   struct LayerWeights {
     nn::PackedMatrix qkv, proj, fc, fc2;  // (3C x C) query, key, value stacked; (C x C), ...
   };
-  std::vector<LayerWeights> w_;     // L
+  std::vector<LayerWeights> w_;           // L
   std::vector<nn::PackedMatrix> head_w_;  // M of (V x C)
   Discretizer disc_;
   std::vector<float> state_std_;
@@ -120,15 +120,15 @@ class TtPlanner : public Planner {
   int B_ = 0, E_ = 0, BE_ = 0, H_ = 0, CX_ = 0, PM_ = 0, KC_ = 0;  // PM: prefix max, KC: D + 1
 
   // --- per env context ---
-  std::vector<int32_t> n_past_;      // (N) transitions in the history
-  std::vector<int32_t> hist_;        // (M x CX*N) oldest first
-  std::vector<int32_t> cur_state_;   // (D x N) s_t's bins (set by Plan)
-  std::vector<int32_t> cur_value_;   // (N) V_t's sampled bin
-  std::vector<uint8_t> planned_;     // (N)
-  std::vector<uint64_t> plan_count_; // (N) plans so far (sampling counter)
-  std::vector<int32_t> plan_age_;    // (N) goals served from the last search
-  std::vector<uint8_t> replan_;      // (N) this Plan searches
-  std::vector<int32_t> best_plan_;   // (H*M x N) the last search's best plan
+  std::vector<int32_t> n_past_;       // (N) transitions in the history
+  std::vector<int32_t> hist_;         // (M x CX*N) oldest first
+  std::vector<int32_t> cur_state_;    // (D x N) s_t's bins (set by Plan)
+  std::vector<int32_t> cur_value_;    // (N) V_t's sampled bin
+  std::vector<uint8_t> planned_;      // (N)
+  std::vector<uint64_t> plan_count_;  // (N) plans so far (sampling counter)
+  std::vector<int32_t> plan_age_;     // (N) goals served from the last search
+  std::vector<uint8_t> replan_;       // (N) this Plan searches
+  std::vector<int32_t> best_plan_;    // (H*M x N) the last search's best plan
   // --- prefix, per env ---
   std::vector<int32_t> pre_tok_;  // (PM x N)
   std::vector<int32_t> pre_len_;  // (N) tokens incl. r_t and V_t
@@ -139,17 +139,17 @@ class TtPlanner : public Planner {
   nn::Mat<float> env_logits_;                  // (V x N) first state token after the prefix
   // --- candidates (global index e*BE + c) and beams (e*B + b) ---
   std::vector<std::vector<nn::Mat<float>>> chk_k_, chk_v_;  // [level][layer] keys (KC*N*BE x C),
-                                                           // values (C x KC*N*BE)
-  nn::Mat<float> cand_logits_;                             // (V x N*BE)
-  std::vector<int32_t> cand_tok_;                          // (M x N*BE)
-  std::vector<double> cand_ret_, cand_score_;              // (N*BE)
-  nn::Mat<float> beam_logits_[2];                          // (V x N*B)
-  std::vector<int32_t> beam_tok_[2];                       // (H*M x N*B)
-  std::vector<int32_t> anc_[2];                            // (H x N*B) candidate per level
-  std::vector<double> beam_ret_[2];                        // (N*B)
-  std::vector<double> beam_score_;                         // (N*B)
-  std::vector<int32_t> order_;                             // (BE) selection workspace
-  int cur_ = 0;                                            // current beam buffer
+                                                            // values (C x KC*N*BE)
+  nn::Mat<float> cand_logits_;                              // (V x N*BE)
+  std::vector<int32_t> cand_tok_;                           // (M x N*BE)
+  std::vector<double> cand_ret_, cand_score_;               // (N*BE)
+  nn::Mat<float> beam_logits_[2];                           // (V x N*B)
+  std::vector<int32_t> beam_tok_[2];                        // (H*M x N*B)
+  std::vector<int32_t> anc_[2];                             // (H x N*B) candidate per level
+  std::vector<double> beam_ret_[2];                         // (N*B)
+  std::vector<double> beam_score_;                          // (N*B)
+  std::vector<int32_t> order_;                              // (BE) selection workspace
+  int cur_ = 0;                                             // current beam buffer
 
   std::vector<std::unique_ptr<Group>> groups_;
   std::unique_ptr<nn::TaskTeam> team_;

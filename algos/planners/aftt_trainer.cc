@@ -2,11 +2,10 @@
 
 #include <fmt/format.h>
 
-#include "algos/nn/gemm.h"
-
 #include <algorithm>
 #include <cmath>
 
+#include "algos/nn/gemm.h"
 #include "core/error.h"
 
 namespace afb::planners {
@@ -15,10 +14,11 @@ std::string TtPretrainConfig::Describe() const {
   std::string ck;
   for (int64_t c : checkpoints) ck += fmt::format("{},", c);
   return fmt::format(
-      "{} | B={} updates={} lr={} betas={},{} wd={} warmup={} final={} clip={} gamma={} ckpt={} "
-      "valid={} seed={} shards={}",
-      model.Describe(), batch_size, updates, lr, beta1, beta2, weight_decay, warmup_fraction,
-      final_lr_ratio, grad_clip, discount, ck, valid_batches, seed, shards) +
+             "{} | B={} updates={} lr={} betas={},{} wd={} warmup={} final={} clip={} gamma={} "
+             "ckpt={} "
+             "valid={} seed={} shards={}",
+             model.Describe(), batch_size, updates, lr, beta1, beta2, weight_decay, warmup_fraction,
+             final_lr_ratio, grad_clip, discount, ck, valid_batches, seed, shards) +
          nn::GemmKeySuffix();
 }
 
@@ -200,8 +200,8 @@ double TtTrainer::Step() {
   for (const auto& sg : shard_grads_) g += Eigen::Map<const Arr>(sg->params().grads(), ps.size());
   nn::ClipGradNorm(ps.grads(), ps.size(), config_.grad_clip);
   const int64_t warmup = int64_t(std::llround(config_.warmup_fraction * double(config_.updates)));
-  const double lr = WarmupCosineLr(config_.lr, adam_.step(), warmup, config_.updates,
-                                   config_.final_lr_ratio);
+  const double lr =
+      WarmupCosineLr(config_.lr, adam_.step(), warmup, config_.updates, config_.final_lr_ratio);
   const float decay = float(1.0 - lr * config_.weight_decay);
   for (const nn::ParamSlice& s : decayed_) ps.Param(s) *= decay;
   adam_.Step(&ps, lr);

@@ -8,12 +8,12 @@
 #include <limits>
 
 #include "algos/nn/serialize.h"
-#include "datasets/cache.h"
-#include "envs/env_spec.h"
 #include "core/atomic_file.h"
 #include "core/binary_io.h"
 #include "core/error.h"
 #include "core/rng.h"
+#include "datasets/cache.h"
+#include "envs/env_spec.h"
 
 namespace afb::planners {
 
@@ -164,9 +164,10 @@ int SelectCheckpoint(const std::vector<Checkpoint>& cks, const std::string& task
     for (size_t i = 0; i < cks.size(); ++i) {
       if (cks[i].update == update) {
         if (!finite(cks[i]))
-          Fail("planner {}-{}: the checkpoint at {} updates has a non-finite loss (validation {}, "
-               "training {}) (--planner-checkpoint)",
-               task, kind, update, cks[i].valid_loss, cks[i].train_loss);
+          Fail(
+              "planner {}-{}: the checkpoint at {} updates has a non-finite loss (validation {}, "
+              "training {}) (--planner-checkpoint)",
+              task, kind, update, cks[i].valid_loss, cks[i].train_loss);
         return int(i);
       }
       have += fmt::format("{}{}", have.empty() ? "" : ", ", cks[i].update);

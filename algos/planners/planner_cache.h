@@ -126,8 +126,9 @@ struct PlannerProvenance {
 };
 
 // The factory the online loop calls (kind "afdt", "imi" or "tt", planner_kinds.h): finds the
-// task's dataset, computes the cache key and loads the cached planner. Throws afb::Error saying `afbench pretrain
-// --task T --planner P` makes it when it is not there. `provenance`, when given, is filled in.
+// task's dataset, computes the cache key and loads the cached planner. Throws afb::Error saying
+// `afbench pretrain --task T --planner P` makes it when it is not there. `provenance`, when
+// given, is filled in.
 std::unique_ptr<Planner> LoadCachedPlanner(const TaskSpec& task, const std::string& kind,
                                            const PlannerLoadOptions& options = {},
                                            PlannerProvenance* provenance = nullptr);

@@ -35,8 +35,8 @@ PlannerKind AfdtKind(const std::string& kind) {
   k.pretrain = [kind](const TaskSpec& task, const data::ActionFreeView& view,
                       const PretrainRequest& r, const PretrainProgress& progress,
                       std::string* path) {
-    return PretrainToCache(task, kind, view, AfdtConfigFor(task, kind, view.obs_dim(), r),
-                           progress, path)
+    return PretrainToCache(task, kind, view, AfdtConfigFor(task, kind, view.obs_dim(), r), progress,
+                           path)
         .checkpoints;
   };
   k.checkpoints = [](const std::string& path) { return LoadPlannerFile(path).checkpoints; };
@@ -68,8 +68,8 @@ PlannerKind TtKind() {
   k.train_config = [](const TaskSpec& task, int state_dim, const PretrainRequest& r) {
     return TtConfigFor(task, state_dim, r).Describe();
   };
-  k.pretrain = [](const TaskSpec& task, const data::ActionFreeView& view,
-                  const PretrainRequest& r, const PretrainProgress& progress, std::string* path) {
+  k.pretrain = [](const TaskSpec& task, const data::ActionFreeView& view, const PretrainRequest& r,
+                  const PretrainProgress& progress, std::string* path) {
     return TtPretrainToCache(task, view, TtConfigFor(task, view.obs_dim(), r), progress, path)
         .checkpoints;
   };

@@ -51,10 +51,10 @@ std::string SacConfig::Describe() const {
   std::string h;
   for (int x : hidden) h += (h.empty() ? "" : "-") + std::to_string(x);
   return fmt::format(
-      "sac obs={} act={} hidden={} gamma={} tau={} lr={} eps={} batch={} buffer={} "
-      "auto_entropy={} init_log_alpha={} target_entropy={} guide={} beta={}",
-      obs_dim, act_dim, h, gamma, tau, lr, adam_eps, batch_size, buffer_size, auto_entropy,
-      init_log_alpha, target_entropy, GuideModeName(guide), beta) +
+             "sac obs={} act={} hidden={} gamma={} tau={} lr={} eps={} batch={} buffer={} "
+             "auto_entropy={} init_log_alpha={} target_entropy={} guide={} beta={}",
+             obs_dim, act_dim, h, gamma, tau, lr, adam_eps, batch_size, buffer_size, auto_entropy,
+             init_log_alpha, target_entropy, GuideModeName(guide), beta) +
          (init == "torch" ? "" : " init=" + init);  // old checkpoints keep their line
 }
 
@@ -100,7 +100,8 @@ void SacAgent::Build() {
     actor_net_.InitOrthogonal(&actor_ps_, init, relu_gain, {A, A}, {5.0 / 3.0, 1.0});
     critic_net_.InitOrthogonal(&critic_ps_[0], init, relu_gain);
     critic_net_.InitOrthogonal(&critic_ps_[1], init, relu_gain);
-    if (config_.guide == GuideMode::kCritic) critic_net_.InitOrthogonal(&guide_ps_, init, relu_gain);
+    if (config_.guide == GuideMode::kCritic)
+      critic_net_.InitOrthogonal(&guide_ps_, init, relu_gain);
   } else {
     actor_net_.Init(&actor_ps_, init);
     critic_net_.Init(&critic_ps_[0], init);

@@ -57,7 +57,8 @@ struct SacConfig {
   double target_entropy = 0.0;  // 0 means "auto": -act_dim
   // Weight initialisation: "torch" (PyTorch's default, as SB3) or "orthogonal" (zero biases;
   // gains sqrt(2) for hidden layers, 5/3 for the mean head, 1 for the log_std head and the
-  // critics' output, as the JAX SAC whose published curves reports/results/sac-learning/ compares with).
+  // critics' output, as the JAX SAC whose published curves reports/results/sac-learning/ compares
+  // with).
   std::string init = "torch";
   GuideMode guide = GuideMode::kNone;
   double beta = 3.0;    // AF-Guide's coe_int_r

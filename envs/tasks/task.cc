@@ -21,7 +21,7 @@ void Task::Bind(const mjModel* m) {
 
 const std::vector<std::string>& EnvNames() {
   static const std::vector<std::string> kNames = {
-      "halfcheetah",  "hopper",        "walker2d",       "maze2d-umaze", "maze2d-medium",
+      "halfcheetah",  "hopper",        "walker2d",       "maze2d-umaze",  "maze2d-medium",
       "maze2d-large", "antmaze-umaze", "antmaze-medium", "antmaze-large", "ant-goal"};
   return kNames;
 }

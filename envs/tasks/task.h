@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
+#include "core/rng.h"
 #include "envs/env_options.h"
 #include "envs/env_spec.h"
-#include "core/rng.h"
 
 namespace afb::envs {
 

@@ -2,8 +2,8 @@
 //   ./build/release/suite/bench/datagen_bench --benchmark_format=json
 #include <benchmark/benchmark.h>
 
-#include "datagen/maze2d_recipe.h"
 #include "core/malloc_config.h"
+#include "datagen/maze2d_recipe.h"
 
 namespace {
 

@@ -58,9 +58,9 @@ void BM_Tt_TrainStep(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(trainer.Step());
   state.counters["steps_per_s"] =
       benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
-  state.counters["GFLOP/s"] = benchmark::Counter(
-      2.0 * double(trainer.MacsPerStep()) * 1e-9 * double(state.iterations()),
-      benchmark::Counter::kIsRate);
+  state.counters["GFLOP/s"] =
+      benchmark::Counter(2.0 * double(trainer.MacsPerStep()) * 1e-9 * double(state.iterations()),
+                         benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_Tt_TrainStep)
     ->Arg(1)
@@ -95,10 +95,9 @@ void BM_Tt_Plan(benchmark::State& state) {
   o.weights = std::array{nn::WeightFormat::kFp32, nn::WeightFormat::kBf16,
                          nn::WeightFormat::kFp16}[state.range(7)];
   const TtTokens tok = TokenizeView(BenchView(), 100, 0.99);
-  TtPlanner planner(BenchTtNet(), tok.disc,
-                    std::vector<float>(BenchView().state_std().begin(),
-                                       BenchView().state_std().end()),
-                    o);
+  TtPlanner planner(
+      BenchTtNet(), tok.disc,
+      std::vector<float>(BenchView().state_std().begin(), BenchView().state_std().end()), o);
   planner.Allocate(N);
   Rng rng(5);
   std::vector<float> obs(size_t(kStateDim) * N), goal(obs.size()), reward(N, 0.5f);
@@ -119,18 +118,18 @@ void BM_Tt_Plan(benchmark::State& state) {
   // prefix's (full history + s_t, then r_t and V_t)
   const int M = kStateDim + 2;
   const int context = o.context_transitions < 0 ? 10 - 1 - o.horizon : o.context_transitions;
-  const double beam_tokens = double(o.horizon) * o.beam_width * o.expansion * M -
-                             double(o.beam_width) * o.expansion;
+  const double beam_tokens =
+      double(o.horizon) * o.beam_width * o.expansion * M - double(o.beam_width) * o.expansion;
   state.counters["tokens_per_env"] =
       (beam_tokens + context * M + kStateDim + 2) / double(o.replan_every);
 }
 BENCHMARK(BM_Tt_Plan)
     ->ArgNames({"N", "beam", "expand", "horizon", "threads", "replan", "context", "weights"})
-    ->ArgsProduct({{1, 8}, {32}, {2}, {5}, {1, 2}, {1}, {-1}, {0}})  // the paper's (Faster-TT's)
-    ->ArgsProduct({{1}, {32}, {2}, {5}, {1}, {5}, {-1}, {0}})        // ... every 5th step
-    ->ArgsProduct({{1, 8}, {8}, {2}, {3}, {1, 2}, {1}, {-1}, {0}})   // a cheaper beam
-    ->ArgsProduct({{1}, {8}, {2}, {3}, {1}, {3}, {-1, 2}, {0}})      // ... every 3rd step
-    ->ArgsProduct({{1, 8}, {4}, {1}, {2}, {1}, {1}, {-1}, {0}})      // cheaper still
+    ->ArgsProduct({{1, 8}, {32}, {2}, {5}, {1, 2}, {1}, {-1}, {0}})    // the paper's (Faster-TT's)
+    ->ArgsProduct({{1}, {32}, {2}, {5}, {1}, {5}, {-1}, {0}})          // ... every 5th step
+    ->ArgsProduct({{1, 8}, {8}, {2}, {3}, {1, 2}, {1}, {-1}, {0}})     // a cheaper beam
+    ->ArgsProduct({{1}, {8}, {2}, {3}, {1}, {3}, {-1, 2}, {0}})        // ... every 3rd step
+    ->ArgsProduct({{1, 8}, {4}, {1}, {2}, {1}, {1}, {-1}, {0}})        // cheaper still
     ->ArgsProduct({{1}, {4}, {1}, {2}, {1}, {2}, {-1, 2}, {0, 1, 2}})  // the quick preset's
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

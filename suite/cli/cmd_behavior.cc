@@ -6,10 +6,10 @@
 
 #include <memory>
 
+#include "core/error.h"
 #include "datagen/behavior_train.h"
 #include "envs/env_spec.h"
 #include "suite/cli/commands.h"
-#include "core/error.h"
 
 namespace afb::cli {
 namespace {
@@ -72,21 +72,24 @@ void AddBehaviorCommand(CLI::App& app) {
         c.medium_score >= 0 ? fmt::format(" --medium-score {}", c.medium_score) : "", c.out,
         c.threads);
     const data::BehaviorTrainResult r = data::TrainBehavior(c);
-    fmt::print("{}: {} of {} env steps{}{} in {:.1f} s; medium policy: {}; expert (best so far): {}\n",
-               c.out, r.env_steps, c.total_steps, r.finished ? " (finished)" : "",
-               r.stopped ? " (stopped at medium; rerun without --stop-at-medium to continue)" : "",
-               r.wall_s,
-               r.medium_step >= 0 ? fmt::format("step {}", r.medium_step) : "none yet",
-               r.expert_step >= 0
-                   ? fmt::format("step {}, sampled return {:.1f}", r.expert_step, r.expert_return)
-                   : "none");
+    fmt::print(
+        "{}: {} of {} env steps{}{} in {:.1f} s; medium policy: {}; expert (best so far): {}\n",
+        c.out, r.env_steps, c.total_steps, r.finished ? " (finished)" : "",
+        r.stopped ? " (stopped at medium; rerun without --stop-at-medium to continue)" : "",
+        r.wall_s, r.medium_step >= 0 ? fmt::format("step {}", r.medium_step) : "none yet",
+        r.expert_step >= 0
+            ? fmt::format("step {}, sampled return {:.1f}", r.expert_step, r.expert_return)
+            : "none");
   });
 
-  CLI::App* select = cmd->add_subcommand(
-      "select", "Re-evaluate a run's best snapshots with more episodes (ant-goal: umaze success) and write the best");
+  CLI::App* select = cmd->add_subcommand("select",
+                                         "Re-evaluate a run's best snapshots with more episodes "
+                                         "(ant-goal: umaze success) and write the best");
   auto sc = std::make_shared<data::ExpertSelectConfig>();
   select->add_option("--run", sc->run, "A `behavior train` folder")->required();
-  select->add_option("--top", sc->top, "Snapshots re-evaluated: the best by their training evaluation")
+  select
+      ->add_option("--top", sc->top,
+                   "Snapshots re-evaluated: the best by their training evaluation")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   select->add_option("--episodes", sc->episodes, "Sampled-action episodes per snapshot")
@@ -94,12 +97,13 @@ void AddBehaviorCommand(CLI::App& app) {
       ->capture_default_str();
   select->add_option("--seed", sc->seed, "Seed of the evaluation episodes")->capture_default_str();
   select->add_option("--threads", sc->threads, "Env threads")->capture_default_str();
-  select->add_option("--out", sc->out, "Policy file to write (default <run>/expert-selected.policy)");
+  select->add_option("--out", sc->out,
+                     "Policy file to write (default <run>/expert-selected.policy)");
   select->callback([sc] {
     data::ExpertSelectConfig c = *sc;
-    c.command = fmt::format("afbench behavior select --run {} --top {} --episodes {} --seed {}{}",
-                            c.run, c.top, c.episodes, c.seed,
-                            c.out.empty() ? "" : " --out " + c.out);
+    c.command =
+        fmt::format("afbench behavior select --run {} --top {} --episodes {} --seed {}{}", c.run,
+                    c.top, c.episodes, c.seed, c.out.empty() ? "" : " --out " + c.out);
     const data::ExpertSelectResult r = data::SelectExpert(c);
     for (const data::ExpertCandidate& k : r.candidates) {
       const std::string measured =

@@ -12,8 +12,8 @@
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
-#include <cstring>
 #include <cstdlib>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -25,11 +25,11 @@
 #include <string>
 #include <vector>
 
-#include "reports/bench_table.h"
-#include "core/provenance.h"
-#include "suite/cli/commands.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/provenance.h"
+#include "reports/bench_table.h"
+#include "suite/cli/commands.h"
 
 namespace afb::cli {
 namespace {
@@ -99,9 +99,9 @@ std::string CommandLine() {
   std::string cmd = "./afbench";
   for (size_t i = 1; i < argv.size(); ++i) {
     const std::string& a = argv[i];
-    const bool plain = !a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLM"
-                                                         "NOPQRSTUVWXYZ0123456789_./,=:+-") ==
-                                         std::string::npos;
+    const bool plain = !a.empty() && a.find_first_not_of(
+                                         "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLM"
+                                         "NOPQRSTUVWXYZ0123456789_./,=:+-") == std::string::npos;
     cmd += " " + (plain ? a : "'" + a + "'");
   }
   return cmd;
@@ -142,8 +142,10 @@ std::string CpuFlagsIsa() {
   std::string line;
   while (std::getline(f, line))
     if (line.rfind("flags", 0) == 0) {
-      auto has = [&](const char* flag) { return line.find(std::string(" ") + flag + " ") != std::string::npos ||
-                                                line.ends_with(std::string(" ") + flag); };
+      auto has = [&](const char* flag) {
+        return line.find(std::string(" ") + flag + " ") != std::string::npos ||
+               line.ends_with(std::string(" ") + flag);
+      };
       if (has("avx512f")) return "AVX-512";
       if (has("avx2")) return "AVX2";
       return "no AVX2";
@@ -186,8 +188,10 @@ int RunChild(const std::vector<std::string>& argv,
     dup2(out, 1);
     dup2(log, 2);
     for (const auto& [k, v] : env) {
-      if (v.empty()) unsetenv(k.c_str());
-      else setenv(k.c_str(), v.c_str(), 1);
+      if (v.empty())
+        unsetenv(k.c_str());
+      else
+        setenv(k.c_str(), v.c_str(), 1);
     }
     std::vector<char*> args;
     for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
@@ -245,20 +249,23 @@ class BenchRun {
     ctx_.cores = int(sysconf(_SC_NPROCESSORS_ONLN));
     ctx_.machine = MachineDescription() + ", " + CpuFlagsIsa();
     ctx_.threads = threads_;
-    ctx_.measurement =
-        a_.quick ? fmt::format("quick (--quick: {} repetition, --benchmark_min_time={}; "
-                               "PyTorch peers shortened), for tests, not for quoting",
-                               reps_, min_time_)
-                 : fmt::format("full: {} repetitions of every benchmark, "
-                               "--benchmark_min_time={} s (training steps: their own 3–5 s); "
-                               "the SAC peer {} runs of 300 updates, the AFDT peer 3 s per "
-                               "measurement",
-                               reps_, min_time_, reps_);
+    ctx_.measurement = a_.quick
+                           ? fmt::format(
+                                 "quick (--quick: {} repetition, --benchmark_min_time={}; "
+                                 "PyTorch peers shortened), for tests, not for quoting",
+                                 reps_, min_time_)
+                           : fmt::format(
+                                 "full: {} repetitions of every benchmark, "
+                                 "--benchmark_min_time={} s (training steps: their own 3–5 s); "
+                                 "the SAC peer {} runs of 300 updates, the AFDT peer 3 s per "
+                                 "measurement",
+                                 reps_, min_time_, reps_);
     for (const auto& [k, v] : kChildEnv)
       ctx_.child_env += (ctx_.child_env.empty() ? "" : " ") + k + "=" + v;
     for (const auto& [k, v] : TorchEnv(1))
       if (k != "OMP_NUM_THREADS")
-        ctx_.torch_env += (ctx_.torch_env.empty() ? "" : " ") + (v.empty() ? "unset " + k : k + "=" + v);
+        ctx_.torch_env +=
+            (ctx_.torch_env.empty() ? "" : " ") + (v.empty() ? "unset " + k : k + "=" + v);
     CheckTorch();
 
     MakeDirs(fs::path(json_dir_).parent_path().string().empty()
@@ -271,16 +278,16 @@ class BenchRun {
       if (fs::exists(json_dir_, ec) &&
           (!fs::is_directory(json_dir_, ec) ||
            (!fs::is_empty(json_dir_, ec) && !IsBenchOutput(json_dir_))))
-        Fail("{} is not a folder of afbench bench output (it has no run.json of afbench's); "
-             "--json-dir replaces only that (--json-dir)",
-             json_dir_);
+        Fail(
+            "{} is not a folder of afbench bench output (it has no run.json of afbench's); "
+            "--json-dir replaces only that (--json-dir)",
+            json_dir_);
     }
     stage_ = json_dir_ + ".tmp." + std::to_string(getpid());
     fs::remove_all(stage_);
     MakeDirs(stage_);
     fmt::print("afbench bench: suites {}, threads {}, {} measurement; load average {}\n",
-               fmt::join(suites_, ","), a_.threads, a_.quick ? "quick" : "full",
-               ctx_.load_before);
+               fmt::join(suites_, ","), a_.threads, a_.quick ? "quick" : "full", ctx_.load_before);
 
     RunGbench("peak");
     for (const std::string& s : suites_) {
@@ -292,8 +299,7 @@ class BenchRun {
     ctx_.load_after = LoadAverage();
     ctx_.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double busy1 = MachineBusySeconds(), own1 = OwnCpuSeconds();
-    if (busy0 >= 0 && busy1 >= 0)
-      ctx_.other_cpu_s = std::max(0.0, (busy1 - busy0) - (own1 - own0));
+    if (busy0 >= 0 && busy1 >= 0) ctx_.other_cpu_s = std::max(0.0, (busy1 - busy0) - (own1 - own0));
 
     // Links from the Markdown file to the raw files.
     const fs::path out_dir = fs::absolute(fs::path(a_.out)).parent_path();
@@ -326,9 +332,10 @@ class BenchRun {
       if (std::find(chosen.begin(), chosen.end(), k) != chosen.end()) suites_.push_back(k);
     for (const std::string& t : SplitList(a_.threads)) {
       if (t != "1" && t != "2")
-        Fail("--threads {}: the benchmarks are registered for 1 and 2 threads only (e.g. "
-             "--threads 1,2)",
-             t);
+        Fail(
+            "--threads {}: the benchmarks are registered for 1 and 2 threads only (e.g. "
+            "--threads 1,2)",
+            t);
       if (std::find(threads_.begin(), threads_.end(), std::stoi(t)) == threads_.end())
         threads_.push_back(std::stoi(t));
     }
@@ -357,9 +364,10 @@ class BenchRun {
     for (const std::string& name : needed) {
       const std::string path = bench_dir_ + "/" + name;
       if (access(path.c_str(), X_OK) != 0)
-        Fail("missing benchmark binary {}: build it with `cmake --build --preset release "
-             "--target benches` (./afbench bench builds it)",
-             path);
+        Fail(
+            "missing benchmark binary {}: build it with `cmake --build --preset release "
+            "--target benches` (./afbench bench builds it)",
+            path);
       binaries_[name] = path;
     }
   }

@@ -15,19 +15,19 @@
 #include <optional>
 #include <string>
 
-#include "datasets/cache.h"
+#include "core/error.h"
+#include "core/timer.h"
 #include "datagen/antmaze_recipe.h"
 #include "datagen/dataset_report.h"
 #include "datagen/locomotion_recipe.h"
 #include "datagen/maze2d_recipe.h"
+#include "datasets/cache.h"
 #include "datasets/inspect.h"
 #include "datasets/offline_dataset.h"
 #include "datasets/replay_check.h"
+#include "datasets/tasks.h"
 #include "envs/env_spec.h"
 #include "suite/cli/commands.h"
-#include "core/error.h"
-#include "core/timer.h"
-#include "datasets/tasks.h"
 
 namespace afb::cli {
 namespace {
@@ -106,12 +106,15 @@ void RunValidate(const DatasetArgs& args) {
 void RunImport(const DatasetArgs& args) {
   const TaskSpec& task = FindTask(args.task);
   // Replacing a cached dataset changes what every planner and run of the task trained on.
-  const std::string dest = (std::filesystem::path(data::DatasetCacheDir()) / task.d4rl_file).string();
+  const std::string dest =
+      (std::filesystem::path(data::DatasetCacheDir()) / task.d4rl_file).string();
   std::error_code ec;
   if (!args.force && std::filesystem::exists(dest, ec) &&
       !std::filesystem::equivalent(args.file, dest, ec))
-    Fail("{} exists; pass --force to replace it (runs and planners made from it will then refuse "
-         "to resume) ({})", dest, args.file);
+    Fail(
+        "{} exists; pass --force to replace it (runs and planners made from it will then refuse "
+        "to resume) ({})",
+        dest, args.file);
   const data::ImportResult r =
       data::ImportDataset(args.file, task.name, task.d4rl_file, ExpectationsFor(task),
                           args.link ? data::ImportMode::kSymlink : data::ImportMode::kCopy);
@@ -126,9 +129,9 @@ struct MakeArgs {
   int num_envs = 64;
   int threads = 1;
   bool noisy = false, force = false;
-  bool deterministic_policy = false;  // antmaze: tanh(mean) instead of sampled actions
-  bool one_target = false;            // antmaze: one target per episode
-  double reach_radius = 1.0;          // antmaze pass-through: new target within this
+  bool deterministic_policy = false;   // antmaze: tanh(mean) instead of sampled actions
+  bool one_target = false;             // antmaze: one target per episode
+  double reach_radius = 1.0;           // antmaze pass-through: new target within this
   std::string behavior_dir, work_dir;  // locomotion: policies; medium-replay regeneration
 };
 
@@ -184,8 +187,8 @@ void RunMakeAntMaze(const TaskSpec& task, const MakeArgs& args) {
       "{} targets in all, visited the eval goal in {}; return {:.2f} +- {:.2f} (generated in "
       "{:.1f} s, written in {:.1f} s)\n",
       out, d.size, st.episodes, st.reached_target, 100.0 * st.reached_target / st.episodes,
-      st.targets_reached,
-      st.episodes_with_reward, st.mean_return, st.std_return, st.seconds, watch.Seconds());
+      st.targets_reached, st.episodes_with_reward, st.mean_return, st.std_return, st.seconds,
+      watch.Seconds());
 }
 
 void RunMake(const MakeArgs& args) {
@@ -250,7 +253,8 @@ void AddDatasetCommand(CLI::App& app) {
 auto make = std::make_shared<MakeArgs>();
 CLI::App* mk = cmd->add_subcommand("make", "Generate a task's dataset by the D4RL recipe");
 mk->add_option("--task", make->task,
-               "Task (maze2d-*, antmaze-*, {halfcheetah,hopper,walker2d}-{medium,medium-replay,medium-expert})")
+               "Task (maze2d-*, antmaze-*, "
+               "{halfcheetah,hopper,walker2d}-{medium,medium-replay,medium-expert})")
     ->required();
 mk->add_option("--size", make->size, "Transitions (default: D4RL's size)")
     ->check(IntRange(1, 100000000));
@@ -266,14 +270,14 @@ mk->add_flag("--noisy", make->noisy, "D4RL's --noisy: Gaussian action noise (sd 
 mk->add_option("--out", make->out, "Output file (default: the dataset cache, D4RL's name)");
 mk->add_flag("--force", make->force, "Replace an existing file");
 mk->add_flag("--deterministic-policy", make->deterministic_policy,
-            "antmaze: the goal reacher's tanh(mean) actions (default: sampled, as D4RL)");
+             "antmaze: the goal reacher's tanh(mean) actions (default: sampled, as D4RL)");
 mk->add_option("--reach-radius", make->reach_radius,
                "antmaze: distance to its target at which the ant is given the next one (m)")
     ->check(CLI::Range(0.1, 4.0))
     ->capture_default_str();
 mk->add_flag("--one-target", make->one_target,
-            "antmaze: keep one target per episode (default: a new target on any open cell each "
-            "time the ant reaches one, so that it passes through the goal as D4RL's ant does)");
+             "antmaze: keep one target per episode (default: a new target on any open cell each "
+             "time the ant reaches one, so that it passes through the goal as D4RL's ant does)");
 mk->add_option("--behavior-dir", make->behavior_dir,
                "Locomotion: folder of <env>/medium.policy, expert.policy (default: "
                "$AFBENCH_BEHAVIOR, else datasets/behavior)");

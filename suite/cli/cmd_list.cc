@@ -3,10 +3,10 @@
 #include <fmt/format.h>
 
 #include "algos/online/methods.h"
+#include "datasets/tasks.h"
 #include "envs/env_spec.h"
 #include "suite/cli/commands.h"
 #include "suite/presets.h"
-#include "datasets/tasks.h"
 
 namespace afb::cli {
 

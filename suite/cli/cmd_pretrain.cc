@@ -8,13 +8,13 @@
 #include <memory>
 
 #include "algos/planners/planner_kinds.h"
-#include "datasets/cache.h"
-#include "envs/env_spec.h"
-#include "suite/cli/commands.h"
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/timer.h"
+#include "datasets/cache.h"
 #include "datasets/tasks.h"
+#include "envs/env_spec.h"
+#include "suite/cli/commands.h"
 
 namespace afb::cli {
 namespace {
@@ -51,8 +51,8 @@ void PrintCheckpoints(const std::vector<planners::Checkpoint>& checkpoints, int 
 void RunPretrain(const PretrainArgs& a) {
   const TaskSpec& task = FindTask(a.task);
   const planners::PlannerKind& kind = planners::FindPlannerKind(a.planner);
-  const planners::PretrainRequest request{.updates = a.updates, .seed = a.seed,
-                                          .threads = a.threads};
+  const planners::PretrainRequest request{
+      .updates = a.updates, .seed = a.seed, .threads = a.threads};
   const std::string data_path =
       a.dataset.empty() ? data::FindDatasetFile(task.name, task.d4rl_file) : a.dataset;
   const data::ActionFreeView view =

@@ -6,9 +6,9 @@
 #include <string>
 #include <vector>
 
+#include "core/error.h"
 #include "reports/report.h"
 #include "suite/cli/commands.h"
-#include "core/error.h"
 
 namespace afb::cli {
 namespace {

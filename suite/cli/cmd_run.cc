@@ -25,14 +25,14 @@
 #include <vector>
 
 #include "algos/online/methods.h"
-#include "reports/aggregate.h"
+#include "core/error.h"
 #include "core/provenance.h"
+#include "datasets/tasks.h"
+#include "reports/aggregate.h"
 #include "reports/report.h"
 #include "suite/cli/commands.h"
-#include "core/error.h"
 #include "suite/presets.h"
 #include "suite/runner.h"
-#include "datasets/tasks.h"
 
 namespace afb::cli {
 namespace {
@@ -125,9 +125,10 @@ void RunCommand(const RunArgs& a, const std::vector<std::string>& raw_argv) {
   std::vector<std::string> unfinished;
   for (Cell& c : cells) Inspect(c, a, &unfinished);
   if (!unfinished.empty())
-    Fail("{} of the run folders hold unfinished runs (first: {}); pass --resume to continue them "
-         "or --force to start them over",
-         unfinished.size(), unfinished[0]);
+    Fail(
+        "{} of the run folders hold unfinished runs (first: {}); pass --resume to continue them "
+        "or --force to start them over",
+        unfinished.size(), unfinished[0]);
   int to_run = 0;
   for (const Cell& c : cells) to_run += c.state != Cell::State::kFinished;
   const int jobs = std::max(1, a.jobs > 0 ? a.jobs : std::min(cores, std::max(1, to_run)));
@@ -141,13 +142,15 @@ void RunCommand(const RunArgs& a, const std::vector<std::string>& raw_argv) {
                                : fmt::format("{}..{}", seeds.front(), seeds.back()),
              steps, a.steps > 0 ? " (--steps)" : "");
   for (const std::string& s : skipped) fmt::print("  left out: {}\n", s);
-  fmt::print("  preset {}{}: {}; eval every {} env steps ({} episodes), planner pretraining {} "
-             "updates; {} runs at a time x {} thread(s) on {} cores\n",
-             preset.name, a.preset == "quick" ? " (the default; --preset paper runs the paper's "
-                                                "protocol)"
-                                              : "",
-             preset.purpose, eval_every, preset.eval_episodes, preset.planner_updates, jobs,
-             threads, cores);
+  fmt::print(
+      "  preset {}{}: {}; eval every {} env steps ({} episodes), planner pretraining {} "
+      "updates; {} runs at a time x {} thread(s) on {} cores\n",
+      preset.name,
+      a.preset == "quick" ? " (the default; --preset paper runs the paper's "
+                            "protocol)"
+                          : "",
+      preset.purpose, eval_every, preset.eval_episodes, preset.planner_updates, jobs, threads,
+      cores);
   if (runs_tt)
     fmt::print("  AF-Guide[TT] search: {}{}\n", tt_search.Describe(),
                a.tt.Any() ? " (--tt-* over the preset's)" : "");
@@ -173,7 +176,9 @@ void RunCommand(const RunArgs& a, const std::vector<std::string>& raw_argv) {
   int stopped = 0;
   const bool ran = runner::RunCellPool(
       cells, jobs, display,
-      [&](Cell& c) { return runner::StartTrain(c.spec, threads, commit, self, /*own_group=*/true); },
+      [&](Cell& c) {
+        return runner::StartTrain(c.spec, threads, commit, self, /*own_group=*/true);
+      },
       &stopped);
   if (!ran) {
     std::string again = runner::CommandLine(raw_argv);
@@ -205,30 +210,31 @@ void RunCommand(const RunArgs& a, const std::vector<std::string>& raw_argv) {
       const bool scored = task.scored();
       const auto sums = reports::Summaries(
           data.rows, scored ? reports::kReportEvalScore : reports::kReportEvalReturn, o.last_k);
-      fmt::print("\n{} after {} env steps ({}, mean ± std over seeds of the last {} evaluations):\n",
-                 task.name, steps, scored ? "normalized score" : "return", o.last_k);
+      fmt::print(
+          "\n{} after {} env steps ({}, mean ± std over seeds of the last {} evaluations):\n",
+          task.name, steps, scored ? "normalized score" : "return", o.last_k);
       for (const auto* m : methods)
         for (const auto& s : sums)
           if (s.method == m->report_name)
             fmt::print("  {:<14} {:>7.1f} ± {:<6.1f} (best {:.1f}, AUC {:.1f}; {} seeds)\n",
                        s.method, s.final_value.mean, s.final_value.std, s.best.mean, s.auc.mean,
                        s.seeds.size());
-      fmt::print("report: {}/summary.md, timing.md, curves-{}.svg{}\n", o.out_dir, task.name,
-                 task.family == "locomotion" ? "" : fmt::format(", trajectories-{}.svg", task.name));
+      fmt::print(
+          "report: {}/summary.md, timing.md, curves-{}.svg{}\n", o.out_dir, task.name,
+          task.family == "locomotion" ? "" : fmt::format(", trajectories-{}.svg", task.name));
     }
   }
   if (!failed.empty())
     Fail("{} of {} runs failed; first: {} seed {}: {} (log: {}/train.log)", failed.size(),
-         cells.size(), failed[0]->spec.method->report_name, failed[0]->spec.seed,
-         failed[0]->error, failed[0]->spec.dir);
+         cells.size(), failed[0]->spec.method->report_name, failed[0]->spec.seed, failed[0]->error,
+         failed[0]->spec.dir);
 }
 
 }  // namespace
 
 void AddRunCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
-      "run",
-      "Run one task end to end: dataset, planner pretraining, every (method, seed), report");
+      "run", "Run one task end to end: dataset, planner pretraining, every (method, seed), report");
   auto a = std::make_shared<RunArgs>();
   cmd->add_option("--task", a->task, "Task name (see `afbench list`)")->required();
   cmd->add_option("--methods", a->methods,

@@ -11,14 +11,14 @@
 
 #include "algos/online/methods.h"
 #include "algos/online/online_loop.h"
-#include "envs/env_spec.h"
 #include "core/atomic_file.h"
-#include "core/provenance.h"
-#include "suite/cli/commands.h"
 #include "core/error.h"
+#include "core/provenance.h"
+#include "datasets/tasks.h"
+#include "envs/env_spec.h"
+#include "suite/cli/commands.h"
 #include "suite/presets.h"
 #include "suite/runner.h"
-#include "datasets/tasks.h"
 
 namespace afb::cli {
 namespace {
@@ -42,8 +42,8 @@ const std::set<std::string> kHostFlags = {"--threads", "--planner-threads", "--p
 
 void Report(const online::OnlineConfig& c, const online::OnlineResult& r) {
   if (r.already_finished) {
-    fmt::print("{}: already finished ({} env steps); pass --overwrite to run it again\n",
-               c.run_dir, r.env_steps);
+    fmt::print("{}: already finished ({} env steps); pass --overwrite to run it again\n", c.run_dir,
+               r.env_steps);
     return;
   }
   fmt::print("{}: {} env steps in {:.1f} s{}; last eval return {:.2f} (± {:.2f})\n", c.run_dir,
@@ -153,12 +153,12 @@ void AddTrainCommand(CLI::App& app) {
         std::filesystem::exists(a->run_dir + "/config.json")) {
       for (const CLI::Option* o : cmd->get_options())
         if (o->count() > 0 && o->get_name() != "--run-dir" && !kHostFlags.count(o->get_name()))
-          Fail("{}: the run in {} takes its settings from its config.json; only {} may come "
-               "with --run-dir",
-               o->get_name(), a->run_dir, fmt::join(kHostFlags, ", "));
-      online::OnlineConfig c =
-          online::OnlineConfig::FromJson(ReadFile(a->run_dir + "/config.json"),
-                                         a->run_dir + "/config.json");
+          Fail(
+              "{}: the run in {} takes its settings from its config.json; only {} may come "
+              "with --run-dir",
+              o->get_name(), a->run_dir, fmt::join(kHostFlags, ", "));
+      online::OnlineConfig c = online::OnlineConfig::FromJson(ReadFile(a->run_dir + "/config.json"),
+                                                              a->run_dir + "/config.json");
       c.run_dir = a->run_dir;
       c.threads = a->c.threads;
       c.planner_threads = a->c.planner_threads;
@@ -175,8 +175,9 @@ void AddTrainCommand(CLI::App& app) {
                               : EnvTask(envs::MakeEnvSpec(a->env).name);  // validates the name
     const online::MethodSpec& m = online::FindMethod(a->method);
     c.method = m.cli_name;
-    c.run_dir = a->run_dir.empty() ? fmt::format("runs/{}/{}/seed-{}", c.task.name, m.cli_name, c.seed)
-                                   : a->run_dir;
+    c.run_dir = a->run_dir.empty()
+                    ? fmt::format("runs/{}/{}/seed-{}", c.task.name, m.cli_name, c.seed)
+                    : a->run_dir;
     c.progress = ParseProgress(a->progress);
     if (a->capsule_inertia == "legacy")
       c.capsule_inertia = envs::CapsuleInertia::kLegacy;

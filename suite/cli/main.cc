@@ -2,16 +2,15 @@
 // line `afbench: error: <what> (<file or flag>)` on stderr and exit 1; a broken invariant of
 // afbench's own is `afbench: internal error: ...` and exit 2; a run stopped by SIGTERM/SIGINT
 // after writing its checkpoint is `afbench: interrupted: ...` and exit 3.
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cstdio>
-#include <string>
 #include <exception>
+#include <string>
 
-#include <CLI/CLI.hpp>
-
-#include "suite/cli/commands.h"
 #include "core/error.h"
 #include "core/malloc_config.h"
+#include "suite/cli/commands.h"
 
 int main(int argc, char** argv) {
   afb::ConfigureProcess();
@@ -40,8 +39,8 @@ int main(int argc, char** argv) {
     std::string what = e.what();
     std::replace(what.begin(), what.end(), '\n', ' ');
     const std::string sub = argc > 1 && argv[1][0] != '-' ? std::string(argv[1]) + " " : "";
-    std::fprintf(stderr, "afbench: error: %s (afbench %s--help lists the options)\n",
-                 what.c_str(), sub.c_str());
+    std::fprintf(stderr, "afbench: error: %s (afbench %s--help lists the options)\n", what.c_str(),
+                 sub.c_str());
     return 1;
   } catch (const afb::InternalError& e) {
     std::fprintf(stderr, "afbench: internal error: %s\n", e.what());

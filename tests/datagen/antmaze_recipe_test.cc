@@ -12,16 +12,16 @@
 #include <set>
 
 #include "algos/sac/sac.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
 #include "datagen/antmaze_waypoints.h"
 #include "datagen/behavior_train.h"
 #include "datagen/dataset_report.h"
 #include "datagen/policy_rollout.h"
 #include "datasets/inspect.h"
 #include "datasets/replay_check.h"
-#include "envs/maze_layout.h"
-#include "core/atomic_file.h"
-#include "core/error.h"
 #include "datasets/tasks.h"
+#include "envs/maze_layout.h"
 
 namespace afb::data {
 namespace {
@@ -296,13 +296,13 @@ TEST_F(AntMazeRecipeTest, FileRoundTripValidatesAndReadsInH5py) {
       "assert np.array_equal(f['infos/qpos'][:], o[:, :15])\n"
       "assert int(f['timeouts'][:].sum()) == 12\n";
   WriteFileAtomic(dir_ + "/check.py", script);
-  const std::string cmd = "/usr/bin/python3 " + dir_ + "/check.py " + path + " > " + dir_ +
-                          "/check.out 2>&1";
+  const std::string cmd =
+      "/usr/bin/python3 " + dir_ + "/check.py " + path + " > " + dir_ + "/check.out 2>&1";
   EXPECT_EQ(std::system(cmd.c_str()), 0) << ReadFile(dir_ + "/check.out");
 }
 
-// The datasets report says how often the ant reached its target (the collection's success rate), from
-// what the file recorded when it was made.
+// The datasets report says how often the ant reached its target (the collection's success rate),
+// from what the file recorded when it was made.
 TEST_F(AntMazeRecipeTest, ReportGivesTheGoalReachingRate) {
   AntMazeStats st;
   const OfflineDataset d = MakeAntMazeDataset(Small("antmaze-umaze"), &st);

@@ -1,18 +1,17 @@
 // `afbench behavior train` and `afbench dataset make|report` for locomotion, run as a user
 // would: a smoke training of a few hundred steps, resume, then datasets from its policies.
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 
-#include <fmt/format.h>
-#include <nlohmann/json.hpp>
-
-#include "datasets/offline_dataset.h"
 #include "core/atomic_file.h"
+#include "datasets/offline_dataset.h"
 #include "tests/datasets/test_util.h"
 #include "tests/run_command.h"
 
@@ -30,9 +29,11 @@ using ::testing::HasSubstr;
 TEST(LocomotionCliTest, BehaviorTrainThenMakeValidateReport) {
   const std::string dir = testing_util::TempDir("cli");
   const std::string out = dir + "/behavior/hopper";
-  const std::string train = "behavior train --env hopper --steps 300 --eval-every 100 "
-                            "--eval-episodes 2 --checkpoint-every 100 --medium-score 0 "
-                            "--progress never --out " + out;
+  const std::string train =
+      "behavior train --env hopper --steps 300 --eval-every 100 "
+      "--eval-episodes 2 --checkpoint-every 100 --medium-score 0 "
+      "--progress never --out " +
+      out;
   // Stop at medium, then the same command without the flag continues to the end.
   auto r = Afbench(dir, train + " --stop-at-medium");
   ASSERT_EQ(r.code, 0) << r.out;
@@ -53,7 +54,8 @@ TEST(LocomotionCliTest, BehaviorTrainThenMakeValidateReport) {
   const nlohmann::json chosen = nlohmann::json::parse(ReadFile(dir + "/sel1/expert.json"));
   ASSERT_EQ(chosen["select_candidates"].size(), 2u);
   double best = -1e300;
-  for (const auto& c : chosen["select_candidates"]) best = std::max(best, c["mean_return"].get<double>());
+  for (const auto& c : chosen["select_candidates"])
+    best = std::max(best, c["mean_return"].get<double>());
   EXPECT_EQ(chosen["sampled_eval"]["mean_return"].get<double>(), best);
   EXPECT_EQ(chosen["sampled_eval"]["episodes"].get<int>(), 3);
   EXPECT_TRUE(chosen["training_finished"].get<bool>());
@@ -79,9 +81,9 @@ TEST(LocomotionCliTest, BehaviorTrainThenMakeValidateReport) {
   EXPECT_THAT(r.out, HasSubstr("task: hopper-medium"));
   const std::string script =
       std::string(AFB_SOURCE_DIR) + "/tests/datagen/locomotion_h5py_check.py";
-  EXPECT_EQ(std::system(("/usr/bin/python3 " + script + " " + medium + " 3000 11 3 6 6 policy")
-                            .c_str()),
-            0);
+  EXPECT_EQ(
+      std::system(("/usr/bin/python3 " + script + " " + medium + " 3000 11 3 6 6 policy").c_str()),
+      0);
   r = Afbench(dir, "dataset make --task hopper-medium --size 3000" + common);
   EXPECT_EQ(r.code, 1);
   EXPECT_THAT(r.out, HasSubstr("exists; pass --force"));
@@ -94,8 +96,10 @@ TEST(LocomotionCliTest, BehaviorTrainThenMakeValidateReport) {
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(ReadDataset(dir + "/cache/hopper_medium_replay-v2.hdf5").size, 100);
 
-  r = Afbench(dir, "dataset report --tasks hopper-medium hopper-medium-replay hopper-medium-expert "
-               "walker2d-medium --out " + dir + "/datasets.md");
+  r = Afbench(dir,
+              "dataset report --tasks hopper-medium hopper-medium-replay hopper-medium-expert "
+              "walker2d-medium --out " +
+                  dir + "/datasets.md");
   ASSERT_EQ(r.code, 0) << r.out;
   const std::string md = ReadFile(dir + "/datasets.md");
   EXPECT_THAT(md, HasSubstr("| hopper-medium | 3,000 |"));

@@ -8,14 +8,14 @@
 #include <fstream>
 
 #include "algos/sac/sac.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
 #include "datagen/behavior_train.h"
 #include "datagen/policy_rollout.h"
 #include "datasets/inspect.h"
 #include "datasets/offline_dataset.h"
 #include "datasets/replay_check.h"
 #include "envs/env.h"
-#include "core/atomic_file.h"
-#include "core/error.h"
 #include "tests/datasets/test_util.h"
 
 namespace afb::data {
@@ -186,8 +186,7 @@ TEST(RolloutTest, FileHasD4rlLayoutAndValidates) {
   e.act_dim = 6;
   e.nq = 9;
   e.nv = 9;
-  const ValidationReport report =
-      ValidateDatasetFile(file, e, MakeReplayCheck("walker2d", 200));
+  const ValidationReport report = ValidateDatasetFile(file, e, MakeReplayCheck("walker2d", 200));
   EXPECT_TRUE(report.ok()) << (report.problems.empty() ? "" : report.problems[0]);
   EXPECT_EQ(RunPython(file + " 1500 17 6 9 9 policy"), 0);
 }

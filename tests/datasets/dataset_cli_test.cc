@@ -9,9 +9,9 @@
 #include <limits>
 #include <string>
 
+#include "core/atomic_file.h"
 #include "datasets/hdf5_file.h"
 #include "datasets/offline_dataset.h"
-#include "core/atomic_file.h"
 #include "tests/datasets/test_util.h"
 #include "tests/run_command.h"
 

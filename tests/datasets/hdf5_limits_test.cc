@@ -17,10 +17,10 @@
 #include <string>
 #include <vector>
 
-#include "datasets/hdf5_file.h"
-#include "datasets/offline_dataset.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "datasets/hdf5_file.h"
+#include "datasets/offline_dataset.h"
 #include "tests/datasets/test_util.h"
 
 namespace afb::data {

@@ -6,11 +6,11 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "core/atomic_file.h"
+#include "core/error.h"
 #include "datasets/cache.h"
 #include "datasets/hdf5_file.h"
 #include "datasets/inspect.h"
-#include "core/atomic_file.h"
-#include "core/error.h"
 #include "tests/datasets/test_util.h"
 
 namespace afb::data {

@@ -11,8 +11,8 @@
 #include <fstream>
 #include <limits>
 
-#include "datasets/hdf5_file.h"
 #include "core/error.h"
+#include "datasets/hdf5_file.h"
 #include "tests/datasets/test_util.h"
 
 namespace afb::data {

@@ -10,8 +10,8 @@
 #include <filesystem>
 #include <string>
 
-#include "datasets/offline_dataset.h"
 #include "core/atomic_file.h"
+#include "datasets/offline_dataset.h"
 
 namespace afb::data::testing_util {
 

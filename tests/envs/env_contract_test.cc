@@ -4,8 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "envs/env.h"
 #include "core/error.h"
+#include "envs/env.h"
 #include "tests/envs/mujoco_fixture.h"
 
 namespace afb::envs {

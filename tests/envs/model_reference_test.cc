@@ -7,9 +7,9 @@
 #include <cmath>
 #include <string>
 
+#include "core/error.h"
 #include "envs/env.h"
 #include "envs/maze_layout.h"
-#include "core/error.h"
 
 namespace afb::envs {
 namespace {
@@ -119,7 +119,10 @@ TEST(LegacyCapsuleInertiaTest, HopperGetsTheOldCylinderRule) {
   options.capsule_inertia = CapsuleInertia::kLegacy;
   BatchedEnv legacy("hopper", 1, options), exact("hopper", 1);
   const mjModel* m = legacy.model();
-  const struct { const char* body; double r, len; } parts[] = {
+  const struct {
+    const char* body;
+    double r, len;
+  } parts[] = {
       {"torso", 0.05, 0.4}, {"thigh", 0.05, 0.45}, {"leg", 0.04, 0.5}, {"foot", 0.06, 0.39}};
   double total = 0;
   for (const auto& p : parts) {
@@ -202,7 +205,8 @@ TEST(LegacyCapsuleInertiaTest, OtherShapesKeepTheCompilersInertia) {
 TEST(LegacyCapsuleInertiaTest, RefusesBodiesItCannotRederive) {
   ModelPtr inertial = LoadModelFromXml(R"(<mujoco><worldbody><body>
     <joint type="free"/><inertial pos="0 0 0" mass="3" diaginertia="1 1 1"/>
-    <geom type="capsule" size="0.05 0.2"/></body></worldbody></mujoco>)", "inertial");
+    <geom type="capsule" size="0.05 0.2"/></body></worldbody></mujoco>)",
+                                       "inertial");
   try {
     UseLegacyCapsuleInertia(inertial.get(), "inertial");
     ADD_FAILURE() << "an explicit <inertial> was accepted";
@@ -315,10 +319,9 @@ TEST(ModelReferenceTest, MazeWallsFromLayouts) {
 }
 
 TEST(ModelReferenceTest, SpecsAndRegistry) {
-  const std::vector<std::string> names = {"halfcheetah",   "hopper",         "walker2d",
-                                          "maze2d-umaze",  "maze2d-medium",  "maze2d-large",
-                                          "antmaze-umaze", "antmaze-medium", "antmaze-large",
-                                          "ant-goal"};
+  const std::vector<std::string> names = {
+      "halfcheetah",  "hopper",        "walker2d",       "maze2d-umaze",  "maze2d-medium",
+      "maze2d-large", "antmaze-umaze", "antmaze-medium", "antmaze-large", "ant-goal"};
   EXPECT_EQ(EnvNames(), names);
   const int limits[] = {1000, 1000, 1000, 300, 600, 800, 700, 1000, 1000, 1000};
   const int obs[] = {17, 11, 17, 4, 4, 4, 29, 29, 29, 29};

@@ -14,8 +14,9 @@ std::string Entry(const std::string& run_name, int rep, double real_time, const 
                   const std::string& counters) {
   return "{\"name\": \"" + run_name + "\", \"run_name\": \"" + run_name +
          "\", \"run_type\": \"iteration\", \"repetitions\": 3, \"repetition_index\": " +
-         std::to_string(rep) + ", \"threads\": 1, \"iterations\": 10, \"real_time\": " +
-         std::to_string(real_time) + ", \"cpu_time\": 1.0, \"time_unit\": \"" + unit + "\"" +
+         std::to_string(rep) +
+         ", \"threads\": 1, \"iterations\": 10, \"real_time\": " + std::to_string(real_time) +
+         ", \"cpu_time\": 1.0, \"time_unit\": \"" + unit + "\"" +
          (counters.empty() ? "" : ", " + counters) + "}";
 }
 
@@ -47,10 +48,9 @@ BenchContext Context() {
 
 BenchInputs Inputs() {
   BenchInputs in;
-  in.gbench_json["peak"] = Doc({Entry("BM_Fp32Peak/real_time/threads:1", 0, 10, "ms",
-                                      "\"GFLOP/s\": 200.0, \"lanes\": 16"),
-                                Entry("BM_Fp32Peak/real_time/threads:2", 0, 10, "ms",
-                                      "\"GFLOP/s\": 400.0, \"lanes\": 16")});
+  in.gbench_json["peak"] = Doc(
+      {Entry("BM_Fp32Peak/real_time/threads:1", 0, 10, "ms", "\"GFLOP/s\": 200.0, \"lanes\": 16"),
+       Entry("BM_Fp32Peak/real_time/threads:2", 0, 10, "ms", "\"GFLOP/s\": 400.0, \"lanes\": 16")});
   std::vector<std::string> env;
   for (int rep = 0; rep < 3; ++rep) {
     env.push_back(Entry("BM_Env_BareMjStep/hopper/num_envs:8/real_time", rep, 100, "us",
@@ -84,11 +84,9 @@ TEST(BenchTableTest, EnvRowsStandBesideTheBareLoopWithTheirRatio) {
             std::string::npos)
       << md;
   // median of 8000, 9000, 10000; spread (10000 - 8000) / 9000
-  EXPECT_NE(md.find("| hopper, N = 8 | 1 | 9,000 | 22% | 10,000 | **0.90×** |"),
-            std::string::npos)
+  EXPECT_NE(md.find("| hopper, N = 8 | 1 | 9,000 | 22% | 10,000 | **0.90×** |"), std::string::npos)
       << md;
-  EXPECT_NE(md.find("| hopper, N = 8 | 2 | 18,000 | 0% | 10,000 | **1.80×** |"),
-            std::string::npos)
+  EXPECT_NE(md.find("| hopper, N = 8 | 2 | 18,000 | 0% | 10,000 | **1.80×** |"), std::string::npos)
       << md;
   EXPECT_NE(md.find("[`env.json`](bench/timing/env.json)"), std::string::npos) << md;
 }
@@ -134,8 +132,7 @@ TEST(BenchTableTest, NonFiniteCountersOfGoogleBenchmarkAreRead) {
       "\"aggregate_name\": \"cv\", \"real_time\": 0.1, \"diverged\": NaN, \"x\": -inf}";
   in.gbench_json["env"].insert(in.gbench_json["env"].size() - 2, ", " + agg);
   const std::string md = RenderBenchTable(Context(), in);
-  EXPECT_NE(md.find("| hopper, N = 8 | 1 | 9,000 | 22% | 10,000 | **0.90×** |"),
-            std::string::npos)
+  EXPECT_NE(md.find("| hopper, N = 8 | 1 | 9,000 | 22% | 10,000 | **0.90×** |"), std::string::npos)
       << md;
 }
 

@@ -6,10 +6,10 @@
 #include <cmath>
 #include <filesystem>
 
-#include "reports/aggregate.h"
-#include "reports/metric_sink.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "reports/aggregate.h"
+#include "reports/metric_sink.h"
 
 namespace afb::reports {
 namespace {
@@ -17,7 +17,8 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string TempDir(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("afb_report_" + name + "_" + std::to_string(::getpid()));
+  fs::path p =
+      fs::temp_directory_path() / ("afb_report_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(p);
   fs::create_directories(p);
   return p.string();
@@ -174,8 +175,8 @@ TEST(ReportTest, ReportFromAPartialSetOfRunFolders) {
   EXPECT_EQ(md.find("AF-Guide vs AF-Guide[SAC]"), std::string::npos) << md;  // did not run
   EXPECT_NE(md.find("preset smoke"), std::string::npos) << md;
   EXPECT_NE(md.find("cores)"), std::string::npos) << md;  // the machine
-  EXPECT_NE(md.find("| no |"), std::string::npos) << md;   // the unfinished folder
-  EXPECT_GE(Count(md, "_preset smoke"), 3u);  // every table states its protocol
+  EXPECT_NE(md.find("| no |"), std::string::npos) << md;  // the unfinished folder
+  EXPECT_GE(Count(md, "_preset smoke"), 3u);              // every table states its protocol
   const std::string timing = ReadFile(o.out_dir + "/timing.md");
   EXPECT_NE(timing.find("afdt 200 updates, 12.5s"), std::string::npos) << timing;
   EXPECT_NE(timing.find("| 4.00 |"), std::string::npos) << timing;  // update ms
@@ -252,12 +253,12 @@ TEST(ReportTest, ClaimsAreContradictedOrUnresolvedOrConsistentByTheInterval) {
     MakeRun(fmt::format("{}/m/sac/seed-{}", root, seed), "SAC", seed, 3000, 3000, 1.0, med);
     MakeRun(fmt::format("{}/m/af-guide/seed-{}", root, seed), "AF-Guide", 2 - seed, 3000, 3000,
             1.05, med);
-    MakeRun(fmt::format("{}/m/af-guide-sac/seed-{}", root, seed), "AF-Guide[SAC]", seed, 3000,
-            3000, 1.0, med);
+    MakeRun(fmt::format("{}/m/af-guide-sac/seed-{}", root, seed), "AF-Guide[SAC]", seed, 3000, 3000,
+            1.0, med);
     // maze2d-large (claim 1): the same scores for both, e.g. neither ever reaches the goal
     for (const char* m : {"sac", "af-guide"})
-      MakeRun(fmt::format("{}/l/{}/seed-{}", root, m, seed), m == std::string("sac") ? "SAC" : "AF-Guide",
-              seed, 3000, 3000, 0.0, "maze2d-large");
+      MakeRun(fmt::format("{}/l/{}/seed-{}", root, m, seed),
+              m == std::string("sac") ? "SAC" : "AF-Guide", seed, 3000, 3000, 0.0, "maze2d-large");
   }
   ReportOptions o;
   o.last_k = 1;
@@ -281,8 +282,8 @@ TEST(ReportTest, ClaimsAreContradictedOrUnresolvedOrConsistentByTheInterval) {
 
   // AF-Guide[SAC] far below SAC on maze2d-medium: "similar" is contradicted, naming the side.
   for (int seed = 0; seed < 3; ++seed)
-    MakeRun(fmt::format("{}/m/af-guide-sac/seed-{}", root, seed), "AF-Guide[SAC]", seed, 3000,
-            3000, 0.1, "maze2d-medium");
+    MakeRun(fmt::format("{}/m/af-guide-sac/seed-{}", root, seed), "AF-Guide[SAC]", seed, 3000, 3000,
+            0.1, "maze2d-medium");
   const std::string md2 = ClaimsMarkdown(LoadRunFolders(FindRunFolders({root})), o);
   EXPECT_NE(ClaimSection(md2, 4).find("**contradicted** (AF-Guide[SAC] is worse)"),
             std::string::npos)
@@ -292,12 +293,13 @@ TEST(ReportTest, ClaimsAreContradictedOrUnresolvedOrConsistentByTheInterval) {
 
 TEST(ReportTest, TrajectoriesSvgDrawsTheMazePathsAndTargets) {
   std::vector<TrajectoryPoint> pts;
-  for (int k = 0; k < 10; ++k) pts.push_back({"AF-Guide", 0, k, 3.0 - 0.1 * k, 1.0, 2.9 - 0.1 * k, 1.0});
+  for (int k = 0; k < 10; ++k)
+    pts.push_back({"AF-Guide", 0, k, 3.0 - 0.1 * k, 1.0, 2.9 - 0.1 * k, 1.0});
   for (int k = 0; k < 5; ++k) pts.push_back({"AF-Guide", 1, k, 3.0, 3.0 - 0.2 * k, NAN, NAN});
   const std::string svg =
       TrajectoriesSvg("maze2d-umaze", "test", {{"SAC", 0, {}}, {"AF-Guide", 2, pts}});
-  EXPECT_EQ(Count(svg, "<polyline"), 2u);         // two episodes of AF-Guide, none of SAC
-  EXPECT_EQ(Count(svg, "r=\"2.2\""), 10u);        // ten planner targets of episode 0
+  EXPECT_EQ(Count(svg, "<polyline"), 2u);   // two episodes of AF-Guide, none of SAC
+  EXPECT_EQ(Count(svg, "r=\"2.2\""), 10u);  // ten planner targets of episode 0
   EXPECT_NE(svg.find("AF-Guide (seed 2, 2 episodes)"), std::string::npos);
   // The 5 x 5 U maze has 18 wall cells, drawn once per panel.
   EXPECT_EQ(Count(svg, "fill=\"#555\""), 2u * 18u);

@@ -18,7 +18,8 @@ Result RunCli(const std::string& args) {
 }
 
 fs::path TempDir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("afb_bench_" + name + "_" + std::to_string(getpid()));
+  const fs::path p =
+      fs::temp_directory_path() / ("afb_bench_" + name + "_" + std::to_string(getpid()));
   fs::remove_all(p);
   fs::create_directories(p);
   return p;
@@ -102,9 +103,8 @@ TEST(BenchCliTest, MissingBenchBinaryIsNamedWithHowToBuildIt) {
   const fs::path dir = TempDir("nobin");
   fs::copy_file(AFB_BINARY, dir / "afbench");
   fs::permissions(dir / "afbench", fs::perms::owner_all);
-  const Result r = afb::testing_util::RunCommand((dir / "afbench").string() +
-                                                 " bench --suites env --out " +
-                                                 (dir / "t.md").string());
+  const Result r = afb::testing_util::RunCommand(
+      (dir / "afbench").string() + " bench --suites env --out " + (dir / "t.md").string());
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("missing benchmark binary " + (dir / "bench").string() + "/"),
             std::string::npos)

@@ -12,8 +12,8 @@
 #include <tuple>
 #include <vector>
 
-#include "reports/metric_sink.h"
 #include "core/atomic_file.h"
+#include "reports/metric_sink.h"
 #include "tests/run_command.h"
 
 namespace {
@@ -124,11 +124,14 @@ TEST(CliTest, SigkilledTrainRunResumesToIdenticalMetrics) {
 // line, and a key no afbench knows is refused with the file named.
 TEST(CliTest, TrainRunDirAloneRunsItsConfigJson) {
   namespace fs = std::filesystem;
-  const fs::path root = fs::temp_directory_path() / ("afb_cli_contract_" + std::to_string(::getpid()));
+  const fs::path root =
+      fs::temp_directory_path() / ("afb_cli_contract_" + std::to_string(::getpid()));
   fs::remove_all(root);
   const std::string a = (root / "a").string(), b = (root / "b").string();
-  Result r = RunCli("train --env hopper --seed 4 --steps 600 --eval-every 200 --eval-episodes 2 "
-                    "--batch-size 32 --train-every 3 --progress never --run-dir " + a);
+  Result r = RunCli(
+      "train --env hopper --seed 4 --steps 600 --eval-every 200 --eval-episodes 2 "
+      "--batch-size 32 --train-every 3 --progress never --run-dir " +
+      a);
   ASSERT_EQ(r.code, 0) << r.out;
   fs::create_directories(b);
   fs::copy_file(a + "/config.json", b + "/config.json");

@@ -18,9 +18,11 @@ TEST(RunCommandLongTest, SmokeRunWithEveryMethod) {
   const Sandbox box("all");
   Result r = box.Cli("dataset make --task maze2d-umaze --size 20000 --num-envs 4");
   ASSERT_EQ(r.code, 0) << r.out;
-  r = box.Cli("run --task maze2d-umaze --preset smoke --methods all --steps 500 --seeds 0 "
-              "--progress never "
-              "--out " + box.Out());
+  r = box.Cli(
+      "run --task maze2d-umaze --preset smoke --methods all --steps 500 --seeds 0 "
+      "--progress never "
+      "--out " +
+      box.Out());
   ASSERT_EQ(r.code, 0) << r.out;
   const std::string md = afb::ReadFile(box.Out() + "/maze2d-umaze/report/summary.md");
   for (const char* s : {"| SAC |", "| AF-Guide |", "| AF-Guide[SAC] |", "| AF-Guide[Imi] |",

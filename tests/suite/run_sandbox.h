@@ -20,8 +20,9 @@ struct Sandbox {
   }
   ~Sandbox() { std::filesystem::remove_all(root); }
   std::string Env() const {
-    return "AFBENCH_DATA=" + (root / "data").string() + " AFBENCH_CACHE=" +
-           (root / "cache").string() + " D4RL_DATASET_DIR=" + (root / "d4rl").string() + " ";
+    return "AFBENCH_DATA=" + (root / "data").string() +
+           " AFBENCH_CACHE=" + (root / "cache").string() +
+           " D4RL_DATASET_DIR=" + (root / "d4rl").string() + " ";
   }
   CommandResult Cli(const std::string& args) const {
     return RunCommand(Env() + AFB_BINARY + " " + args);

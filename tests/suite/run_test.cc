@@ -13,8 +13,8 @@
 #include <tuple>
 #include <vector>
 
-#include "reports/metric_sink.h"
 #include "core/atomic_file.h"
+#include "reports/metric_sink.h"
 #include "tests/run_command.h"
 #include "tests/suite/run_sandbox.h"
 
@@ -81,9 +81,11 @@ TEST(RunCommandTest, SmokeRunEndToEndOnMaze2d) {
   const Sandbox box("smoke");
   Result r = box.Cli("dataset make --task maze2d-umaze --size 20000 --num-envs 4");
   ASSERT_EQ(r.code, 0) << r.out;
-  const std::string cmd = "run --task maze2d-umaze --preset smoke --steps 1000 --seeds 0 "
-                          "--methods af-guide-imi,sac,af-guide,af-guide-sac --progress never "
-                          "--out " + box.Out();
+  const std::string cmd =
+      "run --task maze2d-umaze --preset smoke --steps 1000 --seeds 0 "
+      "--methods af-guide-imi,sac,af-guide,af-guide-sac --progress never "
+      "--out " +
+      box.Out();
   r = box.Cli(cmd);
   ASSERT_EQ(r.code, 0) << r.out;
   for (const char* s : {"preset smoke", "planner afdt", "planner imi", "finished SAC seed 0",
@@ -97,11 +99,12 @@ TEST(RunCommandTest, SmokeRunEndToEndOnMaze2d) {
 
   // Fixed metric names, preset and commit in config.json.
   std::set<std::string> names;
-  for (const auto& row : afb::reports::ReadMetrics((task / "af-guide/seed-0/progress.csv").string()))
+  for (const auto& row :
+       afb::reports::ReadMetrics((task / "af-guide/seed-0/progress.csv").string()))
     names.insert(row.metric);
-  for (const char* m : {"eval/return", "eval/normalized_score", "eval/success_rate",
-                        "train/critic_loss", "train/guide_reward", "time/env_steps_per_s",
-                        "time/update_ms", "time/planner_us"})
+  for (const char* m :
+       {"eval/return", "eval/normalized_score", "eval/success_rate", "train/critic_loss",
+        "train/guide_reward", "time/env_steps_per_s", "time/update_ms", "time/planner_us"})
     EXPECT_TRUE(names.count(m)) << m;
   const std::string config = afb::ReadFile((task / "sac/seed-0/config.json").string());
   EXPECT_NE(config.find("\"preset\": \"smoke\""), std::string::npos) << config;
@@ -122,8 +125,10 @@ TEST(RunCommandTest, SmokeRunEndToEndOnMaze2d) {
   EXPECT_EQ(r.out.find("started"), std::string::npos) << r.out;
   EXPECT_EQ(fs::last_write_time(task / "sac/seed-0/progress.csv"), before);
   // A different budget in the same folders is refused.
-  r = box.Cli("run --task maze2d-umaze --preset smoke --steps 1500 --seeds 0 --methods sac "
-              "--progress never --out " + box.Out());
+  r = box.Cli(
+      "run --task maze2d-umaze --preset smoke --steps 1500 --seeds 0 --methods sac "
+      "--progress never --out " +
+      box.Out());
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("total_steps 1000 (this run: 1500)"), std::string::npos) << r.out;
 }
@@ -132,8 +137,9 @@ TEST(RunCommandTest, SmokeRunEndToEndOnMaze2d) {
 // equal those of a run that was never interrupted.
 TEST(RunCommandTest, ResumeAfterKillingTheRunGivesTheSameMetrics) {
   const Sandbox box("resume");
-  const std::string common = " run --task maze2d-umaze --methods sac --seeds 0 --preset smoke "
-                             "--steps 4000 --progress never --out ";
+  const std::string common =
+      " run --task maze2d-umaze --methods sac --seeds 0 --preset smoke "
+      "--steps 4000 --progress never --out ";
   const std::string clean = (box.root / "clean").string(), killed = (box.root / "killed").string();
   Result r = box.Cli(common + clean);
   ASSERT_EQ(r.code, 0) << r.out;
@@ -141,7 +147,8 @@ TEST(RunCommandTest, ResumeAfterKillingTheRunGivesTheSameMetrics) {
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);
   if (pid == 0) {
-    const std::string args = box.Env() + "exec " + AFB_BINARY + common + killed + " >/dev/null 2>&1";
+    const std::string args =
+        box.Env() + "exec " + AFB_BINARY + common + killed + " >/dev/null 2>&1";
     execl("/bin/sh", "sh", "-c", args.c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
@@ -170,8 +177,7 @@ TEST(RunCommandTest, ResumeAfterKillingTheRunGivesTheSameMetrics) {
   EXPECT_NE(r.out.find("resuming at step"), std::string::npos) << r.out;
   auto values = [](const std::string& out) {
     std::vector<std::tuple<int64_t, std::string, double>> v;
-    for (const auto& row :
-         afb::reports::ReadMetrics(out + "/maze2d-umaze/sac/seed-0/progress.csv"))
+    for (const auto& row : afb::reports::ReadMetrics(out + "/maze2d-umaze/sac/seed-0/progress.csv"))
       if (row.metric.rfind("time/", 0) != 0) v.emplace_back(row.env_step, row.metric, row.value);
     return v;
   };

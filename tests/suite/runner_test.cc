@@ -79,8 +79,8 @@ TEST(RunnerTtTest, TrainCommandAndFolderCheckCarryTheSearch) {
   EXPECT_EQ(config.planner_updates, smoke.planner_updates);
   EXPECT_EQ(config.total_steps, tt.total_steps);
   const std::vector<std::string> argv = TrainArgv(tt, 2, "abc", "/bin/afbench");
-  const std::vector<std::string> want = {"/bin/afbench", "train",   "--run-dir", tt.dir,
-                                         "--threads",    "2",       "--progress", "never",
+  const std::vector<std::string> want = {"/bin/afbench", "train", "--run-dir",  tt.dir,
+                                         "--threads",    "2",     "--progress", "never",
                                          "--commit",     "abc"};
   EXPECT_EQ(argv, want);
 
@@ -98,7 +98,8 @@ TEST(RunnerTtTest, TrainCommandAndFolderCheckCarryTheSearch) {
   other.train_settings = {};
   check = InspectRunFolder(other);
   EXPECT_EQ(check.state, FolderCheck::State::kDifferent);
-  EXPECT_NE(check.differs.find("batch_size 64 (this run: 256)"), std::string::npos) << check.differs;
+  EXPECT_NE(check.differs.find("batch_size 64 (this run: 256)"), std::string::npos)
+      << check.differs;
   nlohmann::json old = nlohmann::json::parse(config.ToJson());
   old.erase("tt_search");
   WriteFileAtomic(tt.dir + "/config.json", old.dump(2));

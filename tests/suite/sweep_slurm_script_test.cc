@@ -23,7 +23,6 @@ using afb::testing_util::Sandbox;
 using afb::testing_util::Has;
 using afb::testing_util::OneLine;
 
-
 // One word for the shell that runs the afbench command line (popen's /bin/sh): single-quoted,
 // a ' inside as '\''. A newline inside the quotes is a newline in the argument.
 std::string Sh(const std::string& s) {

@@ -30,7 +30,6 @@ int Count(const std::string& text, const std::string& part) {
   return n;
 }
 
-
 void WriteExecutable(const fs::path& path, const std::string& text) {
   fs::create_directories(path.parent_path());
   std::ofstream(path) << text;
@@ -262,7 +261,8 @@ TEST(SweepTest, TrainSettingsReachEveryCell) {
   const std::string dir = box.Out() + "/set";
   const std::string sweep =
       "sweep --backend local --tasks maze2d-umaze --methods sac --seeds 0-1 --preset smoke "
-      "--steps 400 --progress never --jobs 2 --out " + dir;
+      "--steps 400 --progress never --jobs 2 --out " +
+      dir;
   Result r = box.Cli(sweep + " --set train-every=1 --set batch-size=64");
   ASSERT_EQ(r.code, 0) << r.out;
   for (int seed : {0, 1}) {
@@ -280,8 +280,9 @@ TEST(SweepTest, TrainSettingsReachEveryCell) {
   EXPECT_EQ(r.code, 0) << r.out;
   r = box.Cli(sweep + " --set train-every=2");
   EXPECT_EQ(r.code, 1) << r.out;
-  EXPECT_TRUE(Has(r.out, "train settings train-every=1 batch-size=64 there, train-every=2 asked "
-                         "for"))
+  EXPECT_TRUE(Has(r.out,
+                  "train settings train-every=1 batch-size=64 there, train-every=2 asked "
+                  "for"))
       << r.out;
   EXPECT_TRUE(OneLine(r.out)) << r.out;
   // keys the preset or the sweep own, unknown keys, bad values: one line, nothing written
@@ -293,8 +294,8 @@ TEST(SweepTest, TrainSettingsReachEveryCell) {
            {"beta=nan", "beta must be a finite number"},
            {"init=xavier", "init must be torch or orthogonal"},
            {"train-every", "expected key=value"}}) {
-    r = box.Cli("sweep --tasks maze2d-umaze --methods sac --preset smoke --dry-run --set " +
-                set + other);
+    r = box.Cli("sweep --tasks maze2d-umaze --methods sac --preset smoke --dry-run --set " + set +
+                other);
     EXPECT_EQ(r.code, 1) << set << "\n" << r.out;
     EXPECT_TRUE(Has(r.out, expect)) << set << "\n" << r.out;
     EXPECT_TRUE(OneLine(r.out)) << set << "\n" << r.out;
@@ -308,8 +309,10 @@ TEST(SweepTest, TrainSettingsReachEveryCell) {
 TEST(SweepTest, StoppedCellIsInterruptedAndResumes) {
   const Sandbox box("sweep_stop");
   const std::string dir = box.Out() + "/stop";
-  Result r = box.Cli("sweep --backend local --dry-run --tasks maze2d-umaze --methods sac --seeds 0 "
-                     "--preset smoke --steps 30000 --out " + dir);
+  Result r = box.Cli(
+      "sweep --backend local --dry-run --tasks maze2d-umaze --methods sac --seeds 0 "
+      "--preset smoke --steps 30000 --out " +
+      dir);
   ASSERT_EQ(r.code, 0) << r.out;
   r = afb::testing_util::RunCommand(box.Env() + "timeout --preserve-status -s TERM 6 " +
                                     AFB_BINARY + " sweep cell " + dir + " --index 0 --threads 1");

@@ -21,7 +21,8 @@ void ExpectNear(const Mat<float>& c, const Eigen::MatrixXd& ref, int k, const ch
   ASSERT_EQ(c.cols(), ref.cols());
   for (Eigen::Index j = 0; j < c.cols(); ++j)
     for (Eigen::Index i = 0; i < c.rows(); ++i)
-      ASSERT_NEAR(double(c(i, j)), ref(i, j), 1e-6 * k + 1e-6) << what << " at (" << i << ", " << j << ")";
+      ASSERT_NEAR(double(c(i, j)), ref(i, j), 1e-6 * k + 1e-6)
+          << what << " at (" << i << ", " << j << ")";
 }
 
 class GemmTest : public ::testing::TestWithParam<GemmBackend> {};
@@ -30,7 +31,8 @@ TEST_P(GemmTest, MatchesDoubleReferenceForAllLayouts) {
   if (!GemmBackendAvailable(GetParam())) GTEST_SKIP() << "backend not in this build";
   const ScopedGemmBackend scope(GetParam());
   Rng rng(7);
-  const int shapes[][3] = {{1, 1, 1}, {7, 5, 3}, {256, 64, 17}, {6, 256, 256}, {384, 40, 128}, {3, 2, 0}};
+  const int shapes[][3] = {{1, 1, 1},     {7, 5, 3},      {256, 64, 17},
+                           {6, 256, 256}, {384, 40, 128}, {3, 2, 0}};
   for (const auto& s : shapes) {
     const int m = s[0], n = s[1], k = s[2];
     for (int ta = 0; ta < 2; ++ta)
@@ -40,8 +42,8 @@ TEST_P(GemmTest, MatchesDoubleReferenceForAllLayouts) {
           const Mat<float> B = tb ? Random(n, k, rng) : Random(k, n, rng);
           const Mat<float> C0 = Random(m, n, rng);
           const Eigen::MatrixXd a = A.cast<double>(), b = B.cast<double>();
-          Eigen::MatrixXd ref = (ta ? Eigen::MatrixXd(a.transpose()) : a) *
-                                (tb ? Eigen::MatrixXd(b.transpose()) : b);
+          Eigen::MatrixXd ref =
+              (ta ? Eigen::MatrixXd(a.transpose()) : a) * (tb ? Eigen::MatrixXd(b.transpose()) : b);
           if (acc) ref += C0.cast<double>();
           Mat<float> C = C0;
           Gemm<float>(A, ta, B, tb, C, acc);
@@ -58,8 +60,8 @@ TEST_P(GemmTest, BlocksWithOuterStride) {
   const Mat<float> big_a = Random(40, 30, rng), big_b = Random(50, 20, rng);
   Mat<float> big_c = Random(60, 30, rng);
   const Mat<float> before = big_c;
-  auto a = big_a.middleRows(5, 11).leftCols(13);   // 11 x 13
-  auto b = big_b.middleRows(7, 13).rightCols(9);   // 13 x 9
+  auto a = big_a.middleRows(5, 11).leftCols(13);  // 11 x 13
+  auto b = big_b.middleRows(7, 13).rightCols(9);  // 13 x 9
   Gemm<float>(a, false, b, false, big_c.middleRows(20, 11).middleCols(3, 9), true);
   const Eigen::MatrixXd ref = a.cast<double>() * b.cast<double>();
   for (Eigen::Index j = 0; j < big_c.cols(); ++j)

@@ -65,9 +65,11 @@ TEST(LinearTest, OrthogonalInit) {
   EXPECT_EQ(ps.Param(wide.bias()).cwiseAbs().maxCoeff(), 0.0);
   const Mat<double> f = ps.Param(fused.weight());
   const Mat<double> mean = f.topRows(4), log_std = f.bottomRows(4);
-  EXPECT_LT((mean * mean.transpose() - 25.0 / 9.0 * Mat<double>::Identity(4, 4)).cwiseAbs().maxCoeff(),
+  EXPECT_LT(
+      (mean * mean.transpose() - 25.0 / 9.0 * Mat<double>::Identity(4, 4)).cwiseAbs().maxCoeff(),
+      1e-12);
+  EXPECT_LT((log_std * log_std.transpose() - Mat<double>::Identity(4, 4)).cwiseAbs().maxCoeff(),
             1e-12);
-  EXPECT_LT((log_std * log_std.transpose() - Mat<double>::Identity(4, 4)).cwiseAbs().maxCoeff(), 1e-12);
   // Not a fixed matrix: another stream gives another one.
   Rng other(5);
   wide.InitOrthogonal(&ps, other, 2.0);
@@ -321,9 +323,9 @@ void CheckGptBlock(QueryLayout lay) {
     ps.Allocate();
     block.Init(&ps, rng);
     for (int64_t i = 0; i < ps.size(); ++i) ps.params()[i] += 0.05 * rng.Normal();
-    CheckTokenLayer<GptBlock<double>, GptBlockCache<double>>(
-        "gpt block p=" + std::to_string(pdrop), block, ps, 2, lay.full() ? 4 : 6, lay, pdrop > 0,
-        rng, 13);
+    CheckTokenLayer<GptBlock<double>, GptBlockCache<double>>("gpt block p=" + std::to_string(pdrop),
+                                                             block, ps, 2, lay.full() ? 4 : 6, lay,
+                                                             pdrop > 0, rng, 13);
   }
 }
 

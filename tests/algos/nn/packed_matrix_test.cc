@@ -25,8 +25,8 @@ class PackedMatrixTest : public ::testing::TestWithParam<WeightFormat> {};
 TEST_P(PackedMatrixTest, MatchesDoubleReferenceOnTheStoredWeights) {
   Rng rng(3);
   // rows: 1 panel row block, partial 16s, several panels with a short last one (100: the bins)
-  const int shapes[][3] = {{1, 1, 1}, {5, 3, 2}, {16, 8, 4}, {100, 128, 4}, {128, 128, 5},
-                           {512, 128, 9}, {128, 512, 3}, {200, 17, 55}};
+  const int shapes[][3] = {{1, 1, 1},     {5, 3, 2},     {16, 8, 4},    {100, 128, 4},
+                           {128, 128, 5}, {512, 128, 9}, {128, 512, 3}, {200, 17, 55}};
   for (const auto& s : shapes) {
     const int m = s[0], k = s[1], n = s[2];
     const Mat<float> W = Random(m, k, rng, 0.1), x = Random(k, n, rng);
@@ -39,8 +39,8 @@ TEST_P(PackedMatrixTest, MatchesDoubleReferenceOnTheStoredWeights) {
       for (int r = 0; r < m; ++r) {
         double ref = b(r);
         for (int i = 0; i < k; ++i) ref += double(p.Weight(r, i)) * x(i, j);
-        ASSERT_NEAR(y(r, j), ref, 1e-6 * (k + 1)) << m << "x" << k << "x" << n << " at (" << r
-                                                  << ", " << j << ")";
+        ASSERT_NEAR(y(r, j), ref, 1e-6 * (k + 1))
+            << m << "x" << k << "x" << n << " at (" << r << ", " << j << ")";
       }
   }
 }
@@ -76,7 +76,9 @@ TEST_P(PackedMatrixTest, AColumnDoesNotDependOnItsNeighboursOrStrides) {
 INSTANTIATE_TEST_SUITE_P(Formats, PackedMatrixTest,
                          ::testing::Values(WeightFormat::kFp32, WeightFormat::kBf16,
                                            WeightFormat::kFp16),
-                         [](const auto& info) { return std::string(WeightFormatName(info.param)); });
+                         [](const auto& info) {
+                           return std::string(WeightFormatName(info.param));
+                         });
 
 TEST(PackedMatrixTest, RejectsWeightsOutsideTheFormat) {
   Mat<float> W = Mat<float>::Ones(3, 2);
@@ -90,7 +92,7 @@ TEST(PackedMatrixTest, RejectsWeightsOutsideTheFormat) {
 
 TEST(PackedMatrixTest, ConversionsRoundToNearestEven) {
   EXPECT_EQ(FloatToBf16(1.0f), 0x3F80);
-  EXPECT_EQ(Bf16ToFloat(FloatToBf16(1.0f + 0x1.0p-8f)), 1.0f);         // tie: to even
+  EXPECT_EQ(Bf16ToFloat(FloatToBf16(1.0f + 0x1.0p-8f)), 1.0f);              // tie: to even
   EXPECT_EQ(Bf16ToFloat(FloatToBf16(1.0f + 0x1.8p-8f)), 1.0f + 0x1.0p-7f);  // above the tie
   EXPECT_EQ(Fp16ToFloat(FloatToFp16(1.0f + 0x1.0p-11f)), 1.0f);
   EXPECT_EQ(Fp16ToFloat(FloatToFp16(-2.5f)), -2.5f);

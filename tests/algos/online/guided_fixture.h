@@ -16,12 +16,12 @@
 #include "algos/online/methods.h"
 #include "algos/online/online_loop.h"
 #include "algos/planners/planner_cache.h"
+#include "core/rng.h"
 #include "datagen/maze2d_recipe.h"
 #include "datasets/offline_dataset.h"
+#include "datasets/tasks.h"
 #include "envs/env_spec.h"
 #include "reports/metric_sink.h"
-#include "core/rng.h"
-#include "datasets/tasks.h"
 
 namespace afb::online::testing {
 
@@ -146,7 +146,7 @@ class Cache {
 
 // A short but complete run on a task: random steps, updates, evaluations, checkpoints.
 inline OnlineConfig SmallRun(const std::string& task_name, const std::string& method,
-                 const std::string& dir) {
+                             const std::string& dir) {
   const TaskSpec& t = FindTask(task_name);
   OnlineConfig c;
   c.task = t;
@@ -195,9 +195,9 @@ inline void ExpectSmokeRun(const std::string& task, const std::string& method) {
   c.eval_every = 200;
   RunOnline(c);
   const std::set<std::string> names = MetricNames(dir);
-  for (const char* n : {kEvalReturn, kEvalReturnStd, kEvalLength, kEvalScore, kTrainCriticLoss,
-                        kTrainActorLoss, kTrainAlpha, kTrainQMean, kTimeSps, kTimeUpdateMs,
-                        kTimeEnvUs, kTimeEvalS})
+  for (const char* n :
+       {kEvalReturn, kEvalReturnStd, kEvalLength, kEvalScore, kTrainCriticLoss, kTrainActorLoss,
+        kTrainAlpha, kTrainQMean, kTimeSps, kTimeUpdateMs, kTimeEnvUs, kTimeEvalS})
     EXPECT_TRUE(names.count(n)) << n;
   const bool maze = FindTask(task).family != "locomotion";
   EXPECT_EQ(names.count(kEvalSuccess), maze ? 1u : 0u);

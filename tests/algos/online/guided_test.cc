@@ -4,7 +4,6 @@
 // trajectories.csv.
 #include <fmt/format.h>
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 #include <unistd.h>
 
 #include <atomic>
@@ -14,24 +13,25 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <set>
 #include <sstream>
 
 #include "algos/online/methods.h"
-#include "algos/online/run_folder.h"
 #include "algos/online/online_loop.h"
+#include "algos/online/run_folder.h"
 #include "algos/planners/planner_cache.h"
 #include "algos/sac/sac.h"
-#include "tests/algos/online/guided_fixture.h"
-#include "datasets/cache.h"
-#include "datagen/maze2d_recipe.h"
-#include "datasets/offline_dataset.h"
-#include "reports/metric_sink.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/rng.h"
+#include "datagen/maze2d_recipe.h"
+#include "datasets/cache.h"
+#include "datasets/offline_dataset.h"
 #include "datasets/tasks.h"
+#include "reports/metric_sink.h"
+#include "tests/algos/online/guided_fixture.h"
 
 namespace afb::online {
 namespace {
@@ -281,7 +281,8 @@ TEST(GuidedLoopTest, PlannerThreadsDoNotChangeTheResult) {
   OnlineConfig c = SmallRun("hopper-medium", "af-guide", "");
   c.total_steps = 400;
   c.num_envs = 2;
-  ExpectSameValues(c, [](OnlineConfig& d) { d.planner_threads = 2; }, "planner_threads");
+  ExpectSameValues(
+      c, [](OnlineConfig& d) { d.planner_threads = 2; }, "planner_threads");
 }
 
 // The planner may run behind the env (planner_lag jobs in flight, the buffer waiting for a
@@ -289,7 +290,8 @@ TEST(GuidedLoopTest, PlannerThreadsDoNotChangeTheResult) {
 TEST(GuidedLoopTest, PlannerLagDoesNotChangeTheResult) {
   OnlineConfig c = SmallRun("hopper-medium", "af-guide", "");
   c.planner_lag = 1;
-  ExpectSameValues(c, [](OnlineConfig& d) { d.planner_lag = 16; }, "planner_lag");
+  ExpectSameValues(
+      c, [](OnlineConfig& d) { d.planner_lag = 16; }, "planner_lag");
 }
 
 // --- every method end to end ------------------------------------------------------------------
@@ -301,16 +303,16 @@ TEST_P(MethodSmokeTest, RunsEndToEndWithTheFixedMetricNames) {
   ExpectSmokeRun(task, method);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    All, MethodSmokeTest,
-    ::testing::Combine(::testing::Values("maze2d-umaze", "hopper-medium"),
-                       ::testing::Values("sac", "af-guide", "af-guide-sac", "af-guide-imi")),
-    [](const auto& info) {
-      std::string s = std::get<0>(info.param) + "_" + std::get<1>(info.param);
-      for (char& ch : s)
-        if (ch == '-') ch = '_';
-      return s;
-    });
+INSTANTIATE_TEST_SUITE_P(All, MethodSmokeTest,
+                         ::testing::Combine(::testing::Values("maze2d-umaze", "hopper-medium"),
+                                            ::testing::Values("sac", "af-guide", "af-guide-sac",
+                                                              "af-guide-imi")),
+                         [](const auto& info) {
+                           std::string s = std::get<0>(info.param) + "_" + std::get<1>(info.param);
+                           for (char& ch : s)
+                             if (ch == '-') ch = '_';
+                           return s;
+                         });
 
 // --- trajectories.csv ---------------------------------------------------------------------------
 
@@ -541,7 +543,7 @@ TEST(GuidedProvenanceTest, ResumeOnAReplacedDatasetIsRefusedNamingBothHashes) {
 TEST(GuidedDivergenceTest, AnAbsurdBetaStopsTheRunAndMarksTheFolder) {
   const std::string dir = Cache::Get().Dir("nan");
   OnlineConfig c = SmallRun("maze2d-umaze", "af-guide", dir);
-  c.beta = 1e38;  // finite, so accepted; the actor's objective overflows
+  c.beta = 1e38;            // finite, so accepted; the actor's objective overflows
   c.learning_starts = 250;  // the checkpoint at 200 comes first
   std::string error;
   try {

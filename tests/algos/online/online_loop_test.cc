@@ -7,15 +7,15 @@
 
 #include <cmath>
 #include <csignal>
-#include <optional>
 #include <filesystem>
+#include <optional>
 
 #include "algos/nn/gemm.h"
 #include "algos/online/methods.h"
 #include "algos/online/run_folder.h"
-#include "reports/metric_sink.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "reports/metric_sink.h"
 
 namespace afb::online {
 namespace {

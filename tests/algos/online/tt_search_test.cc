@@ -64,8 +64,7 @@ TEST(TtSearchTest, EveryFieldReachesThePlannerOptions) {
   EXPECT_EQ(o.weights, nn::WeightFormat::kFp16);
   EXPECT_EQ(o.seed, SeedFor(3, "tt-search"));
   EXPECT_NE(o.seed, TtPlannerOptionsFor(quick, 4).seed);
-  EXPECT_EQ(TtPlannerOptionsFor(FindPreset("paper").tt_search, 3).weights,
-            nn::WeightFormat::kFp32);
+  EXPECT_EQ(TtPlannerOptionsFor(FindPreset("paper").tt_search, 3).weights, nn::WeightFormat::kFp32);
 }
 
 TEST(TtSearchTest, ConfigJsonRecordsTheSearchForAfGuideTtOnly) {

@@ -10,8 +10,8 @@
 #include <filesystem>
 
 #include "algos/planners/planner_cache.h"
-#include "datasets/offline_dataset.h"
 #include "core/atomic_file.h"
+#include "datasets/offline_dataset.h"
 #include "tests/algos/planners/synthetic.h"
 
 namespace afb::planners {

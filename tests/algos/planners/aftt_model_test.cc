@@ -103,7 +103,8 @@ TEST(TtModelTest, AttentionIsCausalAndHidesValueTokens) {
   TtNet<float> net(cfg);
   net.Init(1);
   Rng init(2);
-  for (int64_t i = 0; i < net.params().size(); ++i) net.params().params()[i] += 0.3f * init.Normal();
+  for (int64_t i = 0; i < net.params().size(); ++i)
+    net.params().params()[i] += 0.3f * init.Normal();
   std::vector<int32_t> tokens(T);
   for (int t = 0; t < T; ++t) tokens[t] = t % cfg.bins;
   TtCache<float> cache;

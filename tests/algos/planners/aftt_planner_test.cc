@@ -8,10 +8,10 @@
 
 #include <atomic>
 #include <cmath>
-#include <cstdlib>
-#include <new>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
+#include <new>
 
 namespace afb::planners {
 namespace {
@@ -154,8 +154,8 @@ int Rank(const std::vector<float>& lg, int32_t t) {
 }
 
 // Replays a plan with full recomputes: every token's rank below the allowed top-k, and the score.
-void CheckAgainstFullRecompute(const TtNet<float>& net, const Discretizer& disc,
-                               const TtPlanner& p, int e, int top_k_state, int top_k_reward) {
+void CheckAgainstFullRecompute(const TtNet<float>& net, const Discretizer& disc, const TtPlanner& p,
+                               int e, int top_k_state, int top_k_reward) {
   const TtConfig& c = net.config();
   const int D = c.state_dim, M = c.transition_dim(), H = p.options().horizon;
   const double gamma = p.options().discount;
@@ -352,7 +352,8 @@ TEST(TtPlannerTest, SixteenBitWeightsPlanDeterministicallyAndCloseToFp32) {
       std::printf("%s, %s: goal bins equal to fp32's: %.3f\n", nn::WeightFormatName(w),
                   greedy ? "greedy" : "quick search", double(same) / double(a.size()));
       // measured 0.88 (bf16) and 0.98 (fp16) greedy; 0.27 and 0.47 for the quick search
-      if (greedy) EXPECT_GE(double(same) / double(a.size()), w == nn::WeightFormat::kBf16 ? 0.8 : 0.95);
+      if (greedy)
+        EXPECT_GE(double(same) / double(a.size()), w == nn::WeightFormat::kBf16 ? 0.8 : 0.95);
     }
   }
 }

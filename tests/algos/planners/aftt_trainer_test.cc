@@ -22,7 +22,10 @@ using testing::MakeView;
 // 6 trajectories of 16 steps on a slow rotation; reward = the first coordinate.
 data::ActionFreeView RotationView() {
   return MakeView(
-      2, 6, 16, [](int j) { return std::vector<float>{std::cos(j * 1.0f), std::sin(j * 1.0f)}; },
+      2, 6, 16,
+      [](int j) {
+        return std::vector<float>{std::cos(j * 1.0f), std::sin(j * 1.0f)};
+      },
       [](int, int, std::vector<float>* s) {
         const float x = (*s)[0], y = (*s)[1], c = std::cos(0.3f), sn = std::sin(0.3f);
         (*s)[0] = c * x - sn * y;
@@ -154,8 +157,8 @@ TEST(TtTrainerTest, PlannerFileRoundTripAndKinds) {
 }
 
 // The factory end to end for "tt": a tiny maze2d-medium-shaped file in a private dataset cache,
-// TtPretrainToCache with the default model, LoadCachedPlanner(FindTask("tt")) plans with it; another
-// seed is an error naming the command.
+// TtPretrainToCache with the default model, LoadCachedPlanner(task, "tt") plans with it;
+// another seed is an error naming the command.
 TEST(TtTrainerTest, PretrainThenLoadCachedPlanner) {
   const auto dir = std::filesystem::temp_directory_path() / "afb-aftt-factory-test";
   std::filesystem::remove_all(dir);
@@ -190,7 +193,8 @@ TEST(TtTrainerTest, PretrainThenLoadCachedPlanner) {
   PlannerLoadOptions o;
   o.updates = 2;
   o.tt.beam_width = 4;
-  EXPECT_THROW(LoadCachedPlanner(FindTask("maze2d-medium"), "tt", o), Error);  // valid_batches differs
+  EXPECT_THROW(LoadCachedPlanner(FindTask("maze2d-medium"), "tt", o),
+               Error);  // valid_batches differs
   config.valid_batches = TtPretrainConfig{}.valid_batches;
   TtPretrainToCache(task, view, config, {}, &path);
   const auto planner = LoadCachedPlanner(FindTask("maze2d-medium"), "tt", o);

@@ -138,8 +138,7 @@ void CheckGoldenSteps(const char* file, GuideMode guide, int steps) {
   EXPECT_NEAR(agent.log_alpha(), g["log_alpha_after"](0), 1e-7);
   // Measured at commit time: at most 19 of 5,761 weights of one critic beyond rounding, the worst
   // by 0.22 lr; everything else within 1.2e-7.
-  auto expect_close = [&](const std::string& what, const nn::ParamStore<float>& ps,
-                          const MatF& w) {
+  auto expect_close = [&](const std::string& what, const nn::ParamStore<float>& ps, const MatF& w) {
     ASSERT_EQ(w.size(), ps.size()) << what;
     int64_t loose = 0, bad = 0, first_bad = -1;
     for (int64_t i = 0; i < ps.size(); ++i) {
