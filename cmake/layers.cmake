@@ -18,8 +18,9 @@ set(AFB_LAYERS
   "7 afb_reports reports/"
   "8 afb_suite suite/presets"
   "9 afb_runner suite/runner"
-  "10 afbench suite/cli/"
-  "10 - suite/bench/")
+  "10 afb_sweep suite/sweep/"
+  "11 afbench suite/cli/"
+  "11 - suite/bench/")
 
 function(afb_check_layers)
   set(table "")

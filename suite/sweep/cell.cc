@@ -1,0 +1,176 @@
+#include "suite/sweep/cell.h"
+
+#include <fmt/format.h>
+#include <signal.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/progress.h"
+#include "core/provenance.h"
+#include "core/timer.h"
+#include "datasets/tasks.h"
+#include "suite/presets.h"
+#include "suite/runner.h"
+#include "suite/sweep/manifest.h"
+#include "suite/sweep/state.h"
+#include "suite/sweep/util.h"
+
+namespace afb::sweep {
+namespace {
+
+volatile std::sig_atomic_t g_signal = 0;
+void OnSignal(int sig) { g_signal = sig; }
+
+// --threads, else SLURM_CPUS_PER_TASK, else the manifest's --cpus-per-task (slurm) or the cores.
+int DefaultThreads(const Manifest& m, int threads) {
+  if (threads > 0) return threads;
+  const std::string slurm = Env("SLURM_CPUS_PER_TASK");
+  if (!slurm.empty() && slurm.find_first_not_of("0123456789") == std::string::npos)
+    return std::max(1, std::stoi(slurm));
+  return m.backend == "slurm" ? m.slurm.cpus_per_task : Cores();
+}
+
+}  // namespace
+
+void RunCell(const std::string& dir, int index, int threads_flag) {
+  const Manifest m = LoadManifest(dir);
+  if (index < 0 || index >= static_cast<int>(m.cells.size()))
+    Fail("{}: no cell {} (cells 0-{})", dir, index, m.cells.size() - 1);
+  const SweepCell& cell = m.cells[index];
+  const runner::CellSpec spec = Spec(m, dir, index);
+  const std::string state_path = StatePath(dir, "cell", index);
+  const std::string name = CellName(cell);
+  // one process per cell at a time
+  if (!TryLock(fmt::format("{}/state/cell-{}.lock", dir, index), /*wait=*/false))
+    Fail("cell {} ({}) is being run by another process (see {})", index, name, state_path);
+
+  const runner::FolderCheck check = runner::InspectRunFolder(spec);
+  if (check.state == runner::FolderCheck::State::kFinished) {
+    json st = StateBase("done");
+    st["steps"] = check.checkpoint;
+    WriteFileAtomic(state_path, st.dump(2) + "\n");
+    fmt::print("cell {} ({}): already complete ({} env steps), skipped\n", index, name,
+               check.checkpoint);
+    return;
+  }
+  if (check.state == runner::FolderCheck::State::kDifferent) {
+    json st = StateBase("failed");
+    st["exit_code"] = 1;
+    st["error"] = "its folder holds another run: " + check.differs;
+    st["log"] = spec.dir;
+    WriteFileAtomic(state_path, st.dump(2) + "\n");
+    Fail("cell {} ({}): {} holds a run with {}; move it away to run this cell", index, name,
+         spec.dir, check.differs);
+  }
+
+  const int threads = DefaultThreads(m, threads_flag);
+  json st = StateBase("running");
+  st["started"] = Now();
+  st["resumed_from"] = check.checkpoint;
+  st["threads"] = threads;
+  WriteFileAtomic(state_path, st.dump(2) + "\n");
+  fmt::print("cell {} ({}): {} in {} with {} thread(s)\n", index, name,
+             check.checkpoint > 0 ? fmt::format("resuming at step {}", check.checkpoint)
+                                  : std::string("starting"),
+             spec.dir, threads);
+  std::fflush(stdout);
+
+  // the train child; SIGTERM / SIGINT (scancel, a local stop) go on to it as SIGTERM, and so does
+  // SIGUSR1 (Slurm's --signal ahead of the time limit), after which the job is requeued
+  struct sigaction on {};
+  on.sa_handler = OnSignal;
+  sigemptyset(&on.sa_mask);
+  ::sigaction(SIGTERM, &on, nullptr);
+  ::sigaction(SIGINT, &on, nullptr);
+  ::sigaction(SIGUSR1, &on, nullptr);
+  Stopwatch watch;
+  const pid_t pid = runner::StartTrain(spec, threads, SourceCommit(), runner::SelfPath(),
+                                       /*own_group=*/false);
+  int status = 0;
+  bool forwarded = false;
+  while (::waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) break;
+    if (g_signal && !forwarded) {
+      ::kill(pid, SIGTERM);
+      forwarded = true;
+    }
+  }
+  const int code = runner::ExitCode(status);
+  const std::string log = spec.dir + "/train.log";
+  const int64_t at = runner::LatestCheckpoint(spec.dir);
+  if (code == 0) {
+    json done = StateBase("done");
+    done["started"] = st["started"];
+    done["steps"] = at;
+    done["wall_s"] = watch.Seconds();
+    WriteFileAtomic(state_path, done.dump(2) + "\n");
+    fmt::print("cell {} ({}): done, {} env steps in {}\n", index, name, at,
+               FormatDuration(watch.Seconds()));
+    return;
+  }
+  if (g_signal || code == kExitInterrupted) {
+    // the child checkpointed its current step (exit 3) or was stopped by a signal
+    const int sig = g_signal ? int(g_signal) : SIGTERM;
+    json stop = StateBase("interrupted");
+    stop["why"] = fmt::format("stopped by signal {} at checkpoint {}", sig, at);
+    const char* job = std::getenv("SLURM_JOB_ID");
+    if (g_signal == SIGUSR1 && job != nullptr) {
+      // the time limit is near: back into the queue; the requeued task resumes the checkpoint
+      std::string error;
+      const int rc = runner::RunForwarding({"scontrol", "requeue", job}, /*capture_stderr=*/true,
+                                           &error, nullptr);
+      stop["requeued"] = rc == 0;
+      if (rc != 0) stop["requeue_error"] = error;
+    }
+    stop["log"] = log;
+    WriteFileAtomic(state_path, stop.dump(2) + "\n");
+    fmt::print("cell {} ({}): stopped by signal {}; its checkpoint is at step {}\n", index, name,
+               sig, at);
+    std::fflush(stdout);
+    std::exit(kExitInterrupted);
+  }
+  json failed = StateBase("failed");
+  failed["exit_code"] = code;
+  failed["error"] = runner::LastLogLine(log);
+  failed["log"] = log;
+  failed["checkpoint"] = at;
+  WriteFileAtomic(state_path, failed.dump(2) + "\n");
+  Fail("cell {} ({}) failed (exit {}): {} (log: {})", index, name, code, runner::LastLogLine(log),
+       log);
+}
+
+void RunPretrainJob(const std::string& dir, int index, int threads_flag) {
+  const Manifest m = LoadManifest(dir);
+  if (index < 0 || index >= static_cast<int>(m.pretrain.size()))
+    Fail("{}: no pretraining job {} ({} of them)", dir, index, m.pretrain.size());
+  const PretrainJob& job = m.pretrain[index];
+  const TaskSpec& task = FindTask(job.task);
+  const std::string self = runner::SelfPath();
+  const std::string state_path = StatePath(dir, "pretrain", index);
+  json st = StateBase("running");
+  WriteFileAtomic(state_path, st.dump(2) + "\n");
+  try {
+    {
+      // one job per task makes a missing dataset; the others wait for it
+      TryLock(fmt::format("{}/state/dataset-{}.lock", dir, task.name), /*wait=*/true);
+      runner::EnsureDataset(task, self);
+    }
+    runner::PretrainPlanner(task, job.planner, FindPreset(m.preset),
+                            DefaultThreads(m, threads_flag), "never", dir + "/" + task.name, self);
+  } catch (const Error& e) {
+    json failed = StateBase("failed");
+    failed["error"] = e.what();
+    WriteFileAtomic(state_path, failed.dump(2) + "\n");
+    throw;
+  }
+  WriteFileAtomic(state_path, StateBase("done").dump(2) + "\n");
+}
+
+}  // namespace afb::sweep

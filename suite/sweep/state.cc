@@ -1,0 +1,207 @@
+#include "suite/sweep/state.h"
+
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <signal.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <vector>
+
+#include "algos/online/methods.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "suite/runner.h"
+
+namespace afb::sweep {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Whether a `sweep cell` process with that pid runs on this machine.
+bool CellProcessAlive(int64_t pid) {
+  if (pid <= 0 || ::kill(static_cast<pid_t>(pid), 0) != 0) return false;
+  std::string cmdline;
+  try {
+    cmdline = ReadFile(fmt::format("/proc/{}/cmdline", pid));
+  } catch (const Error&) {
+    return false;
+  }
+  return cmdline.find(std::string("sweep\0cell", 10)) != std::string::npos;
+}
+
+}  // namespace
+
+std::string StatePath(const std::string& dir, const std::string& kind, int i) {
+  return fmt::format("{}/state/{}-{}.json", dir, kind, i);
+}
+
+json ReadState(const std::string& path) {
+  if (!fs::exists(path)) return json();
+  const json j = json::parse(ReadFile(path), nullptr, false);
+  return j.is_discarded() ? json() : j;
+}
+
+json StateBase(const std::string& state) {
+  json j;
+  j["state"] = state;
+  j["host"] = ShortHostname();
+  j["pid"] = static_cast<int64_t>(::getpid());
+  // the id squeue and scancel know it by: <array job>_<task> for an array task (its
+  // SLURM_JOB_ID can equal the array's own id, which names every task)
+  j["job_id"] = Env("SLURM_ARRAY_JOB_ID").empty()
+                    ? Env("SLURM_JOB_ID")
+                    : Env("SLURM_ARRAY_JOB_ID") + "_" + Env("SLURM_ARRAY_TASK_ID");
+  j["updated"] = Now();
+  return j;
+}
+
+bool TryLock(const std::string& path, bool wait) {
+  MakeDirs(fs::path(path).parent_path().string());
+  const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) Fail("cannot open the lock file {}: {}", path, std::strerror(errno));
+  while (::flock(fd, LOCK_EX | (wait ? 0 : LOCK_NB)) != 0) {
+    if (errno == EINTR) continue;
+    ::close(fd);
+    return false;
+  }
+  return true;  // the descriptor stays open (and locked) until exit
+}
+
+bool Queue::Known() {
+  Load();
+  return known_;
+}
+
+bool Queue::Has(const std::string& job) {
+  Load();
+  return jobs_.count(job) > 0;
+}
+
+bool Queue::HasTask(const std::string& job, int task) {
+  Load();
+  if (jobs_.count(job) || jobs_.count(fmt::format("{}_{}", job, task))) return true;
+  const std::string pending = job + "_[";
+  for (auto it = jobs_.lower_bound(pending); it != jobs_.end() && it->rfind(pending, 0) == 0;
+       ++it) {
+    std::string list = it->substr(pending.size());
+    list = list.substr(0, list.find_first_of("]%"));
+    try {
+      for (int i : runner::ParseNumberList(list, "squeue", "task"))
+        if (i == task) return true;
+    } catch (const Error&) {
+    }
+  }
+  return false;
+}
+
+void Queue::Load() {
+  if (loaded_) return;
+  loaded_ = true;
+  if (runner::FindOnPath("squeue").empty()) return;
+  std::string out, err;
+  if (runner::RunCaptured({"squeue", "-h", "-o", "%i"}, &out, &err) != 0) return;
+  known_ = true;
+  size_t start = 0;
+  while (start < out.size()) {
+    size_t nl = out.find('\n', start);
+    if (nl == std::string::npos) nl = out.size();
+    if (nl > start) jobs_.insert(out.substr(start, nl - start));
+    start = nl + 1;
+  }
+}
+
+CellStatus StatusOf(const Manifest& m, const std::string& dir, int i, Queue& queue) {
+  CellStatus s;
+  const runner::CellSpec spec = Spec(m, dir, i);
+  runner::Cell progress;
+  progress.spec = spec;
+  runner::ReadCellProgress(progress);
+  s.steps = std::max(progress.steps, runner::LatestCheckpoint(spec.dir));
+  s.score = progress.score;
+  const runner::FolderCheck check = runner::InspectRunFolder(spec);
+  if (check.state == runner::FolderCheck::State::kFinished) {
+    s.state = "done";
+    return s;
+  }
+  if (check.state == runner::FolderCheck::State::kDifferent) {
+    s.state = "failed";
+    s.note = "its folder holds another run: " + check.differs;
+    return s;
+  }
+  const json st = ReadState(StatePath(dir, "cell", i));
+  const std::string state = st.is_object() ? st.value("state", std::string()) : "";
+  const std::string job = st.is_object() ? st.value("job_id", std::string()) : "";
+  const std::string host = st.is_object() ? st.value("host", std::string()) : "";
+  if (state == "running") {
+    bool alive;
+    if (!job.empty() && queue.Known()) {
+      alive = queue.Has(job);
+    } else if (host == ShortHostname()) {
+      alive = CellProcessAlive(st.value("pid", int64_t{0}));
+    } else {
+      alive = true;
+      s.note = fmt::format("on {} (cannot check from here)", host);
+    }
+    s.state = alive ? "running" : "interrupted";
+    if (s.note.empty())
+      s.note = job.empty() ? fmt::format("pid {} on {}", st.value("pid", int64_t{0}), host)
+                           : fmt::format("job {} on {}", job, host);
+    if (!alive) s.note += ", gone";
+  } else if (state == "interrupted") {
+    s.state = "interrupted";
+    s.note = st.value("why", std::string("stopped"));
+  } else if (state == "failed") {
+    s.state = "failed";
+    s.note = fmt::format("exit {}: {}; log {}", st.value("exit_code", -1),
+                         st.value("error", std::string()), st.value("log", std::string()));
+  } else {
+    s.state = "pending";
+    if (check.state == runner::FolderCheck::State::kPartial)
+      s.note = fmt::format("checkpoint at step {}", check.checkpoint);
+  }
+  // not running, but submitted and still in the queue (waiting, or requeued)
+  if (s.state != "running") {
+    const std::string jobs_path = dir + "/slurm/jobs.json";
+    const json jobs =
+        fs::exists(jobs_path) ? json::parse(ReadFile(jobs_path), nullptr, false) : json();
+    if (jobs.is_array())
+      for (const json& sub : jobs) {
+        const std::vector<int> cells = sub.value("cells", std::vector<int>());
+        const std::string job = sub.value("cells_job", std::string());
+        if (std::find(cells.begin(), cells.end(), i) != cells.end() && !job.empty() &&
+            queue.HasTask(job, i)) {
+          s.state = "pending";
+          s.note = fmt::format("queued as job {}_{}", job, i);
+        }
+      }
+  }
+  return s;
+}
+
+void PrintStatusTable(const Manifest& m, const std::string& dir,
+                      std::map<std::string, int>* counts) {
+  Queue queue;
+  fmt::print("sweep {}: {}, preset {}, backend {}\n", dir, CellShape(m), m.preset, m.backend);
+  fmt::print("  {:>4}  {:<22} {:<14} {:>4}  {:<11} {:>15}  {:>7}  {}\n", "cell", "task", "method",
+             "seed", "state", "steps", "score", "note");
+  for (size_t i = 0; i < m.cells.size(); ++i) {
+    const SweepCell& c = m.cells[i];
+    const CellStatus s = StatusOf(m, dir, static_cast<int>(i), queue);
+    ++(*counts)[s.state];
+    fmt::print("  {:>4}  {:<22} {:<14} {:>4}  {:<11} {:>15}  {:>7}  {}\n", i, c.task,
+               online::FindMethod(c.method).report_name, c.seed, s.state,
+               fmt::format("{}/{}", s.steps, c.total_steps),
+               std::isfinite(s.score) ? fmt::format("{:.1f}", s.score) : "-", s.note);
+  }
+  std::string line;
+  for (const char* k : {"done", "running", "interrupted", "failed", "pending"})
+    line += fmt::format("{}{} {}", line.empty() ? "" : ", ", (*counts)[k], k);
+  fmt::print("{} cells: {}\n", m.cells.size(), line);
+}
+
+}  // namespace afb::sweep
