@@ -93,8 +93,10 @@ std::string SbatchScript(const std::string& job_name, const std::string& array,
   if (requeue) t += "#SBATCH --signal=B:USR1@120\n";
   t += comment;
   std::string cmd;
-  for (const std::string& a : argv)
-    cmd += (cmd.empty() ? "" : " ") + (a == kArrayTaskId ? "\"" + a + "\"" : ShellQuote(a));
+  for (const std::string& a : argv) {
+    if (!cmd.empty()) cmd += ' ';
+    cmd += a == kArrayTaskId ? "\"" + a + "\"" : ShellQuote(a);
+  }
   t += "exec " + cmd + "\n";
   return t;
 }
