@@ -90,6 +90,7 @@ std::string RunData::ToText() const {
 std::string OnlineConfig::ToJson(const RunData* data) const {
   const MethodSpec& m = FindMethod(method);
   nlohmann::ordered_json j;
+  j["format"] = kRunConfigFormat;
   j["task"] = task.name;
   j["env"] = task.env;
   j["method"] = method;
@@ -103,9 +104,10 @@ std::string OnlineConfig::ToJson(const RunData* data) const {
   j["checkpoint_every"] = checkpoint_every;
   j["buffer_size"] = buffer_size;
   j["batch_size"] = batch_size;
-  if (capsule_inertia == envs::CapsuleInertia::kLegacy) j["capsule_inertia"] = "legacy";
-  if (!std::isnan(target_entropy)) j["target_entropy"] = target_entropy;
-  if (init != "torch") j["init"] = init;
+  j["capsule_inertia"] = capsule_inertia == envs::CapsuleInertia::kLegacy ? "legacy" : "exact";
+  j["target_entropy"] = std::isnan(target_entropy) ? nlohmann::ordered_json()
+                                                   : nlohmann::ordered_json(target_entropy);
+  j["init"] = init;
   j["ref_min"] = task.ref_min;
   j["ref_max"] = task.ref_max;
   j["planner"] = PlannerName(m.planner);
@@ -114,7 +116,7 @@ std::string OnlineConfig::ToJson(const RunData* data) const {
   j["planner_updates"] = planner_updates;
   j["planner_checkpoint"] = planner_checkpoint;
   j["planner_seed"] = planner_seed;
-  if (m.planner == PlannerKind::kTrajectory) {  // only here: the other methods' files unchanged
+  if (m.planner == PlannerKind::kTrajectory) {  // the search of the one method that has one
     nlohmann::ordered_json tt;
     for (const TtSearchField& f : kTtSearchFields) tt[f.key] = tt_search.*f.member;
     j["tt_search"] = tt;
@@ -140,7 +142,8 @@ OnlineConfig OnlineConfig::FromJson(const std::string& text, const std::string& 
   if (j.is_discarded() || !j.is_object())
     Fail("{}: not a run's config file (it does not parse as a JSON object)", path);
   // every key a config.json may hold; one this build does not know came from another version
-  static const std::set<std::string> kKeys = {"task",
+  static const std::set<std::string> kKeys = {"format",
+                                              "task",
                                               "env",
                                               "method",
                                               "seed",
@@ -176,6 +179,16 @@ OnlineConfig OnlineConfig::FromJson(const std::string& text, const std::string& 
           "{}: key '{}' is not one this afbench ({}) knows; the run was made by another "
           "version",
           path, key, AFB_VERSION);
+  // format 1 (no "format" key): the files of builds before the key, which recorded
+  // capsule_inertia, target_entropy and init only when not the default
+  const int format =
+      j.contains("format") && j["format"].is_number_integer() ? j["format"].get<int>() : 1;
+  if (format < 1 || format > kRunConfigFormat)
+    Fail(
+        "{}: config format {} is not one this afbench ({}) reads (1 to {}); the run was made by "
+        "another version",
+        path, j["format"].dump(), AFB_VERSION, kRunConfigFormat);
+  if (j.contains("target_entropy") && j["target_entropy"].is_null()) j.erase("target_entropy");
   const auto get = [&]<typename T>(const char* key, T fallback, bool required) -> T {
     if (!j.contains(key)) {
       if (required) Fail("{}: no '{}'; not a run's config file", path, key);
@@ -208,7 +221,7 @@ OnlineConfig OnlineConfig::FromJson(const std::string& text, const std::string& 
   c.checkpoint_every = get.operator()<int64_t>("checkpoint_every", 0, true);
   c.buffer_size = get.operator()<int64_t>("buffer_size", 0, true);
   c.batch_size = get.operator()<int>("batch_size", 0, true);
-  // recorded only when not the default (older files never recorded them)
+  // always recorded since format 2; format 1 recorded them only when not the default
   const std::string inertia = get.operator()<std::string>("capsule_inertia", "exact", false);
   if (inertia != "exact" && inertia != "legacy")
     Fail("{}: capsule_inertia '{}' is neither exact nor legacy", path, inertia);

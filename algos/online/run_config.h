@@ -39,6 +39,9 @@ struct RunData {
   std::string ToText() const;  // "dataset F hash H, planner key K file F update U"
 };
 
+// config.json's "format": 2 records every setting; 1 (no "format" key) is the older shape.
+inline constexpr int kRunConfigFormat = 2;
+
 struct OnlineConfig {
   // What the run trains on: a registered task ("hopper-medium": its env, dataset and score
   // references), or EnvTask("hopper") for a method without a planner on the env alone. Its name
@@ -55,14 +58,12 @@ struct OnlineConfig {
   int64_t checkpoint_every = 50000;  // rounded up to a multiple of eval_every; 0 = end only
   int64_t buffer_size = 0;           // 0 = total_steps
   int batch_size = 256;
-  // Entropy target of the automatic alpha tuning; NaN = SB3's -|A|. Recorded in config.json
-  // ("target_entropy") only when set, so other files are unchanged.
+  // Entropy target of the automatic alpha tuning; NaN = SB3's -|A| (null in config.json).
   double target_entropy = std::numeric_limits<double>::quiet_NaN();
-  // Weight initialisation (sac::SacConfig::init). Recorded in config.json only when not "torch".
+  // Weight initialisation (sac::SacConfig::init).
   std::string init = "torch";
   int threads = 1;  // learner and env threads (results do not depend on it)
   // Env dynamics: MuJoCo 2.2's capsule inertias, or the older ones D4RL's data was made with.
-  // Recorded in config.json ("capsule_inertia") only when legacy, so other files are unchanged.
   envs::CapsuleInertia capsule_inertia = envs::CapsuleInertia::kExact;
   // Guidance. beta: NaN = the method's default (3 for the guided methods); setting it for sac
   // is an error. The planner options are forwarded to planners::PlannerLoadOptions and name
@@ -113,12 +114,12 @@ struct OnlineConfig {
   // recorded as "data" (methods with a planner).
   std::string ToJson(const struct RunData* data = nullptr) const;
   // A run's config read back from its config.json text (`path` names the file in errors): what
-  // `afbench train --run-dir DIR` runs. Every shape this build writes is read, and those of
-  // older builds too, in this one place: keys recorded only when not the default read as the
-  // default (capsule_inertia exact, target_entropy SB3's, init torch), a file without "gemm" ran
-  // on Eigen. A key this build does not know, a task or method it does not have, recorded
-  // score references, planner or guide that are not what this build derives, and an AF-Guide[TT]
-  // run without its search settings are refused in one line. run_dir is left empty.
+  // `afbench train --run-dir DIR` runs. This build's format is read, and older ones in this one
+  // place: format 1 (before the "format" key) recorded capsule_inertia, target_entropy and init
+  // only when not the default, and a file without "gemm" ran on Eigen. A format or key this
+  // build does not know, a task or method it does not have, recorded score references, planner
+  // or guide that are not what this build derives, and an AF-Guide[TT] run without its search
+  // settings are refused in one line. run_dir is left empty.
   static OnlineConfig FromJson(const std::string& text, const std::string& path);
   // What makes the run, as text: config.json without the commit, the kernel and the run's data.
   std::string Identity() const;

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <csignal>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <optional>
 
 #include "algos/nn/gemm.h"
@@ -208,15 +209,39 @@ TEST(OnlineLoopTest, ExtendingARunSizedByItsStepsIsOneClearError) {
   fs::remove_all(dir);
 }
 
-// --target-entropy reaches the agent (alpha follows it), is recorded in config.json only when
-// set, and a value the tuning cannot use is one clear error.
+// A run folder of the older config.json shape (format 1: no "format" key, capsule_inertia,
+// target_entropy and init recorded only when not the default) is read as the same run; a format
+// this build does not know is refused in one line naming the file.
+TEST(OnlineLoopTest, OlderConfigFormatIsTheSameRunAndANewerOneIsRefused) {
+  const std::string dir = TempDir("config_format");
+  RunOnline(Small(dir));
+  nlohmann::ordered_json j = nlohmann::ordered_json::parse(ReadFile(dir + "/config.json"));
+  EXPECT_EQ(j["format"], kRunConfigFormat);
+  for (const char* k : {"format", "capsule_inertia", "target_entropy", "init"}) j.erase(k);
+  WriteFileAtomic(dir + "/config.json", j.dump(2) + "\n");
+  EXPECT_TRUE(RunOnline(Small(dir)).already_finished);
+  OnlineConfig longer = Small(dir);
+  longer.total_steps = 800;
+  // the same run but for its steps: a longer one would extend it (here its capacity forbids it)
+  EXPECT_NE(RunError(longer).find("its replay capacity is its --steps (600"), std::string::npos)
+      << RunError(longer);
+  j["format"] = kRunConfigFormat + 1;
+  WriteFileAtomic(dir + "/config.json", j.dump(2) + "\n");
+  const std::string error = RunError(Small(dir));
+  EXPECT_NE(error.find("config.json: config format 3 is not one this afbench"), std::string::npos)
+      << error;
+  fs::remove_all(dir);
+}
+
+// --target-entropy reaches the agent (alpha follows it), is recorded in config.json (null: SB3's
+// -|A|), and a value the tuning cannot use is one clear error.
 TEST(OnlineLoopTest, TargetEntropyIsRecordedAndUsed) {
   const std::string a = TempDir("entropy_default"), b = TempDir("entropy_set");
   RunOnline(Small(a));
   OnlineConfig set = Small(b);
   set.target_entropy = 5.0;  // hopper's default is -3; early logp is well above -5
   RunOnline(set);
-  EXPECT_EQ(ReadFile(a + "/config.json").find("target_entropy"), std::string::npos);
+  EXPECT_NE(ReadFile(a + "/config.json").find("\"target_entropy\": null"), std::string::npos);
   EXPECT_NE(ReadFile(b + "/config.json").find("\"target_entropy\": 5.0"), std::string::npos);
   auto last_alpha = [](const std::string& dir) {
     double alpha = 0;
@@ -253,7 +278,7 @@ TEST(OnlineLoopTest, InitIsRecordedAndUsed) {
   OnlineConfig orth = Small(b);
   orth.init = "orthogonal";
   RunOnline(orth);
-  EXPECT_EQ(ReadFile(a + "/config.json").find("\"init\""), std::string::npos);
+  EXPECT_NE(ReadFile(a + "/config.json").find("\"init\": \"torch\""), std::string::npos);
   EXPECT_NE(ReadFile(b + "/config.json").find("\"init\": \"orthogonal\""), std::string::npos);
   EXPECT_NE(Values(a), Values(b));
   OnlineConfig bad = Small(TempDir("init_bad"));

@@ -39,16 +39,36 @@ std::vector<std::string> Keys(const nlohmann::ordered_json& j) {
   return k;
 }
 
-// The keys config.json has had since `gemm` joined them; af-guide-tt adds tt_search after
-// planner_seed.
-const std::vector<std::string> kKeys = {
-    "task",           "env",           "method",           "seed",
-    "total_steps",    "num_envs",      "learning_starts",  "train_every",
-    "eval_every",     "eval_episodes", "checkpoint_every", "buffer_size",
-    "batch_size",     "ref_min",       "ref_max",          "planner",
-    "guide",          "beta",          "planner_updates",  "planner_checkpoint",
-    "planner_seed",   "preset",        "commit",           "gemm",
-    "afbench_version"};
+// The keys of config.json (format 2); af-guide-tt adds tt_search after planner_seed.
+const std::vector<std::string> kKeys = {"format",
+                                        "task",
+                                        "env",
+                                        "method",
+                                        "seed",
+                                        "total_steps",
+                                        "num_envs",
+                                        "learning_starts",
+                                        "train_every",
+                                        "eval_every",
+                                        "eval_episodes",
+                                        "checkpoint_every",
+                                        "buffer_size",
+                                        "batch_size",
+                                        "capsule_inertia",
+                                        "target_entropy",
+                                        "init",
+                                        "ref_min",
+                                        "ref_max",
+                                        "planner",
+                                        "guide",
+                                        "beta",
+                                        "planner_updates",
+                                        "planner_checkpoint",
+                                        "planner_seed",
+                                        "preset",
+                                        "commit",
+                                        "gemm",
+                                        "afbench_version"};
 
 // The run's search reaches the planner's options field by field, fp16 weights included, with a
 // sampling seed of the run's own.
@@ -80,8 +100,8 @@ TEST(TtSearchTest, ConfigJsonRecordsTheSearchForAfGuideTtOnly) {
   RunOnline(c);
   const auto j = nlohmann::ordered_json::parse(ReadFile(dir + "/config.json"));
   std::vector<std::string> keys = kKeys;
-  keys.insert(keys.begin() + 21, "tt_search");
-  keys.insert(keys.begin() + 22, "data");  // the dataset and planner it trained on
+  keys.insert(keys.begin() + 25, "tt_search");
+  keys.insert(keys.begin() + 26, "data");  // the dataset and planner it trained on
   EXPECT_EQ(Keys(j), keys);
   EXPECT_EQ(j["tt_search"].dump(),
             R"({"beam_width":3,"expansion":2,"horizon":2,"context_transitions":1,)"
@@ -92,7 +112,7 @@ TEST(TtSearchTest, ConfigJsonRecordsTheSearchForAfGuideTtOnly) {
             std::string::npos)
       << ReadFile(dir + "/events.log");
 
-  // every other method: the same file as before the field existed, whatever tt_search holds
+  // every other method: no tt_search key, whatever tt_search holds
   for (const MethodSpec& m : AllMethods()) {
     if (m.planner == PlannerKind::kTrajectory) continue;
     OnlineConfig o = SmallRun(kTask, "sac", Cache::Get().Dir("tt_config_other"));
