@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 
 #include "algos/planners/planner_cache.h"
 #include "core/atomic_file.h"
@@ -203,6 +204,30 @@ TEST(AfdtTrainerTest, CheckpointsAndSameNumbersAtAnyThreadCount) {
   }
   EXPECT_THROW(LoadPlannerFile(path), Error);
   std::filesystem::remove(path);
+}
+
+// A checkpoint with a non-finite loss is never the default, asking for it by update count is one
+// line saying why, and a file where every loss is non-finite has no planner to give.
+TEST(PlannerCacheTest, CheckpointSelectionSkipsNonFiniteLosses) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<Checkpoint> cks(3);
+  cks[0] = {.update = 1000, .train_loss = 0.5, .valid_loss = 0.4};
+  cks[1] = {.update = 2000, .train_loss = nan, .valid_loss = nan};
+  cks[2] = {.update = 3000, .train_loss = 0.3, .valid_loss = 0.35};
+  EXPECT_EQ(SelectCheckpoint(cks, "hopper-medium", "afdt"), 2);
+  cks[2].valid_loss = -std::numeric_limits<double>::infinity();
+  EXPECT_EQ(SelectCheckpoint(cks, "hopper-medium", "afdt"), 0);
+  EXPECT_EQ(SelectCheckpoint(cks, "hopper-medium", "afdt", 1000), 0);
+  try {
+    SelectCheckpoint(cks, "hopper-medium", "afdt", 2000);
+    ADD_FAILURE() << "a non-finite checkpoint was selected";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("the checkpoint at 2000 updates has a non-finite loss"),
+              std::string::npos)
+        << e.what();
+  }
+  for (Checkpoint& c : cks) c.valid_loss = nan;
+  EXPECT_THROW(SelectCheckpoint(cks, "hopper-medium", "afdt"), Error);
 }
 
 TEST(PlannerCacheTest, KeyDependsOnDataAndConfigAndMissingPlannerSaysHowToMakeIt) {
