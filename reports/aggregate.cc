@@ -3,11 +3,13 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <limits>
 #include <map>
 
+#include "core/error.h"
 #include "core/rng.h"
 
 namespace afb::reports {
@@ -87,29 +89,52 @@ IqmInterval StratifiedBootstrapIqm(const std::vector<std::vector<double>>& strat
   return out;
 }
 
-DifferenceInterval MeanDifference(const std::vector<double>& a, const std::vector<double>& b,
-                                  int samples, uint64_t seed) {
+double TQuantile975(double df) {
+  // (df, quantile) from the t distribution's tables
+  static constexpr std::array<std::pair<double, double>, 33> kTable = {{
+      {1, 12.7062}, {2, 4.3027},  {3, 3.1824},   {4, 2.7764},  {5, 2.5706},  {6, 2.4469},
+      {7, 2.3646},  {8, 2.3060},  {9, 2.2622},   {10, 2.2281}, {11, 2.2010}, {12, 2.1788},
+      {13, 2.1604}, {14, 2.1448}, {15, 2.1314},  {16, 2.1199}, {17, 2.1098}, {18, 2.1009},
+      {19, 2.0930}, {20, 2.0860}, {21, 2.0796},  {22, 2.0739}, {23, 2.0687}, {24, 2.0639},
+      {25, 2.0595}, {26, 2.0555}, {27, 2.0518},  {28, 2.0484}, {29, 2.0452}, {30, 2.0423},
+      {40, 2.0211}, {60, 2.0003}, {120, 1.9799},
+  }};
+  AFB_CHECK(df > 0, "t quantile: df {} must be positive", df);
+  if (df <= 1) return kTable[0].second;  // Welch's df is at least min(n_a, n_b) - 1 >= 1
+  for (size_t k = 1; k < kTable.size(); ++k)
+    if (df <= kTable[k].first) {
+      const auto [d0, q0] = kTable[k - 1];
+      const auto [d1, q1] = kTable[k];
+      const double w = (1 / d0 - 1 / df) / (1 / d0 - 1 / d1);  // linear in 1/df
+      return q0 + w * (q1 - q0);
+    }
+  const double w = 1 - 120.0 / df;  // from 120 towards infinity, linear in 1/df
+  return kTable.back().second + w * (1.959964 - kTable.back().second);
+}
+
+DifferenceInterval WelchDifference(const std::vector<double>& a, const std::vector<double>& b) {
   DifferenceInterval out;
   if (a.empty() || b.empty()) {
-    out.diff = out.lo = out.hi = NAN;
+    out.diff = out.lo = out.hi = out.df = NAN;
     return out;
   }
   out.diff = Mean(a) - Mean(b);
-  if (samples <= 0) {
-    out.lo = out.hi = out.diff;
+  if (a.size() < 2 || b.size() < 2) {
+    out.lo = out.hi = out.df = NAN;
     return out;
   }
-  Rng rng(SeedFor(seed, "mean-difference-bootstrap"));
-  std::vector<double> boots(samples);
-  for (int k = 0; k < samples; ++k) {
-    double sa = 0, sb = 0;
-    for (size_t i = 0; i < a.size(); ++i) sa += a[rng.UniformInt(a.size())];
-    for (size_t i = 0; i < b.size(); ++i) sb += b[rng.UniformInt(b.size())];
-    boots[k] = sa / a.size() - sb / b.size();
+  const double va = Std(a) * Std(a) / a.size(), vb = Std(b) * Std(b) / b.size();
+  const double se = std::sqrt(va + vb);
+  if (se == 0) {
+    out.lo = out.hi = out.diff;
+    out.df = double(a.size() + b.size() - 2);
+    return out;
   }
-  std::sort(boots.begin(), boots.end());
-  out.lo = boots[static_cast<size_t>(0.025 * (samples - 1))];
-  out.hi = boots[static_cast<size_t>(0.975 * (samples - 1))];
+  out.df =
+      (va + vb) * (va + vb) / (va * va / double(a.size() - 1) + vb * vb / double(b.size() - 1));
+  const double half = TQuantile975(out.df) * se;
+  out.lo = out.diff - half;
+  out.hi = out.diff + half;
   return out;
 }
 

@@ -53,13 +53,19 @@ struct IqmInterval {
 IqmInterval StratifiedBootstrapIqm(const std::vector<std::vector<double>>& strata, int samples,
                                    uint64_t seed);
 
-// Difference of means a - b with a 95% percentile-bootstrap interval: each group is resampled
-// with replacement on its own, `samples` times. NaN when a group is empty.
+// Difference of means a - b with its 95% Welch t interval (honest at the 3 to 5 seeds a study
+// has, where a percentile bootstrap is too narrow): se = sqrt(var_a / n_a + var_b / n_b) with
+// sample variances, df by Welch-Satterthwaite. diff is NaN when a group is empty; lo and hi are
+// NaN when a group has fewer than 2 values; identical values give a zero-width interval.
 struct DifferenceInterval {
   double diff = 0, lo = 0, hi = 0;
+  double df = 0;  // Welch-Satterthwaite degrees of freedom
 };
-DifferenceInterval MeanDifference(const std::vector<double>& a, const std::vector<double>& b,
-                                  int samples, uint64_t seed);
+DifferenceInterval WelchDifference(const std::vector<double>& a, const std::vector<double>& b);
+
+// Student's t 0.975 quantile for df > 0 degrees of freedom: exact at whole df 1 to 30, 40, 60
+// and 120, linear in 1/df between them and towards the normal 1.95996 beyond.
+double TQuantile975(double df);
 
 // One per-seed quantity summarised across seeds.
 struct SeedStat {

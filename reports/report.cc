@@ -299,6 +299,9 @@ const std::vector<Claim>& PaperClaims() {
   return claims;
 }
 
+// "similar": the difference of means within this fraction of the second method's mean.
+constexpr double kSimilarMargin = 0.10;
+
 bool CoversTask(const Claim& c, const std::string& task) {
   for (const char* prefix : c.tasks)
     if (task.rfind(prefix, 0) == 0) return true;
@@ -311,17 +314,19 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
   std::string md = Header(o, "the paper's claims against these runs");
   md += fmt::format(
       "- each row compares two methods on one task by the difference of their means over seeds, "
-      "with a 95% percentile-bootstrap interval ({} resamples, each method's seeds resampled on "
-      "their own)\n"
+      "with a 95% Welch t interval (unequal variances, Welch-Satterthwaite degrees of freedom), "
+      "which stays honest at the 3 to 5 seeds a study has\n"
       "- learning speed = AUC (time-averaged score over the run); final = mean of each seed's "
       "last {} evaluations; success = final success rate\n"
       "- verdict for \"better\": **supported** when the interval lies above 0, **contradicted** "
-      "when below, otherwise *not resolved* with the sign of the mean difference; for "
-      "\"similar\": **consistent** when the interval contains 0, else **contradicted**. With 3 "
-      "seeds the intervals are wide, so \"not resolved\" is common and honest\n"
+      "when below, otherwise *not resolved at n seeds* with the sign of the mean difference; "
+      "for \"similar\" (within ±{:.0f}% of the second method's mean): **supported** when the "
+      "whole interval lies inside that margin, **contradicted** when it excludes 0 and leaves "
+      "the margin, otherwise *not resolved at n seeds*; an interval that contains 0 never "
+      "supports a claim\n"
       "- the runs use afbench's own datasets and budgets (see each row's protocol), not the "
       "paper's 1M steps and 4 seeds unless stated\n\n",
-      o.bootstrap_samples, o.last_k);
+      o.last_k, 100 * kSimilarMargin);
   const std::vector<std::string> tasks = Tasks(d);
   int index = 0;
   for (const Claim& c : PaperClaims()) {
@@ -340,8 +345,8 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
       if (a == nullptr || b == nullptr) continue;
       const SeedStat& sa = c.metric == ClaimMetric::kAuc ? a->auc : a->final_value;
       const SeedStat& sb = c.metric == ClaimMetric::kAuc ? b->auc : b->final_value;
-      const DifferenceInterval diff =
-          MeanDifference(sa.per_seed, sb.per_seed, o.bootstrap_samples, /*seed=*/index);
+      const DifferenceInterval diff = WelchDifference(sa.per_seed, sb.per_seed);
+      const std::string at_n = fmt::format("at {} + {} seeds", a->seeds.size(), b->seeds.size());
       std::string verdict;
       if (a->seeds.size() < 2 || b->seeds.size() < 2) {
         verdict = "*not resolved* (needs 2 or more seeds of each method)";
@@ -354,19 +359,26 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
           verdict = "**contradicted**";
           ++contradicted;
         } else {
-          verdict = diff.diff == 0 ? std::string("*not resolved* (no difference)")
-                                   : fmt::format("*not resolved* (mean difference {})",
+          verdict = diff.diff == 0 ? fmt::format("*not resolved {}* (no difference)", at_n)
+                                   : fmt::format("*not resolved {}* (mean difference {})", at_n,
                                                  diff.diff > 0 ? "in the claimed direction"
                                                                : "against the claim");
           ++unresolved;
         }
-      } else if (diff.lo <= 0 && diff.hi >= 0) {
-        verdict = "**consistent**";
-        ++supported;
       } else {
-        verdict =
-            fmt::format("**contradicted** ({} is {})", c.first, diff.diff > 0 ? "better" : "worse");
-        ++contradicted;
+        const double margin = kSimilarMargin * std::abs(sb.mean);
+        if (diff.lo >= -margin && diff.hi <= margin) {
+          verdict = fmt::format("**supported** (within ±{:.{}f})", margin,
+                                c.metric == ClaimMetric::kSuccess ? 2 : 1);
+          ++supported;
+        } else if (diff.lo > 0 || diff.hi < 0) {
+          verdict = fmt::format("**contradicted** ({} is {})", c.first,
+                                diff.diff > 0 ? "better" : "worse");
+          ++contradicted;
+        } else {
+          verdict = fmt::format("*not resolved {}*", at_n);
+          ++unresolved;
+        }
       }
       const char* quantity = m == kReportEvalScore ? "score" : "return";
       const std::string what = c.metric == ClaimMetric::kSuccess ? "success rate"
@@ -386,14 +398,11 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
     }
     md += fmt::format(
         "| task | metric | {} mean ± std (seeds) | {} mean ± std (seeds) | "
-        "difference [95% CI] | verdict | protocol |\n",
+        "difference [95% t interval] | verdict | protocol |\n",
         c.first, c.second);
     md += "|---|---|---|---|---|---|---|\n" + rows + "\n";
-    md +=
-        fmt::format("{} of {} task(s) {}, {} contradicted, {} not resolved.\n\n", supported,
-                    supported + contradicted + unresolved,
-                    c.relation == ClaimRelation::kBetter ? "support it" : "are consistent with it",
-                    contradicted, unresolved);
+    md += fmt::format("{} of {} task(s) support it, {} contradicted, {} not resolved.\n\n",
+                      supported, supported + contradicted + unresolved, contradicted, unresolved);
   }
   return md;
 }

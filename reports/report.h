@@ -91,7 +91,7 @@ struct ReportOptions {
 std::string SummaryMarkdown(const ReportData& data, const ReportOptions& options);
 std::string TimingMarkdown(const ReportData& data, const ReportOptions& options);
 // The paper's claims (learning speed against SAC, the ablations, antmaze success), each checked
-// per task on the runs present with a bootstrap interval of the difference; untested claims say
+// per task on the runs present with a Welch t interval of the difference; untested claims say
 // so.
 std::string ClaimsMarkdown(const ReportData& data, const ReportOptions& options);
 // Writes every file listed in the header comment; returns their paths.

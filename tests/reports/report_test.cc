@@ -187,20 +187,37 @@ TEST(ReportTest, ReportFromAPartialSetOfRunFolders) {
   fs::remove_all(root);
 }
 
-TEST(ReportTest, MeanDifferenceIntervalBracketsTheDifference) {
-  const DifferenceInterval same = MeanDifference({1, 2, 3}, {1, 2, 3}, 2000, 1);
-  EXPECT_DOUBLE_EQ(same.diff, 0.0);
-  EXPECT_LT(same.lo, 0.0);
-  EXPECT_GT(same.hi, 0.0);
-  const DifferenceInterval apart = MeanDifference({10, 11, 12}, {1, 2, 3}, 2000, 1);
-  EXPECT_DOUBLE_EQ(apart.diff, 9.0);
-  EXPECT_GE(apart.lo, 7.0);  // resampled means stay within [10, 12] - [1, 3]
-  EXPECT_LE(apart.hi, 11.0);
-  EXPECT_TRUE(std::isnan(MeanDifference({}, {1}, 100, 1).diff));
+// The Welch interval against values worked by hand, with exact t quantiles (the t density
+// integrated numerically) as the reference.
+TEST(ReportTest, WelchDifferenceMatchesTheTInterval) {
+  // equal variances 1, n 3 and 3: se = sqrt(2/3), df = 4, t = 2.7764
+  const DifferenceInterval a = WelchDifference({4, 5, 6}, {1, 2, 3});
+  EXPECT_DOUBLE_EQ(a.diff, 3.0);
+  EXPECT_NEAR(a.df, 4.0, 1e-12);
+  EXPECT_NEAR(a.lo, 3.0 - 2.7764 * std::sqrt(2.0 / 3.0), 1e-4);
+  EXPECT_NEAR(a.hi, 3.0 + 2.7764 * std::sqrt(2.0 / 3.0), 1e-4);
+  // unequal: a = {10, 12, 17, 13, 9} (var 9.7), b = {1, 2, 3, 4} (var 1.6667): df 5.5607 and,
+  // with the exact t quantile there (2.49454, by integrating the t density), [5.8705, 13.5295]
+  const DifferenceInterval b = WelchDifference({10, 12, 17, 13, 9}, {1, 2, 3, 4});
+  EXPECT_NEAR(b.diff, 9.7, 1e-12);
+  EXPECT_NEAR(b.df, 5.5607, 1e-4);
+  EXPECT_NEAR(b.lo, 5.8705, 0.005);
+  EXPECT_NEAR(b.hi, 13.5295, 0.005);
+  // quantiles: exact at table points, monotone between, the normal's far out
+  EXPECT_NEAR(TQuantile975(4), 2.7764, 1e-4);
+  EXPECT_NEAR(TQuantile975(30), 2.0423, 1e-4);
+  EXPECT_NEAR(TQuantile975(4.5), 2.6589, 0.005);  // between table points
+  EXPECT_NEAR(TQuantile975(1e9), 1.95996, 1e-4);
+  // identical values: a zero-width interval; one value or none: no interval
+  const DifferenceInterval same = WelchDifference({2, 2, 2}, {2, 2, 2});
+  EXPECT_EQ(same.lo, 0.0);
+  EXPECT_EQ(same.hi, 0.0);
+  EXPECT_TRUE(std::isnan(WelchDifference({1}, {1, 2}).lo));
+  EXPECT_TRUE(std::isnan(WelchDifference({}, {1}).diff));
 }
 
-// Claims: a "better" claim is supported only when the interval clears zero, a "similar" one is
-// consistent when it contains zero, and claims on tasks without runs say they were not tested.
+// Claims: a "better" claim is supported only when the interval clears zero, and claims on tasks
+// without runs say they were not tested.
 TEST(ReportTest, ClaimsAreCheckedPerTaskWithIntervals) {
   const std::string root = TempDir("claims");
   for (int seed = 0; seed < 3; ++seed) {
@@ -239,9 +256,10 @@ std::string ClaimSection(const std::string& md, int k) {
 }
 
 // The other verdicts: a "better" claim whose interval lies below 0 is contradicted, one whose
-// interval straddles 0 is not resolved (with the sign of the mean difference); a "similar"
-// claim is consistent when the interval contains 0 and contradicted when it does not.
-TEST(ReportTest, ClaimsAreContradictedOrUnresolvedOrConsistentByTheInterval) {
+// interval straddles 0 is not resolved at n seeds (with the sign of the mean difference); a
+// "similar" claim is supported only when the whole interval lies within 10% of the second
+// method's mean, and contradicted when it excludes 0 outside that margin.
+TEST(ReportTest, ClaimsAreContradictedOrUnresolvedOrSupportedByTheInterval) {
   const std::string root = TempDir("claims2");
   for (int seed = 0; seed < 3; ++seed) {
     // maze2d-umaze (claim 1, AUC): SAC clearly ahead of AF-Guide
@@ -268,17 +286,31 @@ TEST(ReportTest, ClaimsAreContradictedOrUnresolvedOrConsistentByTheInterval) {
             std::string::npos)
       << claim1;
   EXPECT_NE(claim1.find("**contradicted**"), std::string::npos) << claim1;
-  EXPECT_NE(claim1.find("*not resolved* (mean difference in the claimed direction)"),
+  EXPECT_NE(claim1.find("*not resolved at 3 + 3 seeds* (mean difference in the claimed direction)"),
             std::string::npos)
       << claim1;
-  EXPECT_NE(claim1.find("*not resolved* (no difference)"), std::string::npos) << claim1;
+  EXPECT_NE(claim1.find("*not resolved at 3 + 3 seeds* (no difference)"), std::string::npos)
+      << claim1;
   EXPECT_NE(claim1.find("0 of 3 task(s) support it, 1 contradicted, 2 not resolved."),
             std::string::npos)
       << claim1;
   const std::string claim4 = ClaimSection(md, 4);
   EXPECT_NE(claim4.find("| maze2d-medium | final score |"), std::string::npos) << claim4;
-  EXPECT_NE(claim4.find("**consistent**"), std::string::npos) << claim4;
-  EXPECT_NE(claim4.find("1 of 1 task(s) are consistent with it"), std::string::npos) << claim4;
+  // the same scores seed by seed, but a seed spread of 1 against a margin of 0.4: the unpaired
+  // interval [-2.3, +2.3] cannot show them similar
+  EXPECT_NE(claim4.find("+0.0 [-2.3, +2.3] | *not resolved at 3 + 3 seeds*"), std::string::npos)
+      << claim4;
+  EXPECT_EQ(md.find("consistent"), std::string::npos) << md;
+  // with scores ten times larger the same spread fits the 10% margin: supported
+  for (int seed = 0; seed < 3; ++seed)
+    for (const char* m : {"sac", "af-guide-sac"})
+      MakeRun(fmt::format("{}/m/{}/seed-{}", root, m, seed),
+              m == std::string("sac") ? "SAC" : "AF-Guide[SAC]", seed, 3000, 3000, 10.0,
+              "maze2d-medium");
+  const std::string claim4b =
+      ClaimSection(ClaimsMarkdown(LoadRunFolders(FindRunFolders({root})), o), 4);
+  EXPECT_NE(claim4b.find("**supported** (within ±3.1)"), std::string::npos) << claim4b;
+  EXPECT_NE(claim4b.find("1 of 1 task(s) support it"), std::string::npos) << claim4b;
 
   // AF-Guide[SAC] far below SAC on maze2d-medium: "similar" is contradicted, naming the side.
   for (int seed = 0; seed < 3; ++seed)
