@@ -139,7 +139,9 @@ void AddTrainCommand(CLI::App& app) {
   cmd->add_option("--preset", c.preset,
                   "Budget preset the run belongs to (recorded; gives the AF-Guide[TT] search)");
   cmd->add_option("--commit", c.commit, "Source commit to record (default: this checkout's)");
-  cmd->add_option("--run-dir", a->run_dir, "Run folder (default runs/<task>/<method>/seed-<k>)");
+  cmd->add_option("--run-dir", a->run_dir,
+                  "Run folder (default runs/<task>/<method>/seed-<k>); without --task or --env, "
+                  "runs the run its config.json describes");
   cmd->add_flag("--overwrite", c.overwrite, "Replace an existing run folder");
   cmd->add_flag("--extend", c.extend,
                 "Continue a shorter run in the folder to --steps (needs an explicit "
