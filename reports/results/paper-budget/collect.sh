@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Stages for commit what a study keeps of each finished cell: config.json, progress.csv and
-# events.log, and trajectories.csv on maze tasks (never checkpoints), plus each sweep's sweep.json. A cell is finished when its
-# state file says done.
+# Stages for commit what a study keeps of each finished cell: config.json, progress.csv,
+# events.log and, on maze tasks, trajectories.csv (never checkpoints), plus each sweep's
+# sweep.json. A cell is finished when its state file says done.
 # Usage: reports/results/paper-budget/collect.sh   (then git commit)
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
