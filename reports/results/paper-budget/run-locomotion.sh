@@ -1,0 +1,84 @@
+#!/usr/bin/env bash
+# The paper's locomotion and maze2d results at its budgets (the paper preset: evaluation every
+# 10k env steps over 10 episodes, 50k-update planners with checkpoints at 3k, 5k, 10k, 15k, 30k
+# and 50k), one `afbench sweep` folder per row:
+#   folder                           task                      methods                 seeds  steps
+#   halfcheetah-medium               halfcheetah-medium        SAC, AF-Guide           0-4    500k
+#   halfcheetah-medium-af-guide-sac  halfcheetah-medium        AF-Guide[SAC]           0-3    500k
+#   halfcheetah-medium-replay        halfcheetah-medium-replay AF-Guide, AF-Guide[Imi] 0-3    500k
+#   halfcheetah-medium-expert        halfcheetah-medium-expert AF-Guide                0-3    500k
+#   hopper-medium                    hopper-medium             SAC, AF-Guide           0-3    500k
+#   walker2d-medium                  walker2d-medium           SAC, AF-Guide           0-4    1M
+#   walker2d-medium-af-guide-sac     walker2d-medium           AF-Guide[SAC]           0-3    1M
+#   walker2d-medium-replay           walker2d-medium-replay    AF-Guide, AF-Guide[Imi] 0-3    1M
+#   maze2d-medium                    maze2d-medium             SAC, AF-Guide, [SAC]    0-3    500k
+#   maze2d-large                     maze2d-large              SAC, AF-Guide, [Imi]    0-3    500k
+# SAC does not read the dataset: the SAC cells of halfcheetah-medium and walker2d-medium serve
+# every dataset of their env in the report. SAC cells run first (they need no planner), then
+# each folder's pretraining (on --pretrain-threads) and its remaining cells.
+# Resumable: run it again after any stop; finished cells are kept, checkpointed ones resume
+# (pretraining has no checkpoints: a stop during it restarts that planner; cached once made).
+# SIGTERM to this script's sweep stops its cells at a checkpoint (exit 3, "interrupted").
+# Usage: reports/results/paper-budget/run-locomotion.sh AFBENCH_BINARY [JOBS [PRETRAIN_THREADS]]
+#   AFBENCH_BINARY: a pinned copy, runs/bin/afbench-<commit>; JOBS cells at a time on one thread
+#   each (default 2); PRETRAIN_THREADS for each planner (default JOBS)
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+afb="${1:-${AFB:-}}"
+[ -n "$afb" ] || { echo "usage: $0 AFBENCH_BINARY [JOBS [PRETRAIN_THREADS]]" >&2; exit 2; }
+afb="$(cd "$(dirname "$afb")" && pwd)/$(basename "$afb")"
+jobs="${2:-2}"
+pretrain_threads="${3:-$jobs}"
+cd "$here/../../.."
+
+# folder, task, methods, seeds, steps
+rows=(
+  "halfcheetah-medium halfcheetah-medium sac,af-guide 0-4 500000"
+  "halfcheetah-medium-af-guide-sac halfcheetah-medium af-guide-sac 0-3 500000"
+  "halfcheetah-medium-replay halfcheetah-medium-replay af-guide,af-guide-imi 0-3 500000"
+  "halfcheetah-medium-expert halfcheetah-medium-expert af-guide 0-3 500000"
+  "hopper-medium hopper-medium sac,af-guide 0-3 500000"
+  "walker2d-medium walker2d-medium sac,af-guide 0-4 1000000"
+  "walker2d-medium-af-guide-sac walker2d-medium af-guide-sac 0-3 1000000"
+  "walker2d-medium-replay walker2d-medium-replay af-guide,af-guide-imi 0-3 1000000"
+  "maze2d-medium maze2d-medium sac,af-guide,af-guide-sac 0-3 500000"
+  "maze2d-large maze2d-large sac,af-guide,af-guide-imi 0-3 500000"
+)
+
+sweep() {  # folder task methods seeds steps [sweep flags...]
+  local folder="$1" task="$2" methods="$3" seeds="$4" steps="$5"
+  shift 5
+  nice "$afb" sweep --preset paper --backend local --progress never --tasks "$task" \
+    --methods "$methods" --seeds "$seeds" --steps "$steps" --out "$here/$folder" "$@"
+}
+# The cell indices of sweep.json whose method is (or is not) SAC, comma-separated.
+cells() {  # folder sac|guided
+  /usr/bin/python3 - "$here/$1/sweep.json" "$2" <<'EOF'
+import json, sys
+m = json.load(open(sys.argv[1]))
+want_sac = sys.argv[2] == "sac"
+print(",".join(str(c["index"]) for c in m["cells"] if (c["method"] == "sac") == want_sac))
+EOF
+}
+
+for row in "${rows[@]}"; do  # every manifest written (or checked) first
+  # shellcheck disable=SC2086
+  sweep $row --dry-run >/dev/null
+done
+for row in "${rows[@]}"; do  # SAC: no dataset, no planner
+  read -r folder _ <<<"$row"
+  sac="$(cells "$folder" sac)"
+  # shellcheck disable=SC2086
+  [ -z "$sac" ] || sweep $row --jobs "$jobs" --threads 1 --cells "$sac"
+done
+for row in "${rows[@]}"; do  # the planners, then the guided cells
+  read -r folder _ <<<"$row"
+  n="$(/usr/bin/python3 -c 'import json,sys; print(len(json.load(open(sys.argv[1]))["pretrain"]))' \
+    "$here/$folder/sweep.json")"
+  for ((j = 0; j < n; ++j)); do
+    nice "$afb" sweep pretrain "$here/$folder" --index "$j" --threads "$pretrain_threads"
+  done
+  guided="$(cells "$folder" guided)"
+  # shellcheck disable=SC2086
+  [ -z "$guided" ] || sweep $row --jobs "$jobs" --threads 1 --cells "$guided"
+done
