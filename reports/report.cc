@@ -535,7 +535,8 @@ std::vector<TrajectoryPoint> ReadTrajectories(const std::string& path) {
 }
 
 std::string TrajectoriesSvg(const std::string& env, const std::string& title,
-                            const std::vector<TrajectoryPanel>& panels) {
+                            const std::vector<TrajectoryPanel>& panels,
+                            const std::string& caption) {
   const MazeFrame frame = FrameFor(env);
   const envs::MazeLayout& maze = *frame.layout;
   // Panels side by side, each about 260 px wide.
@@ -548,10 +549,11 @@ std::string TrajectoriesSvg(const std::string& env, const std::string& title,
       "font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" "
       "fill=\"white\"/>\n<text x=\"{}\" y=\"20\" font-size=\"14\">{}</text>\n",
       W, H, gap, title);
-  s += fmt::format(
-      "<text x=\"{}\" y=\"{:.0f}\" fill=\"#444\">lines: final evaluation episodes (episode 0 "
-      "bold); dots: planner targets s̃(t+1) along episode 0; ring: start; star: goal</text>\n",
-      gap, H - 12);
+  s += fmt::format("<text x=\"{}\" y=\"{:.0f}\" fill=\"#444\">{}</text>\n", gap, H - 12,
+                   !caption.empty() ? caption
+                                    : "lines: final evaluation episodes (episode 0 bold); dots: "
+                                      "planner targets s̃(t+1) along episode 0; ring: start; "
+                                      "star: goal");
   for (int p = 0; p < n; ++p) {
     const double ox = gap + p * (pw + gap), oy = top;
     auto X = [&](double col_f) { return ox + col_f * cell; };
@@ -583,9 +585,11 @@ std::string TrajectoriesSvg(const std::string& env, const std::string& title,
     const char* color = MethodColor(panel.method);
     std::map<int, std::vector<const TrajectoryPoint*>> episodes;
     for (const TrajectoryPoint& t : panel.points) episodes[t.episode].push_back(&t);
-    s += fmt::format(
-        "<text x=\"{:.1f}\" y=\"{:.1f}\" fill=\"{}\">{} (seed {}, {} episodes)</text>\n", ox,
-        oy - 8, color, panel.method, panel.seed, episodes.size());
+    s += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" fill=\"{}\">{}{}</text>\n", ox, oy - 8, color,
+                     panel.method,
+                     panel.seed >= 0
+                         ? fmt::format(" (seed {}, {} episodes)", panel.seed, episodes.size())
+                         : std::string());
     // paths: episode 0 last so it is drawn on top
     for (auto it = episodes.rbegin(); it != episodes.rend(); ++it) {
       auto pts = it->second;

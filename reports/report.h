@@ -71,14 +71,15 @@ std::vector<TrajectoryPoint> ReadTrajectories(const std::string& path);
 // One method's panel of a trajectories plot.
 struct TrajectoryPanel {
   std::string method;
-  int seed = 0;
+  int seed = 0;  // -1: a path that is not a seed's (the panel is labelled by method alone)
   std::vector<TrajectoryPoint> points;
 };
 // The maze of `env` ("maze2d-umaze", "antmaze-medium", ...) once per panel, with each panel's
-// evaluation paths (episode 0 drawn bold) and episode 0's planner targets as dots. Throws
-// afb::Error for an env without a maze.
+// paths (episode 0 drawn bold) and episode 0's planner targets as dots, and `caption` under
+// them (empty: the final evaluation's caption). Throws afb::Error for an env without a maze.
 std::string TrajectoriesSvg(const std::string& env, const std::string& title,
-                            const std::vector<TrajectoryPanel>& panels);
+                            const std::vector<TrajectoryPanel>& panels,
+                            const std::string& caption = "");
 
 struct ReportOptions {
   std::string out_dir;

@@ -19,6 +19,7 @@ void AddDatasetCommand(CLI::App& app);
 void AddTrainCommand(CLI::App& app);
 void AddReportCommand(CLI::App& app);
 void AddPretrainCommand(CLI::App& app);
+void AddPlannerCommand(CLI::App& app);
 void AddBehaviorCommand(CLI::App& app);
 void AddBenchCommand(CLI::App& app);
 

@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   afb::cli::AddTrainCommand(app);
   afb::cli::AddReportCommand(app);
   afb::cli::AddPretrainCommand(app);
+  afb::cli::AddPlannerCommand(app);
   afb::cli::AddBehaviorCommand(app);
   afb::cli::AddBenchCommand(app);
   try {

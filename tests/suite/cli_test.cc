@@ -7,6 +7,8 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <thread>
 #include <tuple>
@@ -298,3 +300,61 @@ TEST(CliTest, NonsenseFlagsAreOneLineNamingTheFlag) {
 }
 
 }  // namespace
+
+// planner trace: a planner's targets along a dataset episode and a random walk from the start.
+TEST(CliTest, PlannerTraceWritesPathsTargetsAndMeanDistances) {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::temp_directory_path() / ("afb_cli_trace_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  const std::string bin = "env AFBENCH_DATA=" + (root / "data").string() +
+                          " D4RL_DATASET_DIR=" + (root / "data").string() +
+                          " AFBENCH_CACHE=" + (root / "cache").string() + " " +
+                          std::string(AFB_BINARY);
+  const std::string trace = bin + " planner trace --task maze2d-umaze --updates 6 --steps 40";
+  Result r = afb::testing_util::RunCommand(
+      bin + " dataset make --task maze2d-umaze --size 3000 --num-envs 4");
+  ASSERT_EQ(r.code, 0) << r.out;
+  // no planner yet: one line naming the command that makes it
+  r = afb::testing_util::RunCommand(trace + " --out " + (root / "t").string());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(afb::testing_util::OneLine(r.out)) << r.out;
+  EXPECT_NE(r.out.find("afbench pretrain --task maze2d-umaze --planner afdt --updates 6"),
+            std::string::npos)
+      << r.out;
+  r = afb::testing_util::RunCommand(
+      bin + " pretrain --task maze2d-umaze --planner afdt --updates 6 --progress never");
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = afb::testing_util::RunCommand(trace + " --label small --out " + (root / "t").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("small: dataset (afdt checkpoint"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("small: random walk (afdt checkpoint"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("40 steps"), std::string::npos) << r.out;
+  // the CSV: trajectories.csv's columns, 41 states per path, targets on all but the last
+  std::ifstream csv(root / "t" / "planner-trace.csv");
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "method,episode,step,x,y,goal_x,goal_y");
+  int rows = 0, with_target = 0;
+  while (std::getline(csv, line)) {
+    ++rows;
+    if (line.back() != ',') ++with_target;
+  }
+  EXPECT_EQ(rows, 2 * 41);
+  EXPECT_EQ(with_target, 2 * 40);
+  std::ifstream svg(root / "t" / "planner-trace.svg");
+  const std::string text((std::istreambuf_iterator<char>(svg)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("small: random walk"), std::string::npos);
+  EXPECT_NE(text.find("dots: the planner's targets"), std::string::npos);
+  EXPECT_EQ(text.find("(seed "), std::string::npos);
+  // a task without a maze, and labels that do not match the datasets
+  r = afb::testing_util::RunCommand(bin + " planner trace --task hopper-medium --out " +
+                                    (root / "u").string());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(afb::testing_util::OneLine(r.out)) << r.out;
+  EXPECT_NE(r.out.find("not a maze task (--task)"), std::string::npos) << r.out;
+  r = afb::testing_util::RunCommand(trace + " --label a --label b --out " + (root / "u").string());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("(--label)"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(root / "u"));
+  fs::remove_all(root);
+}
