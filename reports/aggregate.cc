@@ -18,12 +18,6 @@ namespace {
 const char* const kPaperOrder[] = {"SAC", "AF-Guide", "AF-Guide[SAC]", "AF-Guide[Imi]",
                                    "AF-Guide[TT]"};
 
-double Mean(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x;
-  return v.empty() ? NAN : s / v.size();
-}
-
 // Sample standard deviation (n − 1); 0 for a single value.
 double Std(const std::vector<double>& v) {
   if (v.size() < 2) return 0.0;
@@ -57,6 +51,12 @@ std::map<int, std::map<int64_t, double>> SeriesBySeed(const std::vector<MetricRo
 }
 
 }  // namespace
+
+double Mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? NAN : s / v.size();
+}
 
 double InterquartileMean(std::vector<double> v) {
   if (v.empty()) return NAN;
@@ -262,87 +262,6 @@ std::string FinalScoresMarkdown(const std::vector<FinalScore>& scores, std::stri
                      f.task, f.method, f.seeds, f.env_step, f.mean, f.std, f.iqm, f.iqm_lo,
                      f.iqm_hi, per);
   }
-  return s;
-}
-
-std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
-                      std::string_view y_label) {
-  constexpr double kW = 640, kH = 400, kL = 70, kR = 150, kT = 40, kB = 50;
-  double x0 = 0, x1 = 1, y0 = std::numeric_limits<double>::max(), y1 = -y0;
-  for (const Curve& c : curves)
-    for (const CurvePoint& p : c.points) {
-      x1 = std::max(x1, static_cast<double>(p.env_step));
-      y0 = std::min(y0, p.mean - p.std);
-      y1 = std::max(y1, p.mean + p.std);
-    }
-  if (!(y1 > y0)) {
-    y0 = 0;
-    y1 = 1;
-  }
-  // Round the y range out to "nice" ticks (1, 2 or 5 times a power of ten).
-  const double raw = (y1 - y0) / 4;
-  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
-  const double tick = raw <= mag       ? mag
-                      : raw <= 2 * mag ? 2 * mag
-                      : raw <= 5 * mag ? 5 * mag
-                                       : 10 * mag;
-  y0 = std::floor(y0 / tick) * tick;
-  y1 = std::ceil(y1 / tick) * tick;
-  const int y_ticks = static_cast<int>(std::lround((y1 - y0) / tick));
-  auto X = [&](double x) { return kL + (x - x0) / (x1 - x0) * (kW - kL - kR); };
-  auto Y = [&](double y) { return kH - kB - (y - y0) / (y1 - y0) * (kH - kT - kB); };
-  std::string s = fmt::format(
-      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" "
-      "font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" "
-      "fill=\"white\"/>\n<text x=\"{}\" y=\"22\" font-size=\"14\">{}</text>\n",
-      kW, kH, kL, title);
-  // Axes and ticks.
-  s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{2}\" y2=\"{1}\" stroke=\"black\"/>\n", kL,
-                   kH - kB, kW - kR);
-  s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{0}\" y2=\"{2}\" stroke=\"black\"/>\n", kL, kT,
-                   kH - kB);
-  for (int i = 0; i <= y_ticks; ++i) {
-    const double yv = y0 + tick * i;
-    s += fmt::format("<line x1=\"{}\" y1=\"{:.1f}\" x2=\"{}\" y2=\"{:.1f}\" stroke=\"#ddd\"/>\n",
-                     kL, Y(yv), kW - kR, Y(yv));
-    s += fmt::format("<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\">{:g}</text>\n", kL - 6,
-                     Y(yv) + 4, std::abs(yv) < 1e-9 * tick ? 0.0 : yv);
-  }
-  for (int i = 0; i <= 4; ++i) {
-    const double xv = x0 + (x1 - x0) * i / 4;
-    const std::string xs = xv >= 1e6   ? fmt::format("{:.3g}M", xv / 1e6)
-                           : xv >= 1e3 ? fmt::format("{:.3g}k", xv / 1e3)
-                                       : fmt::format("{:.3g}", xv);
-    s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n", X(xv),
-                     kH - kB + 18, xs);
-  }
-  s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">env steps</text>\n",
-                   (kL + kW - kR) / 2, kH - 12);
-  s += fmt::format(
-      "<text x=\"16\" y=\"{:.1f}\" transform=\"rotate(-90 16 {:.1f})\" "
-      "text-anchor=\"middle\">{}</text>\n",
-      (kT + kH - kB) / 2, (kT + kH - kB) / 2, y_label);
-  // Bands, lines, legend.
-  for (size_t i = 0; i < curves.size(); ++i) {
-    const Curve& c = curves[i];
-    const char* color = MethodColor(c.method);
-    std::string band, line;
-    for (const CurvePoint& p : c.points)
-      band += fmt::format("{:.1f},{:.1f} ", X(p.env_step), Y(p.mean + p.std));
-    for (auto it = c.points.rbegin(); it != c.points.rend(); ++it)
-      band += fmt::format("{:.1f},{:.1f} ", X(it->env_step), Y(it->mean - it->std));
-    for (const CurvePoint& p : c.points)
-      line += fmt::format("{:.1f},{:.1f} ", X(p.env_step), Y(p.mean));
-    s += fmt::format("<polygon points=\"{}\" fill=\"{}\" fill-opacity=\"0.18\" stroke=\"none\"/>\n",
-                     band, color);
-    s += fmt::format("<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"2\"/>\n",
-                     line, color);
-    const double ly = kT + 16 * i;
-    s += fmt::format("<rect x=\"{}\" y=\"{}\" width=\"12\" height=\"3\" fill=\"{}\"/>\n",
-                     kW - kR + 10, ly, color);
-    s += fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", kW - kR + 26, ly + 5, c.method);
-  }
-  s += "</svg>\n";
   return s;
 }
 

@@ -41,6 +41,9 @@ std::vector<FinalScore> FinalScores(const std::vector<MetricRow>& rows, std::str
                                     int last_k = 1, int bootstrap_samples = 2000,
                                     uint64_t bootstrap_seed = 0);
 
+// Mean of the values; NaN for none.
+double Mean(const std::vector<double>& values);
+
 // Interquartile mean: mean after dropping floor(n/4) values at each end (scipy trim_mean 0.25).
 double InterquartileMean(std::vector<double> values);
 
@@ -94,10 +97,6 @@ std::vector<MethodSummary> Summaries(const std::vector<MetricRow>& rows, std::st
 
 // Markdown table of final scores, one row per (task, method).
 std::string FinalScoresMarkdown(const std::vector<FinalScore>& scores, std::string_view unit);
-
-// SVG plot of curves (mean line, ±std band), one colour per method.
-std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
-                      std::string_view y_label);
 
 // Paper order for method names (SAC, AF-Guide, AF-Guide[SAC], AF-Guide[Imi], AF-Guide[TT]),
 // unknown names after them.

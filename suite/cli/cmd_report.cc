@@ -1,5 +1,6 @@
-// afbench report DIR...: summary.md, timing.md, curves-<task>.svg and (maze tasks)
-// trajectories-<task>.svg from any set of run folders (reports/report.h says what is read).
+// afbench report DIR...: summary.md, timing.md, claims.md, curves-<task>.svg and (maze tasks)
+// trajectories-<task>.svg from any set of run folders (reports/report.h lists what is written,
+// reports/run_folders.h what is read).
 #include <fmt/format.h>
 
 #include <memory>

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "reports/plots.h"
+
 namespace afb::reports {
 namespace {
 

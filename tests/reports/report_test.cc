@@ -9,7 +9,9 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "reports/aggregate.h"
+#include "reports/claims.h"
 #include "reports/metric_sink.h"
+#include "reports/plots.h"
 
 namespace afb::reports {
 namespace {

@@ -1,0 +1,225 @@
+#include "reports/plots.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+
+#include "core/error.h"
+#include "envs/maze_layout.h"
+
+namespace afb::reports {
+namespace {
+
+// A maze drawn in "cell units": (row, col) of the layout, fractional inside a cell.
+struct MazeFrame {
+  const envs::MazeLayout* layout = nullptr;
+  bool antmaze = false;
+  // (x, y) of the data -> (col_f, row_f), each cell [c, c+1) x [r, r+1).
+  std::pair<double, double> ToCell(double x, double y) const {
+    if (antmaze) {
+      const Eigen::Vector2d c00 = envs::AntMazeCellCenter(*layout, {0, 0});
+      return {(x - c00.x()) / envs::kAntMazeScaling + 0.5,
+              (y - c00.y()) / envs::kAntMazeScaling + 0.5};
+    }
+    const Eigen::Vector2d c00 = envs::Maze2dCellCenter({0, 0});  // x <-> row, y <-> column
+    return {y - c00.y() + 0.5, x - c00.x() + 0.5};
+  }
+};
+
+MazeFrame FrameFor(const std::string& env) {
+  MazeFrame f;
+  for (const char* size : {"umaze", "medium", "large"}) {
+    if (env == fmt::format("maze2d-{}", size)) {
+      f.layout = &envs::Maze2dLayout(size);
+      return f;
+    }
+    if (env == fmt::format("antmaze-{}", size)) {
+      f.layout = &envs::AntMazeLayout(size);
+      f.antmaze = true;
+      return f;
+    }
+  }
+  Fail("env '{}' has no maze to draw trajectories on", env);
+}
+
+}  // namespace
+
+std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
+                      std::string_view y_label) {
+  constexpr double kW = 640, kH = 400, kL = 70, kR = 150, kT = 40, kB = 50;
+  double x0 = 0, x1 = 1, y0 = std::numeric_limits<double>::max(), y1 = -y0;
+  for (const Curve& c : curves)
+    for (const CurvePoint& p : c.points) {
+      x1 = std::max(x1, static_cast<double>(p.env_step));
+      y0 = std::min(y0, p.mean - p.std);
+      y1 = std::max(y1, p.mean + p.std);
+    }
+  if (!(y1 > y0)) {
+    y0 = 0;
+    y1 = 1;
+  }
+  // Round the y range out to "nice" ticks (1, 2 or 5 times a power of ten).
+  const double raw = (y1 - y0) / 4;
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  const double tick = raw <= mag       ? mag
+                      : raw <= 2 * mag ? 2 * mag
+                      : raw <= 5 * mag ? 5 * mag
+                                       : 10 * mag;
+  y0 = std::floor(y0 / tick) * tick;
+  y1 = std::ceil(y1 / tick) * tick;
+  const int y_ticks = static_cast<int>(std::lround((y1 - y0) / tick));
+  auto X = [&](double x) { return kL + (x - x0) / (x1 - x0) * (kW - kL - kR); };
+  auto Y = [&](double y) { return kH - kB - (y - y0) / (y1 - y0) * (kH - kT - kB); };
+  std::string s = fmt::format(
+      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" "
+      "font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" "
+      "fill=\"white\"/>\n<text x=\"{}\" y=\"22\" font-size=\"14\">{}</text>\n",
+      kW, kH, kL, title);
+  // Axes and ticks.
+  s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{2}\" y2=\"{1}\" stroke=\"black\"/>\n", kL,
+                   kH - kB, kW - kR);
+  s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{0}\" y2=\"{2}\" stroke=\"black\"/>\n", kL, kT,
+                   kH - kB);
+  for (int i = 0; i <= y_ticks; ++i) {
+    const double yv = y0 + tick * i;
+    s += fmt::format("<line x1=\"{}\" y1=\"{:.1f}\" x2=\"{}\" y2=\"{:.1f}\" stroke=\"#ddd\"/>\n",
+                     kL, Y(yv), kW - kR, Y(yv));
+    s += fmt::format("<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\">{:g}</text>\n", kL - 6,
+                     Y(yv) + 4, std::abs(yv) < 1e-9 * tick ? 0.0 : yv);
+  }
+  for (int i = 0; i <= 4; ++i) {
+    const double xv = x0 + (x1 - x0) * i / 4;
+    const std::string xs = xv >= 1e6   ? fmt::format("{:.3g}M", xv / 1e6)
+                           : xv >= 1e3 ? fmt::format("{:.3g}k", xv / 1e3)
+                                       : fmt::format("{:.3g}", xv);
+    s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n", X(xv),
+                     kH - kB + 18, xs);
+  }
+  s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">env steps</text>\n",
+                   (kL + kW - kR) / 2, kH - 12);
+  s += fmt::format(
+      "<text x=\"16\" y=\"{:.1f}\" transform=\"rotate(-90 16 {:.1f})\" "
+      "text-anchor=\"middle\">{}</text>\n",
+      (kT + kH - kB) / 2, (kT + kH - kB) / 2, y_label);
+  // Bands, lines, legend.
+  for (size_t i = 0; i < curves.size(); ++i) {
+    const Curve& c = curves[i];
+    const char* color = MethodColor(c.method);
+    std::string band, line;
+    for (const CurvePoint& p : c.points)
+      band += fmt::format("{:.1f},{:.1f} ", X(p.env_step), Y(p.mean + p.std));
+    for (auto it = c.points.rbegin(); it != c.points.rend(); ++it)
+      band += fmt::format("{:.1f},{:.1f} ", X(it->env_step), Y(it->mean - it->std));
+    for (const CurvePoint& p : c.points)
+      line += fmt::format("{:.1f},{:.1f} ", X(p.env_step), Y(p.mean));
+    s += fmt::format("<polygon points=\"{}\" fill=\"{}\" fill-opacity=\"0.18\" stroke=\"none\"/>\n",
+                     band, color);
+    s += fmt::format("<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"2\"/>\n",
+                     line, color);
+    const double ly = kT + 16 * i;
+    s += fmt::format("<rect x=\"{}\" y=\"{}\" width=\"12\" height=\"3\" fill=\"{}\"/>\n",
+                     kW - kR + 10, ly, color);
+    s += fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", kW - kR + 26, ly + 5, c.method);
+  }
+  s += "</svg>\n";
+  return s;
+}
+
+std::string TrajectoriesSvg(const std::string& env, const std::string& title,
+                            const std::vector<TrajectoryPanel>& panels) {
+  const MazeFrame frame = FrameFor(env);
+  const envs::MazeLayout& maze = *frame.layout;
+  // Panels side by side, each about 260 px wide.
+  const double cell = 260.0 / maze.cols(), pw = cell * maze.cols(), ph = cell * maze.rows();
+  const double gap = 20, top = 56, bottom = 34;
+  const int n = std::max<int>(1, panels.size());
+  const double W = std::max(gap + n * (pw + gap), 660.0), H = top + ph + bottom;
+  std::string s = fmt::format(
+      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{:.0f}\" height=\"{:.0f}\" "
+      "font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" "
+      "fill=\"white\"/>\n<text x=\"{}\" y=\"20\" font-size=\"14\">{}</text>\n",
+      W, H, gap, title);
+  s += fmt::format(
+      "<text x=\"{}\" y=\"{:.0f}\" fill=\"#444\">lines: final evaluation episodes (episode 0 "
+      "bold); dots: planner targets s̃(t+1) along episode 0; ring: start; star: goal</text>\n",
+      gap, H - 12);
+  for (int p = 0; p < n; ++p) {
+    const double ox = gap + p * (pw + gap), oy = top;
+    auto X = [&](double col_f) { return ox + col_f * cell; };
+    auto Y = [&](double row_f) { return oy + row_f * cell; };
+    // walls, goal
+    for (int r = 0; r < maze.rows(); ++r)
+      for (int c = 0; c < maze.cols(); ++c)
+        if (maze.IsWall({r, c}))
+          s += fmt::format(
+              "<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"{:.1f}\" height=\"{:.1f}\" "
+              "fill=\"#555\"/>\n",
+              X(c), Y(r), cell, cell);
+    s += fmt::format(
+        "<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"{:.1f}\" height=\"{:.1f}\" fill=\"none\" "
+        "stroke=\"#222\"/>\n",
+        ox, oy, pw, ph);
+    if (!maze.goal_cells().empty()) {
+      const envs::Cell g = maze.goal();
+      s += fmt::format(
+          "<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\" font-size=\"{:.0f}\" "
+          "fill=\"#e8a000\">★</text>\n",
+          X(g.col + 0.5), Y(g.row + 0.5) + 0.3 * cell * 0.6, cell * 0.6);
+    }
+    if (p >= static_cast<int>(panels.size())) {
+      s += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\">no trajectories</text>\n", ox, oy - 8);
+      continue;
+    }
+    const TrajectoryPanel& panel = panels[p];
+    const char* color = MethodColor(panel.method);
+    std::map<int, std::vector<const TrajectoryPoint*>> episodes;
+    for (const TrajectoryPoint& t : panel.points) episodes[t.episode].push_back(&t);
+    s += fmt::format(
+        "<text x=\"{:.1f}\" y=\"{:.1f}\" fill=\"{}\">{} (seed {}, {} episodes)</text>\n", ox,
+        oy - 8, color, panel.method, panel.seed, episodes.size());
+    // paths: episode 0 last so it is drawn on top
+    for (auto it = episodes.rbegin(); it != episodes.rend(); ++it) {
+      auto pts = it->second;
+      std::sort(pts.begin(), pts.end(), [](const TrajectoryPoint* a, const TrajectoryPoint* b) {
+        return a->step < b->step;
+      });
+      std::string line;
+      for (const TrajectoryPoint* t : pts) {
+        const auto [cf, rf] = frame.ToCell(t->x, t->y);
+        line += fmt::format("{:.1f},{:.1f} ", X(cf), Y(rf));
+      }
+      const bool first = it->first == episodes.begin()->first;
+      s += fmt::format(
+          "<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{}\" "
+          "stroke-opacity=\"{}\"/>\n",
+          line, color, first ? 2.2 : 1.0, first ? 1.0 : 0.45);
+      if (!pts.empty()) {
+        const auto [cf, rf] = frame.ToCell(pts.front()->x, pts.front()->y);
+        s += fmt::format(
+            "<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"4\" fill=\"white\" stroke=\"{}\" "
+            "stroke-width=\"1.5\"/>\n",
+            X(cf), Y(rf), color);
+      }
+      if (first) {  // planner targets, at most about 80 dots
+        std::vector<const TrajectoryPoint*> goals;
+        for (const TrajectoryPoint* t : pts)
+          if (std::isfinite(t->goal_x) && std::isfinite(t->goal_y)) goals.push_back(t);
+        const size_t stride = std::max<size_t>(1, goals.size() / 80);
+        for (size_t i = 0; i < goals.size(); i += stride) {
+          const auto [cf, rf] = frame.ToCell(goals[i]->goal_x, goals[i]->goal_y);
+          s += fmt::format(
+              "<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"2.2\" fill=\"black\" "
+              "fill-opacity=\"0.7\"/>\n",
+              X(cf), Y(rf));
+        }
+      }
+    }
+  }
+  s += "</svg>\n";
+  return s;
+}
+
+}  // namespace afb::reports

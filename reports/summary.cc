@@ -1,0 +1,166 @@
+#include "reports/summary.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "reports/aggregate.h"
+#include "reports/report_common.h"
+
+namespace afb::reports {
+namespace {
+
+// The paper's ablation views: AF-Guide against each variant, and what the variant changes.
+struct Ablation {
+  const char* other;
+  const char* differs;
+};
+const Ablation kAblations[] = {
+    {"SAC", "no guidance (plain SAC)"},
+    {"AF-Guide[SAC]", "r_g summed into the env reward instead of its own critic Q_g"},
+    {"AF-Guide[Imi]", "planner without returns-to-go (AF-Imitation)"},
+    {"AF-Guide[TT]", "trajectory-transformer planner (AFTT) instead of AFDT"},
+};
+
+std::string Stat(const SeedStat& s) { return fmt::format("{:.1f} ± {:.1f}", s.mean, s.std); }
+std::string Iqm(const SeedStat& s) {
+  return fmt::format("{:.1f} [{:.1f}, {:.1f}]", s.iqm, s.iqm_lo, s.iqm_hi);
+}
+
+}  // namespace
+
+std::string SummaryMarkdown(const ReportData& d, const ReportOptions& o) {
+  std::string md = Header(o, "summary");
+  md += fmt::format(
+      "- final = mean of each seed's last {} evaluations; best = each seed's best evaluation; "
+      "AUC = area under the learning curve divided by its step span (the time-averaged score); "
+      "each as mean ± std over seeds and as the interquartile mean with a 95% stratified "
+      "percentile-bootstrap interval ({} resamples)\n",
+      o.last_k, o.bootstrap_samples);
+  md += "- computed from the run folders' progress.csv rows alone\n\n";
+  if (!d.diverged.empty()) {
+    md += fmt::format(
+        "**{} run(s) diverged and are not scored** (their folders hold "
+        "failed.json):\n\n",
+        d.diverged.size());
+    for (const std::string& line : d.diverged) md += "- " + line + "\n";
+    md += "\n";
+  }
+
+  std::map<std::string, std::vector<MethodSummary>> per_task;
+  for (const std::string& task : Tasks(d)) {
+    const std::string metric = TaskMetric(d, task);
+    const std::vector<MetricRow> rows = RowsOf(d, task);
+    std::vector<MethodSummary> sums = Summaries(rows, metric, o.last_k, o.bootstrap_samples);
+    std::stable_sort(sums.begin(), sums.end(), [](const MethodSummary& a, const MethodSummary& b) {
+      return MethodRank(a.method) < MethodRank(b.method);
+    });
+    std::vector<MethodSummary> success =
+        Summaries(rows, kReportEvalSuccess, o.last_k, o.bootstrap_samples);
+    per_task[task] = sums;
+
+    md += fmt::format("## {}: {}\n\n", task, MetricUnit(metric));
+    md += Protocol(RunsOf(d, task)) + "\n";
+    md += fmt::format(
+        "| method | seeds | env steps | final mean ± std | final IQM [95% CI] | best mean ± std | "
+        "best IQM [95% CI] | AUC mean ± std | AUC IQM [95% CI] |{}\n",
+        success.empty() ? "" : " final success rate |");
+    md += fmt::format("|---|---|---|---|---|---|---|---|---|{}\n", success.empty() ? "" : "---|");
+    for (const MethodSummary& m : sums) {
+      std::string succ;
+      if (!success.empty()) {
+        const MethodSummary* s = FindSummary(success, m.method);
+        succ =
+            s ? fmt::format(" {:.2f} ± {:.2f} |", s->final_value.mean, s->final_value.std) : " — |";
+      }
+      md +=
+          fmt::format("| {} | {} ({}) | {} | {} | {} | {} | {} | {} | {} |{}\n", m.method,
+                      m.seeds.size(), SeedList(m.seeds), m.env_step, Stat(m.final_value),
+                      Iqm(m.final_value), Stat(m.best), Iqm(m.best), Stat(m.auc), Iqm(m.auc), succ);
+    }
+    md += "\n";
+
+    // The paper's ablation views, where both sides ran.
+    const MethodSummary* guide = FindSummary(sums, "AF-Guide");
+    std::string ablation;
+    for (const Ablation& a : kAblations) {
+      const MethodSummary* other = FindSummary(sums, a.other);
+      if (guide == nullptr || other == nullptr) continue;
+      ablation += fmt::format(
+          "| AF-Guide vs {} | {} | {:.1f} vs {:.1f} ({:+.1f}) | {:.1f} vs {:.1f} ({:+.1f}) | "
+          "{:.1f} vs {:.1f} ({:+.1f}) |\n",
+          a.other, a.differs, guide->final_value.mean, other->final_value.mean,
+          guide->final_value.mean - other->final_value.mean, guide->final_value.iqm,
+          other->final_value.iqm, guide->final_value.iqm - other->final_value.iqm, guide->auc.mean,
+          other->auc.mean, guide->auc.mean - other->auc.mean);
+    }
+    if (!ablation.empty()) {
+      md += fmt::format("### {}: ablation views (AF-Guide against each variant)\n\n", task);
+      md += Protocol(RunsOf(d, task)) + "\n";
+      md +=
+          "| comparison | the variant changes | final mean | final IQM | AUC mean |\n"
+          "|---|---|---|---|---|\n" +
+          ablation + "\n";
+    }
+    md += fmt::format("![{} learning curves](curves-{}.svg)\n\n", task, task);
+    bool trajectories = false;
+    for (const RunInfo* r : RunsOf(d, task)) trajectories |= r->has_trajectories;
+    if (trajectories)
+      md += fmt::format("![{} evaluation paths](trajectories-{}.svg)\n\n", task, task);
+  }
+
+  // Across tasks: IQM of the final score, stratified over tasks (scored tasks only).
+  std::vector<std::string> scored;
+  for (const std::string& task : Tasks(d))
+    if (TaskMetric(d, task) == kReportEvalScore) scored.push_back(task);
+  if (scored.size() > 1) {
+    std::set<std::string> methods;
+    for (const std::string& task : scored)
+      for (const MethodSummary& m : per_task[task]) methods.insert(m.method);
+    std::vector<std::string> ordered(methods.begin(), methods.end());
+    std::stable_sort(ordered.begin(), ordered.end(),
+                     [](const auto& a, const auto& b) { return MethodRank(a) < MethodRank(b); });
+    std::vector<const RunInfo*> runs;
+    for (const std::string& task : scored)
+      for (const RunInfo* r : RunsOf(d, task)) runs.push_back(r);
+    md += "## Across tasks: final normalized score\n\n" + Protocol(runs) + "\n";
+    md += "| method | tasks | runs | IQM [95% stratified-bootstrap CI] | mean of task means |\n";
+    md += "|---|---|---|---|---|\n";
+    for (const std::string& method : ordered) {
+      std::vector<std::vector<double>> strata;
+      std::vector<double> means;
+      size_t count = 0;
+      for (const std::string& task : scored)
+        if (const MethodSummary* m = FindSummary(per_task[task], method)) {
+          strata.push_back(m->final_value.per_seed);
+          means.push_back(m->final_value.mean);
+          count += m->final_value.per_seed.size();
+        }
+      const IqmInterval iqm = StratifiedBootstrapIqm(strata, o.bootstrap_samples, 0);
+      md += fmt::format("| {} | {} | {} | {:.1f} [{:.1f}, {:.1f}] | {:.1f} |\n", method,
+                        strata.size(), count, iqm.iqm, iqm.lo, iqm.hi, Mean(means));
+    }
+    md += "\n";
+  }
+
+  // Every run folder, so a partial set is visible as such.
+  md += "## Run folders\n\n" + Protocol([&] {
+          std::vector<const RunInfo*> v;
+          for (const RunInfo& r : d.runs) v.push_back(&r);
+          return v;
+        }()) +
+        "\n";
+  md += "| task | method | seed | env steps | budget | finished | folder |\n";
+  md += "|---|---|---|---|---|---|---|\n";
+  for (const RunInfo& r : d.runs)
+    md += fmt::format("| {} | {} | {} | {} | {} | {} | `{}` |\n", r.task, r.method, r.seed,
+                      r.steps_done, r.total_steps > 0 ? std::to_string(r.total_steps) : "?",
+                      r.finished ? "yes" : "no", r.dir);
+  return md;
+}
+
+}  // namespace afb::reports
