@@ -8,6 +8,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <tuple>
 
 #include "core/error.h"
 #include "core/rng.h"
@@ -65,6 +66,41 @@ double InterquartileMean(std::vector<double> v) {
   return Mean(std::vector<double>(v.begin() + cut, v.end() - cut));
 }
 
+double Median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const size_t mid = v.size() / 2;
+  return v.size() % 2 == 1 ? v[mid] : 0.5 * (v[mid - 1] + v[mid]);
+}
+
+double FractionAbove(const std::vector<double>& sorted, double tau) {
+  if (sorted.empty()) return NAN;
+  const auto first_above = std::upper_bound(sorted.begin(), sorted.end(), tau);
+  return static_cast<double>(sorted.end() - first_above) / static_cast<double>(sorted.size());
+}
+
+std::pair<double, double> PercentileInterval95(std::vector<double> v) {
+  AFB_CHECK(!v.empty(), "percentile interval of no values");
+  std::sort(v.begin(), v.end());
+  return {v[static_cast<size_t>(0.025 * (v.size() - 1))],
+          v[static_cast<size_t>(0.975 * (v.size() - 1))]};
+}
+
+void ForEachStratifiedResample(const std::vector<std::vector<double>>& strata, int samples,
+                               uint64_t seed,
+                               const std::function<void(const std::vector<double>&)>& visit) {
+  size_t n = 0;
+  for (const auto& s : strata) n += s.size();
+  Rng rng(SeedFor(seed, "stratified-bootstrap"));
+  std::vector<double> sample(n);
+  for (int b = 0; b < samples; ++b) {
+    size_t k = 0;
+    for (const auto& s : strata)  // resample within each stratum
+      for (size_t i = 0; i < s.size(); ++i) sample[k++] = s[rng.UniformInt(s.size())];
+    visit(sample);
+  }
+}
+
 IqmInterval StratifiedBootstrapIqm(const std::vector<std::vector<double>>& strata, int samples,
                                    uint64_t seed) {
   IqmInterval out;
@@ -75,17 +111,48 @@ IqmInterval StratifiedBootstrapIqm(const std::vector<std::vector<double>>& strat
     out.lo = out.hi = out.iqm;
     return out;
   }
-  Rng rng(SeedFor(seed, "stratified-bootstrap"));
-  std::vector<double> boots(samples), sample(pooled.size());
-  for (int b = 0; b < samples; ++b) {
-    size_t k = 0;
-    for (const auto& s : strata)  // resample within each stratum
-      for (size_t i = 0; i < s.size(); ++i) sample[k++] = s[rng.UniformInt(s.size())];
-    boots[b] = InterquartileMean(sample);
+  std::vector<double> boots;
+  boots.reserve(samples);
+  ForEachStratifiedResample(strata, samples, seed, [&](const std::vector<double>& sample) {
+    boots.push_back(InterquartileMean(sample));
+  });
+  std::tie(out.lo, out.hi) = PercentileInterval95(std::move(boots));
+  return out;
+}
+
+PooledEstimates StratifiedEstimates(const std::vector<std::vector<double>>& strata,
+                                    const std::vector<double>& taus, int samples, uint64_t seed) {
+  std::vector<double> pooled;
+  for (const auto& s : strata) pooled.insert(pooled.end(), s.begin(), s.end());
+  std::sort(pooled.begin(), pooled.end());
+  // The statistics of one (sorted) set of values, in a fixed order: IQM, mean, median, then the
+  // profile's fractions.
+  auto statistics = [&](const std::vector<double>& sorted) {
+    std::vector<double> out = {InterquartileMean(sorted), Mean(sorted), Median(sorted)};
+    for (double tau : taus) out.push_back(FractionAbove(sorted, tau));
+    return out;
+  };
+  const std::vector<double> values = statistics(pooled);
+  std::vector<Estimate> est(values.size());
+  for (size_t i = 0; i < values.size(); ++i) est[i] = {values[i], values[i], values[i]};
+  if (!pooled.empty() && samples > 0) {
+    std::vector<std::vector<double>> boots(values.size());  // statistic -> one per resample
+    for (auto& b : boots) b.reserve(samples);
+    std::vector<double> sorted;
+    ForEachStratifiedResample(strata, samples, seed, [&](const std::vector<double>& sample) {
+      sorted = sample;
+      std::sort(sorted.begin(), sorted.end());
+      const std::vector<double> v = statistics(sorted);
+      for (size_t i = 0; i < v.size(); ++i) boots[i].push_back(v[i]);
+    });
+    for (size_t i = 0; i < values.size(); ++i)
+      std::tie(est[i].lo, est[i].hi) = PercentileInterval95(std::move(boots[i]));
   }
-  std::sort(boots.begin(), boots.end());
-  out.lo = boots[static_cast<size_t>(0.025 * (samples - 1))];
-  out.hi = boots[static_cast<size_t>(0.975 * (samples - 1))];
+  PooledEstimates out;
+  out.iqm = est[0];
+  out.mean = est[1];
+  out.median = est[2];
+  for (size_t t = 0; t < taus.size(); ++t) out.profile.push_back({taus[t], est[3 + t]});
   return out;
 }
 

@@ -1,8 +1,10 @@
-// Aggregation across seeds: learning curves (mean ± std per eval step) and final scores
-// (mean ± std, interquartile mean with a bootstrap confidence interval).
+// Aggregation across seeds and tasks: learning curves (mean ± std per eval step), final scores
+// (mean ± std, interquartile mean with a bootstrap confidence interval), and the statistics of
+// runs pooled over tasks with stratified bootstrap intervals.
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -55,6 +57,43 @@ struct IqmInterval {
 };
 IqmInterval StratifiedBootstrapIqm(const std::vector<std::vector<double>>& strata, int samples,
                                    uint64_t seed);
+
+// Median: the middle value, or the mean of the middle two for an even count; NaN for none.
+double Median(std::vector<double> values);
+
+// Fraction of `sorted` (ascending) strictly above `tau`; NaN for none.
+double FractionAbove(const std::vector<double>& sorted, double tau);
+
+// The 95% percentile interval of bootstrap statistics: their order statistics at
+// floor(0.025 (n - 1)) and floor(0.975 (n - 1)). `values` must not be empty.
+std::pair<double, double> PercentileInterval95(std::vector<double> values);
+
+// Calls `visit` with each of `samples` stratified resamples of `strata`: every stratum's values
+// drawn with replacement from that stratum alone, as many as it holds, pooled in stratum order.
+// The draws depend on `seed` and the strata's sizes alone.
+void ForEachStratifiedResample(const std::vector<std::vector<double>>& strata, int samples,
+                               uint64_t seed,
+                               const std::function<void(const std::vector<double>&)>& visit);
+
+// A statistic and its 95% interval.
+struct Estimate {
+  double value = 0, lo = 0, hi = 0;
+};
+// A performance profile at one threshold: the fraction of runs scoring above `tau`.
+struct ProfilePoint {
+  double tau = 0;
+  Estimate fraction;
+};
+// Statistics of the values of all strata pooled (a stratum: one task's per-run scores): IQM,
+// mean, median and the performance profile at `taus`, each with its 95% percentile interval over
+// the same `samples` stratified resamples (ForEachStratifiedResample). Without resamples an
+// interval is the value itself; without values every number is NaN.
+struct PooledEstimates {
+  Estimate iqm, mean, median;
+  std::vector<ProfilePoint> profile;  // one point per tau, in the order given
+};
+PooledEstimates StratifiedEstimates(const std::vector<std::vector<double>>& strata,
+                                    const std::vector<double>& taus, int samples, uint64_t seed);
 
 // Difference of means a - b with its 95% Welch t interval (honest at the 3 to 5 seeds a study
 // has, where a percentile bootstrap is too narrow): se = sqrt(var_a / n_a + var_b / n_b) with
