@@ -45,11 +45,78 @@ MazeFrame FrameFor(const std::string& env) {
   Fail("env '{}' has no maze to draw trajectories on", env);
 }
 
+// The report's line plots: a 640 x 400 canvas, the plot area inside these margins, the legend in
+// the right margin.
+constexpr double kW = 640, kH = 400, kL = 70, kR = 150, kT = 40, kB = 50;
+
+// Data ranges [x0, x1] x [y0, y1] mapped onto the plot area.
+struct PlotArea {
+  double x0, x1, y0, y1;
+  double X(double x) const { return kL + (x - x0) / (x1 - x0) * (kW - kL - kR); }
+  double Y(double y) const { return kH - kB - (y - y0) / (y1 - y0) * (kH - kT - kB); }
+};
+
+// The canvas, the title and both axes.
+std::string PlotStart(std::string_view title) {
+  std::string s = fmt::format(
+      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" "
+      "font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" "
+      "fill=\"white\"/>\n<text x=\"{}\" y=\"22\" font-size=\"14\">{}</text>\n",
+      kW, kH, kL, title);
+  s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{2}\" y2=\"{1}\" stroke=\"black\"/>\n", kL,
+                   kH - kB, kW - kR);
+  s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{0}\" y2=\"{2}\" stroke=\"black\"/>\n", kL, kT,
+                   kH - kB);
+  return s;
+}
+
+// Grid lines and labels at y0, y0 + tick, ..., y0 + ticks * tick.
+std::string HorizontalGrid(const PlotArea& a, double tick, int ticks) {
+  std::string s;
+  for (int i = 0; i <= ticks; ++i) {
+    const double yv = a.y0 + tick * i;
+    s += fmt::format("<line x1=\"{}\" y1=\"{:.1f}\" x2=\"{}\" y2=\"{:.1f}\" stroke=\"#ddd\"/>\n",
+                     kL, a.Y(yv), kW - kR, a.Y(yv));
+    s += fmt::format("<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\">{:g}</text>\n", kL - 6,
+                     a.Y(yv) + 4, std::abs(yv) < 1e-9 * tick ? 0.0 : yv);
+  }
+  return s;
+}
+
+std::string AxisLabels(std::string_view x_label, std::string_view y_label) {
+  return fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n",
+                     (kL + kW - kR) / 2, kH - 12, x_label) +
+         fmt::format(
+             "<text x=\"16\" y=\"{:.1f}\" transform=\"rotate(-90 16 {:.1f})\" "
+             "text-anchor=\"middle\">{}</text>\n",
+             (kT + kH - kB) / 2, (kT + kH - kB) / 2, y_label);
+}
+
+// A shaded band (polygon points) under its line (polyline points).
+std::string BandAndLine(const std::string& band, const std::string& line, const char* color) {
+  return fmt::format("<polygon points=\"{}\" fill=\"{}\" fill-opacity=\"0.18\" stroke=\"none\"/>\n",
+                     band, color) +
+         fmt::format("<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"2\"/>\n",
+                     line, color);
+}
+
+// Entry `i` of the legend: a colour swatch and the method's name.
+std::string LegendEntry(size_t i, const std::string& method, const char* color) {
+  const double ly = kT + 16 * i;
+  return fmt::format("<rect x=\"{}\" y=\"{}\" width=\"12\" height=\"3\" fill=\"{}\"/>\n",
+                     kW - kR + 10, ly, color) +
+         fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", kW - kR + 26, ly + 5, method);
+}
+
 }  // namespace
+
+double NiceStep(double raw) {
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  return raw <= mag ? mag : raw <= 2 * mag ? 2 * mag : raw <= 5 * mag ? 5 * mag : 10 * mag;
+}
 
 std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
                       std::string_view y_label) {
-  constexpr double kW = 640, kH = 400, kL = 70, kR = 150, kT = 40, kB = 50;
   double x0 = 0, x1 = 1, y0 = std::numeric_limits<double>::max(), y1 = -y0;
   for (const Curve& c : curves)
     for (const CurvePoint& p : c.points) {
@@ -62,67 +129,75 @@ std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
     y1 = 1;
   }
   // Round the y range out to "nice" ticks (1, 2 or 5 times a power of ten).
-  const double raw = (y1 - y0) / 4;
-  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
-  const double tick = raw <= mag       ? mag
-                      : raw <= 2 * mag ? 2 * mag
-                      : raw <= 5 * mag ? 5 * mag
-                                       : 10 * mag;
+  const double tick = NiceStep((y1 - y0) / 4);
   y0 = std::floor(y0 / tick) * tick;
   y1 = std::ceil(y1 / tick) * tick;
   const int y_ticks = static_cast<int>(std::lround((y1 - y0) / tick));
-  auto X = [&](double x) { return kL + (x - x0) / (x1 - x0) * (kW - kL - kR); };
-  auto Y = [&](double y) { return kH - kB - (y - y0) / (y1 - y0) * (kH - kT - kB); };
-  std::string s = fmt::format(
-      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" "
-      "font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" "
-      "fill=\"white\"/>\n<text x=\"{}\" y=\"22\" font-size=\"14\">{}</text>\n",
-      kW, kH, kL, title);
-  // Axes and ticks.
-  s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{2}\" y2=\"{1}\" stroke=\"black\"/>\n", kL,
-                   kH - kB, kW - kR);
-  s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{0}\" y2=\"{2}\" stroke=\"black\"/>\n", kL, kT,
-                   kH - kB);
-  for (int i = 0; i <= y_ticks; ++i) {
-    const double yv = y0 + tick * i;
-    s += fmt::format("<line x1=\"{}\" y1=\"{:.1f}\" x2=\"{}\" y2=\"{:.1f}\" stroke=\"#ddd\"/>\n",
-                     kL, Y(yv), kW - kR, Y(yv));
-    s += fmt::format("<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\">{:g}</text>\n", kL - 6,
-                     Y(yv) + 4, std::abs(yv) < 1e-9 * tick ? 0.0 : yv);
-  }
+  const PlotArea area{x0, x1, y0, y1};
+  std::string s = PlotStart(title);
+  s += HorizontalGrid(area, tick, y_ticks);
   for (int i = 0; i <= 4; ++i) {
     const double xv = x0 + (x1 - x0) * i / 4;
     const std::string xs = xv >= 1e6   ? fmt::format("{:.3g}M", xv / 1e6)
                            : xv >= 1e3 ? fmt::format("{:.3g}k", xv / 1e3)
                                        : fmt::format("{:.3g}", xv);
-    s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n", X(xv),
+    s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n", area.X(xv),
                      kH - kB + 18, xs);
   }
-  s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">env steps</text>\n",
-                   (kL + kW - kR) / 2, kH - 12);
-  s += fmt::format(
-      "<text x=\"16\" y=\"{:.1f}\" transform=\"rotate(-90 16 {:.1f})\" "
-      "text-anchor=\"middle\">{}</text>\n",
-      (kT + kH - kB) / 2, (kT + kH - kB) / 2, y_label);
+  s += AxisLabels("env steps", y_label);
   // Bands, lines, legend.
   for (size_t i = 0; i < curves.size(); ++i) {
     const Curve& c = curves[i];
     const char* color = MethodColor(c.method);
     std::string band, line;
     for (const CurvePoint& p : c.points)
-      band += fmt::format("{:.1f},{:.1f} ", X(p.env_step), Y(p.mean + p.std));
+      band += fmt::format("{:.1f},{:.1f} ", area.X(p.env_step), area.Y(p.mean + p.std));
     for (auto it = c.points.rbegin(); it != c.points.rend(); ++it)
-      band += fmt::format("{:.1f},{:.1f} ", X(it->env_step), Y(it->mean - it->std));
+      band += fmt::format("{:.1f},{:.1f} ", area.X(it->env_step), area.Y(it->mean - it->std));
     for (const CurvePoint& p : c.points)
-      line += fmt::format("{:.1f},{:.1f} ", X(p.env_step), Y(p.mean));
-    s += fmt::format("<polygon points=\"{}\" fill=\"{}\" fill-opacity=\"0.18\" stroke=\"none\"/>\n",
-                     band, color);
-    s += fmt::format("<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"2\"/>\n",
-                     line, color);
-    const double ly = kT + 16 * i;
-    s += fmt::format("<rect x=\"{}\" y=\"{}\" width=\"12\" height=\"3\" fill=\"{}\"/>\n",
-                     kW - kR + 10, ly, color);
-    s += fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", kW - kR + 26, ly + 5, c.method);
+      line += fmt::format("{:.1f},{:.1f} ", area.X(p.env_step), area.Y(p.mean));
+    s += BandAndLine(band, line, color) + LegendEntry(i, c.method, color);
+  }
+  s += "</svg>\n";
+  return s;
+}
+
+std::string PerformanceProfileSvg(const std::vector<ProfileCurve>& curves, std::string_view title,
+                                  std::string_view x_label) {
+  double x0 = std::numeric_limits<double>::max(), x1 = -x0;
+  for (const ProfileCurve& c : curves)
+    for (const ProfilePoint& p : c.points) {
+      x0 = std::min(x0, p.tau);
+      x1 = std::max(x1, p.tau);
+    }
+  if (x0 > x1) {  // no thresholds
+    x0 = 0;
+    x1 = 1;
+  } else if (x0 == x1) {  // one
+    x0 -= 1;
+    x1 += 1;
+  }
+  const PlotArea area{x0, x1, 0, 1};
+  std::string s = PlotStart(title);
+  s += HorizontalGrid(area, 0.25, 4);
+  // x ticks at multiples of a nice step inside the thresholds' range
+  const double step = NiceStep((x1 - x0) / 6);
+  for (double xv = std::ceil(x0 / step - 1e-9) * step; xv <= x1 + 1e-9 * step; xv += step)
+    s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">{:g}</text>\n", area.X(xv),
+                     kH - kB + 18, std::abs(xv) < 1e-9 * step ? 0.0 : xv);
+  s += AxisLabels(x_label, "fraction of runs with score > τ");
+  // Bands (the 95% interval at each threshold), lines, legend.
+  for (size_t i = 0; i < curves.size(); ++i) {
+    const ProfileCurve& c = curves[i];
+    const char* color = MethodColor(c.method);
+    std::string band, line;
+    for (const ProfilePoint& p : c.points)
+      band += fmt::format("{:.1f},{:.1f} ", area.X(p.tau), area.Y(p.fraction.hi));
+    for (auto it = c.points.rbegin(); it != c.points.rend(); ++it)
+      band += fmt::format("{:.1f},{:.1f} ", area.X(it->tau), area.Y(it->fraction.lo));
+    for (const ProfilePoint& p : c.points)
+      line += fmt::format("{:.1f},{:.1f} ", area.X(p.tau), area.Y(p.fraction.value));
+    s += BandAndLine(band, line, color) + LegendEntry(i, c.method, color);
   }
   s += "</svg>\n";
   return s;

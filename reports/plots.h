@@ -1,4 +1,4 @@
-// The report's SVG plots: learning curves and maze evaluation paths.
+// The report's SVG plots: learning curves, maze evaluation paths and performance profiles.
 #pragma once
 
 #include <string>
@@ -13,6 +13,18 @@ namespace afb::reports {
 // SVG plot of curves (mean line, ±std band), one colour per method.
 std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
                       std::string_view y_label);
+
+// Performance profiles: per method, the fraction of runs scoring above each threshold tau (line)
+// and its 95% interval (shaded band); tau on the x axis, 0 to 1 on the y axis.
+struct ProfileCurve {
+  std::string method;
+  std::vector<ProfilePoint> points;  // ascending tau
+};
+std::string PerformanceProfileSvg(const std::vector<ProfileCurve>& curves, std::string_view title,
+                                  std::string_view x_label);
+
+// The smallest of 1, 2 or 5 times a power of ten that is at least `raw` (> 0): a tick spacing.
+double NiceStep(double raw);
 
 // One method's panel of a trajectories plot.
 struct TrajectoryPanel {

@@ -6,6 +6,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "reports/across_tasks.h"
 #include "reports/aggregate.h"
 #include "reports/claims.h"
 #include "reports/plots.h"
@@ -51,6 +52,13 @@ std::vector<std::string> WriteReport(const ReportData& d, const ReportOptions& o
       write(fmt::format("trajectories-{}.svg", task),
             TrajectoriesSvg(env, fmt::format("{}: evaluation paths at the end of training", task),
                             panels));
+  }
+  // Across tasks, when two or more tasks have a normalized score.
+  const AcrossTasksView across = AcrossTasksOf(d, o);
+  if (across.Shown()) {
+    write("across-tasks.csv", AcrossTasksCsv(across));
+    write("performance-profile.csv", PerformanceProfileCsv(across));
+    write("performance-profile.svg", AcrossTasksProfileSvg(across));
   }
   return written;
 }

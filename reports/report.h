@@ -5,10 +5,14 @@
 //   claims.md                  the paper's claims, each checked on the runs present
 //   curves-<task>.svg          score (or return) against env steps, mean ± std band per method
 //   trajectories-<task>.svg    maze tasks: the maze, evaluation paths, planner targets
+// and when two or more tasks have a normalized score (reports/across_tasks.h):
+//   across-tasks.csv           per method, IQM, mean and median over the pooled runs, 95% CIs
+//   performance-profile.csv    per method and threshold tau, the fraction of runs above tau
+//   performance-profile.svg    those profiles with their 95% bands
 //
 // The parts: run_folders (reading the folders), summary, timing, claims (the Markdown files),
-// plots (the SVG files), report_common (what the Markdown files share); this file's WriteReport
-// writes them all.
+// across_tasks (the across-task view), plots (the SVG files), report_common (what the Markdown
+// files share); this file's WriteReport writes them all.
 #pragma once
 
 #include <string>

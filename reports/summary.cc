@@ -3,11 +3,10 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <map>
-#include <set>
 #include <string>
 #include <vector>
 
+#include "reports/across_tasks.h"
 #include "reports/aggregate.h"
 #include "reports/report_common.h"
 
@@ -51,7 +50,6 @@ std::string SummaryMarkdown(const ReportData& d, const ReportOptions& o) {
     md += "\n";
   }
 
-  std::map<std::string, std::vector<MethodSummary>> per_task;
   for (const std::string& task : Tasks(d)) {
     const std::string metric = TaskMetric(d, task);
     const std::vector<MetricRow> rows = RowsOf(d, task);
@@ -61,7 +59,6 @@ std::string SummaryMarkdown(const ReportData& d, const ReportOptions& o) {
     });
     std::vector<MethodSummary> success =
         Summaries(rows, kReportEvalSuccess, o.last_k, o.bootstrap_samples);
-    per_task[task] = sums;
 
     md += fmt::format("## {}: {}\n\n", task, MetricUnit(metric));
     md += Protocol(RunsOf(d, task)) + "\n";
@@ -113,39 +110,8 @@ std::string SummaryMarkdown(const ReportData& d, const ReportOptions& o) {
       md += fmt::format("![{} evaluation paths](trajectories-{}.svg)\n\n", task, task);
   }
 
-  // Across tasks: IQM of the final score, stratified over tasks (scored tasks only).
-  std::vector<std::string> scored;
-  for (const std::string& task : Tasks(d))
-    if (TaskMetric(d, task) == kReportEvalScore) scored.push_back(task);
-  if (scored.size() > 1) {
-    std::set<std::string> methods;
-    for (const std::string& task : scored)
-      for (const MethodSummary& m : per_task[task]) methods.insert(m.method);
-    std::vector<std::string> ordered(methods.begin(), methods.end());
-    std::stable_sort(ordered.begin(), ordered.end(),
-                     [](const auto& a, const auto& b) { return MethodRank(a) < MethodRank(b); });
-    std::vector<const RunInfo*> runs;
-    for (const std::string& task : scored)
-      for (const RunInfo* r : RunsOf(d, task)) runs.push_back(r);
-    md += "## Across tasks: final normalized score\n\n" + Protocol(runs) + "\n";
-    md += "| method | tasks | runs | IQM [95% stratified-bootstrap CI] | mean of task means |\n";
-    md += "|---|---|---|---|---|\n";
-    for (const std::string& method : ordered) {
-      std::vector<std::vector<double>> strata;
-      std::vector<double> means;
-      size_t count = 0;
-      for (const std::string& task : scored)
-        if (const MethodSummary* m = FindSummary(per_task[task], method)) {
-          strata.push_back(m->final_value.per_seed);
-          means.push_back(m->final_value.mean);
-          count += m->final_value.per_seed.size();
-        }
-      const IqmInterval iqm = StratifiedBootstrapIqm(strata, o.bootstrap_samples, 0);
-      md += fmt::format("| {} | {} | {} | {:.1f} [{:.1f}, {:.1f}] | {:.1f} |\n", method,
-                        strata.size(), count, iqm.iqm, iqm.lo, iqm.hi, Mean(means));
-    }
-    md += "\n";
-  }
+  // Across tasks: the final normalized score's IQM, mean, median and profile (scored tasks only).
+  md += AcrossTasksMarkdown(AcrossTasksOf(d, o), o);
 
   // Every run folder, so a partial set is visible as such.
   md += "## Run folders\n\n" + Protocol([&] {

@@ -1,6 +1,7 @@
 // summary.md: per task, each method's final score, best so far and AUC (mean ± std and IQM with
 // its interval), the paper's ablation views and links to the plots; across tasks, the final
-// normalized score's IQM; and every run folder read.
+// normalized score's IQM, mean and median and the performance profile (reports/across_tasks.h);
+// and every run folder read.
 #pragma once
 
 #include <string>

@@ -1,5 +1,6 @@
-// afbench report DIR...: summary.md, timing.md, claims.md, curves-<task>.svg and (maze tasks)
-// trajectories-<task>.svg from any set of run folders (reports/report.h lists what is written,
+// afbench report DIR...: summary.md, timing.md, claims.md, curves-<task>.svg, (maze tasks)
+// trajectories-<task>.svg and (two or more scored tasks) the across-task CSVs and
+// performance-profile.svg from any set of run folders (reports/report.h lists what is written,
 // reports/run_folders.h what is read).
 #include <fmt/format.h>
 
@@ -49,7 +50,8 @@ void RunReport(const ReportArgs& a) {
 
 void AddReportCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
-      "report", "Summary, timing, learning curves and maze paths from any set of run folders");
+      "report",
+      "Summary, claims, timing, curves, maze paths, across-task IQM from any run folders");
   auto a = std::make_shared<ReportArgs>();
   cmd->add_option("DIR", a->dirs, "Run folders or folders holding them (searched recursively)");
   cmd->add_option("--runs", a->runs, "Another folder holding run folders (default: runs)");

@@ -1,0 +1,186 @@
+#include "reports/across_tasks.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+
+#include "core/error.h"
+#include "core/rng.h"
+#include "reports/plots.h"
+#include "reports/report_common.h"
+
+namespace afb::reports {
+namespace {
+
+std::string Interval(const Estimate& e) {
+  return fmt::format("{:.1f} [{:.1f}, {:.1f}]", e.value, e.lo, e.hi);
+}
+
+// The fewest and most runs a task of any listed method holds.
+std::pair<size_t, size_t> RunsPerTaskRange(const std::vector<MethodAcrossTasks>& methods) {
+  size_t lo = std::numeric_limits<size_t>::max(), hi = 0;
+  for (const MethodAcrossTasks& m : methods)
+    for (const auto& s : m.strata) {
+      lo = std::min(lo, s.size());
+      hi = std::max(hi, s.size());
+    }
+  return {std::min(lo, hi), hi};
+}
+
+// "3", or "1-3" when the tasks hold different numbers of runs.
+std::string Range(std::pair<size_t, size_t> r) {
+  return r.first == r.second ? fmt::format("{}", r.first) : fmt::format("{}-{}", r.first, r.second);
+}
+
+// "a;b;c"
+template <typename T, typename F>
+std::string Joined(const std::vector<T>& items, F text) {
+  std::string s;
+  for (const T& x : items) {
+    if (!s.empty()) s += ';';
+    s += text(x);
+  }
+  return s;
+}
+
+}  // namespace
+
+std::vector<double> ProfileThresholds(const std::vector<double>& scores, int count) {
+  AFB_CHECK(count >= 2, "profile thresholds: count {} must be at least 2", count);
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (double x : scores)
+    if (std::isfinite(x)) {
+      lo = std::min(lo, x);
+      hi = std::max(hi, x);
+    }
+  if (lo > hi) {  // no scores
+    lo = 0;
+    hi = 1;
+  } else if (lo == hi) {
+    lo -= 1;
+    hi += 1;
+  }
+  // The ends on a round step: the first strictly below the lowest score, the last at or above the
+  // highest.
+  const double step = NiceStep((hi - lo) / 10);
+  double first = std::floor(lo / step) * step, last = std::ceil(hi / step) * step;
+  if (first >= lo) first -= step;
+  if (last < hi) last += step;
+  std::vector<double> taus(count);
+  for (int k = 0; k < count; ++k) taus[k] = first + (last - first) * k / (count - 1);
+  taus.back() = last;
+  return taus;
+}
+
+AcrossTasksView AcrossTasksOf(const ReportData& d, const ReportOptions& o) {
+  AcrossTasksView v;
+  v.samples = o.bootstrap_samples;
+  for (const std::string& task : Tasks(d))
+    if (TaskMetric(d, task) == kReportEvalScore) v.tasks.push_back(task);
+  if (!v.Shown()) return v;
+  // Each method's final scores, one stratum per task (the per-task tables' final values).
+  std::map<std::string, MethodAcrossTasks> by_method;
+  std::vector<double> all;
+  for (const std::string& task : v.tasks) {
+    for (const RunInfo* r : RunsOf(d, task)) v.runs.push_back(r);
+    for (const MethodSummary& m : Summaries(RowsOf(d, task), kReportEvalScore, o.last_k, 0)) {
+      MethodAcrossTasks& e = by_method[m.method];
+      e.method = m.method;
+      e.tasks.push_back(task);
+      e.strata.push_back(m.final_value.per_seed);
+      all.insert(all.end(), m.final_value.per_seed.begin(), m.final_value.per_seed.end());
+    }
+  }
+  for (auto& [name, m] : by_method) v.methods.push_back(std::move(m));
+  std::stable_sort(v.methods.begin(), v.methods.end(),
+                   [](const MethodAcrossTasks& a, const MethodAcrossTasks& b) {
+                     return MethodRank(a.method) < MethodRank(b.method);
+                   });
+  // One threshold grid for every method, then each method's statistics and profile.
+  v.taus = ProfileThresholds(all, kProfileThresholds);
+  for (MethodAcrossTasks& m : v.methods)
+    m.scores =
+        StratifiedEstimates(m.strata, v.taus, v.samples, SeedFor(kAcrossTasksSeed, m.method));
+  return v;
+}
+
+std::string AcrossTasksMarkdown(const AcrossTasksView& v, const ReportOptions& o) {
+  if (!v.Shown()) return "";
+  std::string md = "## Across tasks: final normalized score\n\n" + Protocol(v.runs) + "\n";
+  md +=
+      "| method | tasks | runs | runs resampled per task | IQM [95% CI] | mean [95% CI] | "
+      "median [95% CI] |\n|---|---|---|---|---|---|---|\n";
+  bool same_tasks = true;
+  for (const MethodAcrossTasks& m : v.methods) {
+    size_t runs = 0;
+    for (const auto& s : m.strata) runs += s.size();
+    same_tasks &= m.tasks == v.methods.front().tasks;
+    md += fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", m.method, m.tasks.size(), runs,
+                      Range(RunsPerTaskRange({m})), Interval(m.scores.iqm), Interval(m.scores.mean),
+                      Interval(m.scores.median));
+  }
+  md += "\n";
+  md += fmt::format(
+      "- at {} runs per task these intervals are too narrow: a resample can only repeat the runs "
+      "a task has, so it shows the spread of these runs, not of the runs a new seed would give\n",
+      Range(RunsPerTaskRange(v.methods)));
+  md += fmt::format(
+      "- a run's score is its final score in the tables above (mean of its last {} evaluations), "
+      "pooled over the method's tasks; IQM = mean of the middle 50% of the pooled runs (⌊n/4⌋ "
+      "dropped at each end, as scipy.stats.trim_mean(x, 0.25)); mean and median of the same "
+      "runs\n",
+      o.last_k);
+  md += fmt::format(
+      "- 95% intervals: {} stratified bootstrap resamples per method (each task's runs redrawn "
+      "with replacement from that task alone, as many as it has; seed {} and the method's name), "
+      "the 2.5th and 97.5th percentiles of each statistic over the resamples\n",
+      v.samples, kAcrossTasksSeed);
+  if (!same_tasks)
+    md +=
+        "- the methods did not all run on the same tasks: each row pools its own tasks' runs, so "
+        "rows over different tasks do not compare\n";
+  md += fmt::format(
+      "\n![performance profile across tasks](performance-profile.svg)\n\n"
+      "Performance profile: per method, the fraction of its runs (pooled over its tasks) with a "
+      "final normalized score above τ, at {} thresholds from {:g} to {:g}; the band is the 95% "
+      "interval over the same resamples. Numbers: [across-tasks.csv](across-tasks.csv), "
+      "[performance-profile.csv](performance-profile.csv).\n\n",
+      v.taus.size(), v.taus.front(), v.taus.back());
+  return md;
+}
+
+std::string AcrossTasksCsv(const AcrossTasksView& v) {
+  std::string csv = "method,statistic,value,ci_low,ci_high,tasks,runs_per_task,resamples,seed\n";
+  for (const MethodAcrossTasks& m : v.methods) {
+    const std::string tasks = Joined(m.tasks, [](const std::string& t) { return t; });
+    const std::string runs =
+        Joined(m.strata, [](const std::vector<double>& s) { return std::to_string(s.size()); });
+    for (const auto& [name, e] : {std::pair{"iqm", m.scores.iqm}, std::pair{"mean", m.scores.mean},
+                                  std::pair{"median", m.scores.median}})
+      csv += fmt::format("{},{},{:.6g},{:.6g},{:.6g},{},{},{},{}\n", m.method, name, e.value, e.lo,
+                         e.hi, tasks, runs, v.samples, kAcrossTasksSeed);
+  }
+  return csv;
+}
+
+std::string PerformanceProfileCsv(const AcrossTasksView& v) {
+  std::string csv = "method,tau,fraction,ci_low,ci_high\n";
+  for (const MethodAcrossTasks& m : v.methods)
+    for (const ProfilePoint& p : m.scores.profile)
+      csv += fmt::format("{},{:.6g},{:.6g},{:.6g},{:.6g}\n", m.method, p.tau, p.fraction.value,
+                         p.fraction.lo, p.fraction.hi);
+  return csv;
+}
+
+std::string AcrossTasksProfileSvg(const AcrossTasksView& v) {
+  std::vector<ProfileCurve> curves;
+  for (const MethodAcrossTasks& m : v.methods) curves.push_back({m.method, m.scores.profile});
+  return PerformanceProfileSvg(
+      curves, fmt::format("{} tasks pooled ({})", v.tasks.size(), ShortProtocol(v.runs)),
+      "final normalized score τ (D4RL ×100)");
+}
+
+}  // namespace afb::reports
