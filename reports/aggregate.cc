@@ -8,6 +8,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <tuple>
 
 #include "core/error.h"
 #include "core/rng.h"
@@ -17,12 +18,6 @@ namespace {
 
 const char* const kPaperOrder[] = {"SAC", "AF-Guide", "AF-Guide[SAC]", "AF-Guide[Imi]",
                                    "AF-Guide[TT]"};
-
-double Mean(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x;
-  return v.empty() ? NAN : s / v.size();
-}
 
 // Sample standard deviation (n − 1); 0 for a single value.
 double Std(const std::vector<double>& v) {
@@ -58,11 +53,52 @@ std::map<int, std::map<int64_t, double>> SeriesBySeed(const std::vector<MetricRo
 
 }  // namespace
 
+double Mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? NAN : s / v.size();
+}
+
 double InterquartileMean(std::vector<double> v) {
   if (v.empty()) return NAN;
   std::sort(v.begin(), v.end());
   const size_t cut = v.size() / 4;
   return Mean(std::vector<double>(v.begin() + cut, v.end() - cut));
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const size_t mid = v.size() / 2;
+  return v.size() % 2 == 1 ? v[mid] : 0.5 * (v[mid - 1] + v[mid]);
+}
+
+double FractionAbove(const std::vector<double>& sorted, double tau) {
+  if (sorted.empty()) return NAN;
+  const auto first_above = std::upper_bound(sorted.begin(), sorted.end(), tau);
+  return static_cast<double>(sorted.end() - first_above) / static_cast<double>(sorted.size());
+}
+
+std::pair<double, double> PercentileInterval95(std::vector<double> v) {
+  AFB_CHECK(!v.empty(), "percentile interval of no values");
+  std::sort(v.begin(), v.end());
+  return {v[static_cast<size_t>(0.025 * (v.size() - 1))],
+          v[static_cast<size_t>(0.975 * (v.size() - 1))]};
+}
+
+void ForEachStratifiedResample(const std::vector<std::vector<double>>& strata, int samples,
+                               uint64_t seed,
+                               const std::function<void(const std::vector<double>&)>& visit) {
+  size_t n = 0;
+  for (const auto& s : strata) n += s.size();
+  Rng rng(SeedFor(seed, "stratified-bootstrap"));
+  std::vector<double> sample(n);
+  for (int b = 0; b < samples; ++b) {
+    size_t k = 0;
+    for (const auto& s : strata)  // resample within each stratum
+      for (size_t i = 0; i < s.size(); ++i) sample[k++] = s[rng.UniformInt(s.size())];
+    visit(sample);
+  }
 }
 
 IqmInterval StratifiedBootstrapIqm(const std::vector<std::vector<double>>& strata, int samples,
@@ -75,17 +111,48 @@ IqmInterval StratifiedBootstrapIqm(const std::vector<std::vector<double>>& strat
     out.lo = out.hi = out.iqm;
     return out;
   }
-  Rng rng(SeedFor(seed, "stratified-bootstrap"));
-  std::vector<double> boots(samples), sample(pooled.size());
-  for (int b = 0; b < samples; ++b) {
-    size_t k = 0;
-    for (const auto& s : strata)  // resample within each stratum
-      for (size_t i = 0; i < s.size(); ++i) sample[k++] = s[rng.UniformInt(s.size())];
-    boots[b] = InterquartileMean(sample);
+  std::vector<double> boots;
+  boots.reserve(samples);
+  ForEachStratifiedResample(strata, samples, seed, [&](const std::vector<double>& sample) {
+    boots.push_back(InterquartileMean(sample));
+  });
+  std::tie(out.lo, out.hi) = PercentileInterval95(std::move(boots));
+  return out;
+}
+
+PooledEstimates StratifiedEstimates(const std::vector<std::vector<double>>& strata,
+                                    const std::vector<double>& taus, int samples, uint64_t seed) {
+  std::vector<double> pooled;
+  for (const auto& s : strata) pooled.insert(pooled.end(), s.begin(), s.end());
+  std::sort(pooled.begin(), pooled.end());
+  // The statistics of one (sorted) set of values, in a fixed order: IQM, mean, median, then the
+  // profile's fractions.
+  auto statistics = [&](const std::vector<double>& sorted) {
+    std::vector<double> out = {InterquartileMean(sorted), Mean(sorted), Median(sorted)};
+    for (double tau : taus) out.push_back(FractionAbove(sorted, tau));
+    return out;
+  };
+  const std::vector<double> values = statistics(pooled);
+  std::vector<Estimate> est(values.size());
+  for (size_t i = 0; i < values.size(); ++i) est[i] = {values[i], values[i], values[i]};
+  if (!pooled.empty() && samples > 0) {
+    std::vector<std::vector<double>> boots(values.size());  // statistic -> one per resample
+    for (auto& b : boots) b.reserve(samples);
+    std::vector<double> sorted;
+    ForEachStratifiedResample(strata, samples, seed, [&](const std::vector<double>& sample) {
+      sorted = sample;
+      std::sort(sorted.begin(), sorted.end());
+      const std::vector<double> v = statistics(sorted);
+      for (size_t i = 0; i < v.size(); ++i) boots[i].push_back(v[i]);
+    });
+    for (size_t i = 0; i < values.size(); ++i)
+      std::tie(est[i].lo, est[i].hi) = PercentileInterval95(std::move(boots[i]));
   }
-  std::sort(boots.begin(), boots.end());
-  out.lo = boots[static_cast<size_t>(0.025 * (samples - 1))];
-  out.hi = boots[static_cast<size_t>(0.975 * (samples - 1))];
+  PooledEstimates out;
+  out.iqm = est[0];
+  out.mean = est[1];
+  out.median = est[2];
+  for (size_t t = 0; t < taus.size(); ++t) out.profile.push_back({taus[t], est[3 + t]});
   return out;
 }
 
@@ -262,87 +329,6 @@ std::string FinalScoresMarkdown(const std::vector<FinalScore>& scores, std::stri
                      f.task, f.method, f.seeds, f.env_step, f.mean, f.std, f.iqm, f.iqm_lo,
                      f.iqm_hi, per);
   }
-  return s;
-}
-
-std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
-                      std::string_view y_label) {
-  constexpr double kW = 640, kH = 400, kL = 70, kR = 150, kT = 40, kB = 50;
-  double x0 = 0, x1 = 1, y0 = std::numeric_limits<double>::max(), y1 = -y0;
-  for (const Curve& c : curves)
-    for (const CurvePoint& p : c.points) {
-      x1 = std::max(x1, static_cast<double>(p.env_step));
-      y0 = std::min(y0, p.mean - p.std);
-      y1 = std::max(y1, p.mean + p.std);
-    }
-  if (!(y1 > y0)) {
-    y0 = 0;
-    y1 = 1;
-  }
-  // Round the y range out to "nice" ticks (1, 2 or 5 times a power of ten).
-  const double raw = (y1 - y0) / 4;
-  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
-  const double tick = raw <= mag       ? mag
-                      : raw <= 2 * mag ? 2 * mag
-                      : raw <= 5 * mag ? 5 * mag
-                                       : 10 * mag;
-  y0 = std::floor(y0 / tick) * tick;
-  y1 = std::ceil(y1 / tick) * tick;
-  const int y_ticks = static_cast<int>(std::lround((y1 - y0) / tick));
-  auto X = [&](double x) { return kL + (x - x0) / (x1 - x0) * (kW - kL - kR); };
-  auto Y = [&](double y) { return kH - kB - (y - y0) / (y1 - y0) * (kH - kT - kB); };
-  std::string s = fmt::format(
-      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" "
-      "font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" "
-      "fill=\"white\"/>\n<text x=\"{}\" y=\"22\" font-size=\"14\">{}</text>\n",
-      kW, kH, kL, title);
-  // Axes and ticks.
-  s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{2}\" y2=\"{1}\" stroke=\"black\"/>\n", kL,
-                   kH - kB, kW - kR);
-  s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{0}\" y2=\"{2}\" stroke=\"black\"/>\n", kL, kT,
-                   kH - kB);
-  for (int i = 0; i <= y_ticks; ++i) {
-    const double yv = y0 + tick * i;
-    s += fmt::format("<line x1=\"{}\" y1=\"{:.1f}\" x2=\"{}\" y2=\"{:.1f}\" stroke=\"#ddd\"/>\n",
-                     kL, Y(yv), kW - kR, Y(yv));
-    s += fmt::format("<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\">{:g}</text>\n", kL - 6,
-                     Y(yv) + 4, std::abs(yv) < 1e-9 * tick ? 0.0 : yv);
-  }
-  for (int i = 0; i <= 4; ++i) {
-    const double xv = x0 + (x1 - x0) * i / 4;
-    const std::string xs = xv >= 1e6   ? fmt::format("{:.3g}M", xv / 1e6)
-                           : xv >= 1e3 ? fmt::format("{:.3g}k", xv / 1e3)
-                                       : fmt::format("{:.3g}", xv);
-    s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n", X(xv),
-                     kH - kB + 18, xs);
-  }
-  s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">env steps</text>\n",
-                   (kL + kW - kR) / 2, kH - 12);
-  s += fmt::format(
-      "<text x=\"16\" y=\"{:.1f}\" transform=\"rotate(-90 16 {:.1f})\" "
-      "text-anchor=\"middle\">{}</text>\n",
-      (kT + kH - kB) / 2, (kT + kH - kB) / 2, y_label);
-  // Bands, lines, legend.
-  for (size_t i = 0; i < curves.size(); ++i) {
-    const Curve& c = curves[i];
-    const char* color = MethodColor(c.method);
-    std::string band, line;
-    for (const CurvePoint& p : c.points)
-      band += fmt::format("{:.1f},{:.1f} ", X(p.env_step), Y(p.mean + p.std));
-    for (auto it = c.points.rbegin(); it != c.points.rend(); ++it)
-      band += fmt::format("{:.1f},{:.1f} ", X(it->env_step), Y(it->mean - it->std));
-    for (const CurvePoint& p : c.points)
-      line += fmt::format("{:.1f},{:.1f} ", X(p.env_step), Y(p.mean));
-    s += fmt::format("<polygon points=\"{}\" fill=\"{}\" fill-opacity=\"0.18\" stroke=\"none\"/>\n",
-                     band, color);
-    s += fmt::format("<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"2\"/>\n",
-                     line, color);
-    const double ly = kT + 16 * i;
-    s += fmt::format("<rect x=\"{}\" y=\"{}\" width=\"12\" height=\"3\" fill=\"{}\"/>\n",
-                     kW - kR + 10, ly, color);
-    s += fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", kW - kR + 26, ly + 5, c.method);
-  }
-  s += "</svg>\n";
   return s;
 }
 

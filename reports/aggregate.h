@@ -1,8 +1,10 @@
-// Aggregation across seeds: learning curves (mean ± std per eval step) and final scores
-// (mean ± std, interquartile mean with a bootstrap confidence interval).
+// Aggregation across seeds and tasks: learning curves (mean ± std per eval step), final scores
+// (mean ± std, interquartile mean with a bootstrap confidence interval), and the statistics of
+// runs pooled over tasks with stratified bootstrap intervals.
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -41,6 +43,9 @@ std::vector<FinalScore> FinalScores(const std::vector<MetricRow>& rows, std::str
                                     int last_k = 1, int bootstrap_samples = 2000,
                                     uint64_t bootstrap_seed = 0);
 
+// Mean of the values; NaN for none.
+double Mean(const std::vector<double>& values);
+
 // Interquartile mean: mean after dropping floor(n/4) values at each end (scipy trim_mean 0.25).
 double InterquartileMean(std::vector<double> values);
 
@@ -52,6 +57,43 @@ struct IqmInterval {
 };
 IqmInterval StratifiedBootstrapIqm(const std::vector<std::vector<double>>& strata, int samples,
                                    uint64_t seed);
+
+// Median: the middle value, or the mean of the middle two for an even count; NaN for none.
+double Median(std::vector<double> values);
+
+// Fraction of `sorted` (ascending) strictly above `tau`; NaN for none.
+double FractionAbove(const std::vector<double>& sorted, double tau);
+
+// The 95% percentile interval of bootstrap statistics: their order statistics at
+// floor(0.025 (n - 1)) and floor(0.975 (n - 1)). `values` must not be empty.
+std::pair<double, double> PercentileInterval95(std::vector<double> values);
+
+// Calls `visit` with each of `samples` stratified resamples of `strata`: every stratum's values
+// drawn with replacement from that stratum alone, as many as it holds, pooled in stratum order.
+// The draws depend on `seed` and the strata's sizes alone.
+void ForEachStratifiedResample(const std::vector<std::vector<double>>& strata, int samples,
+                               uint64_t seed,
+                               const std::function<void(const std::vector<double>&)>& visit);
+
+// A statistic and its 95% interval.
+struct Estimate {
+  double value = 0, lo = 0, hi = 0;
+};
+// A performance profile at one threshold: the fraction of runs scoring above `tau`.
+struct ProfilePoint {
+  double tau = 0;
+  Estimate fraction;
+};
+// Statistics of the values of all strata pooled (a stratum: one task's per-run scores): IQM,
+// mean, median and the performance profile at `taus`, each with its 95% percentile interval over
+// the same `samples` stratified resamples (ForEachStratifiedResample). Without resamples an
+// interval is the value itself; without values every number is NaN.
+struct PooledEstimates {
+  Estimate iqm, mean, median;
+  std::vector<ProfilePoint> profile;  // one point per tau, in the order given
+};
+PooledEstimates StratifiedEstimates(const std::vector<std::vector<double>>& strata,
+                                    const std::vector<double>& taus, int samples, uint64_t seed);
 
 // Difference of means a - b with its 95% Welch t interval (honest at the 3 to 5 seeds a study
 // has, where a percentile bootstrap is too narrow): se = sqrt(var_a / n_a + var_b / n_b) with
@@ -94,10 +136,6 @@ std::vector<MethodSummary> Summaries(const std::vector<MetricRow>& rows, std::st
 
 // Markdown table of final scores, one row per (task, method).
 std::string FinalScoresMarkdown(const std::vector<FinalScore>& scores, std::string_view unit);
-
-// SVG plot of curves (mean line, ±std band), one colour per method.
-std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
-                      std::string_view y_label);
 
 // Paper order for method names (SAC, AF-Guide, AF-Guide[SAC], AF-Guide[Imi], AF-Guide[TT]),
 // unknown names after them.
