@@ -27,7 +27,7 @@
 #include "datasets/tasks.h"
 #include "envs/env.h"
 #include "envs/env_spec.h"
-#include "reports/report.h"
+#include "reports/plots.h"
 #include "suite/cli/commands.h"
 
 namespace afb::cli {
