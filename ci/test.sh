@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The test command: installs dependencies, checks the formatting (ci/format.sh), builds, runs the
-# default tests (label "long" excluded), then the Slurm smoke sweep on a one-machine cluster
+# The test command: installs dependencies, checks the formatting (ci/format.sh) and the README's
+# headline table (ci/headline.py --check), builds, runs clang-tidy (ci/tidy.sh) and the default
+# tests (label "long" excluded), then the Slurm smoke sweep on a one-machine cluster
 # (ci/slurm_smoke.sh; AFB_SKIP_SLURM=1 skips it).
 # Usage: ci/test.sh [release|debug|asan] [extra ctest args]
 set -euo pipefail
@@ -9,7 +10,9 @@ preset="${1:-release}"
 shift || true
 afb_install_deps
 "$AFB_ROOT/ci/format.sh"
+/usr/bin/python3 "$AFB_ROOT/ci/headline.py" --check
 afb_build "$preset"
+"$AFB_ROOT/ci/tidy.sh" "$preset"
 afb_test "$preset" "$@"
 if [ "${AFB_SKIP_SLURM:-0}" != 1 ]; then
   slurm_start=$SECONDS

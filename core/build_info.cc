@@ -5,12 +5,12 @@
 namespace afb {
 
 std::string BuildCommit() {
-  const std::string head = AFB_BUILD_COMMIT;
+  std::string head = AFB_BUILD_COMMIT;
   return head + (AFB_BUILD_DIRTY && head != "unknown" ? "-dirty" : "");
 }
 
 std::string BuildCommitShort() {
-  const std::string head = AFB_BUILD_COMMIT;
+  std::string head = AFB_BUILD_COMMIT;
   if (head == "unknown") return head;
   return head.substr(0, 12) + (AFB_BUILD_DIRTY ? "-dirty" : "");
 }

@@ -264,7 +264,7 @@ std::string FindOnPath(const std::string& program) {
     const size_t colon = p.find(':', start);
     const std::string dir =
         p.substr(start, colon == std::string::npos ? std::string::npos : colon - start);
-    const std::string full = (dir.empty() ? std::string(".") : dir) + "/" + program;
+    std::string full = (dir.empty() ? std::string(".") : dir) + "/" + program;
     if (::access(full.c_str(), X_OK) == 0 && !fs::is_directory(full)) return full;
     if (colon == std::string::npos) break;
     start = colon + 1;

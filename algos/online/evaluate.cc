@@ -87,7 +87,7 @@ EvalResult EvaluateWithPaths(envs::BatchedEnv& env, uint64_t seed, const BatchPo
       done[i] = b.terminated[i] || b.truncated[i];
     }
   };
-  const EvalResult ev = Evaluate(env, seed, eval_policy, after_step);
+  EvalResult ev = Evaluate(env, seed, eval_policy, after_step);
   if (planner) {
     planner->Allocate(num_train_envs);
     BinaryReader r(saved.bytes(), "planner state");

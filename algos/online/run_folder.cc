@@ -206,7 +206,8 @@ StopSignals::StopSignals() {
 StopSignals::~StopSignals() {
   if (--g_installed > 0) return;
   g_watcher_stop.store(true);
-  ::pthread_kill(g_watcher.native_handle(), SIGTERM);  // sigwait returns; the thread ends
+  // sigwait returns and the watcher ends by itself (SIGTERM is blocked: it does not kill it)
+  ::pthread_kill(g_watcher.native_handle(), SIGTERM);  // NOLINT(bugprone-bad-signal-to-kill-thread)
   g_watcher.join();
   ::pthread_sigmask(SIG_SETMASK, &g_old_mask, nullptr);
   ::sigaction(SIGTERM, &g_old_term, nullptr);

@@ -86,11 +86,13 @@ void SacAgent::Build() {
   critic_net_ = nn::Mlp<float>(&critic_ps_[0], "qf", critic_sizes, nn::Activation::kRelu);
   critic_ps_[0].Allocate();
   for (nn::ParamStore<float>* ps : {&critic_ps_[1], &target_ps_[0], &target_ps_[1]}) {
-    nn::Mlp<float>(ps, "qf", critic_sizes, nn::Activation::kRelu);
+    // registers the same parameter layout in *ps (the network object itself is not needed)
+    nn::Mlp<float>(ps, "qf", critic_sizes, nn::Activation::kRelu);  // NOLINT(bugprone-unused-raii)
     ps->Allocate();
   }
   if (config_.guide == GuideMode::kCritic) {
-    nn::Mlp<float>(&guide_ps_, "qf", critic_sizes, nn::Activation::kRelu);
+    nn::Mlp<float>(&guide_ps_, "qf", critic_sizes,  // NOLINT(bugprone-unused-raii): as above
+                   nn::Activation::kRelu);
     guide_ps_.Allocate();
   }
   // PyTorch default initialisation (or orthogonal), one stream for all networks

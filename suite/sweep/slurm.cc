@@ -108,7 +108,7 @@ std::string Sbatch(const std::vector<std::string>& args,
   argv.insert(argv.end(), args.begin(), args.end());
   std::string out, err;
   const int code = runner::RunCaptured(argv, &out, &err);
-  const std::string id = LastLine(out).substr(0, LastLine(out).find(';'));
+  std::string id = LastLine(out).substr(0, LastLine(out).find(';'));
   if (code != 0 || id.empty() || id.find_first_not_of("0123456789") != std::string::npos) {
     // take back what this submission queued already, so a retry does not run cells twice
     if (!submitted.empty()) {
