@@ -224,8 +224,8 @@ void RunTrace(const TraceArgs& a) {
           task.env,
           fmt::format("{} planner on {}: targets s̃(t+1) from the start", kind.name, task.name),
           panels,
-          "lines: the path (a dataset episode from the start, or a random walk); dots: the "
-          "planner's targets s̃(t+1) along it; ring: start; star: goal"));
+          "lines: dataset episode from the start / random walk; dots: targets s̃(t+1); ring: "
+          "start; star: goal"));
   fmt::print("wrote {0}/planner-trace.csv and {0}/planner-trace.svg\n", a.out);
 }
 

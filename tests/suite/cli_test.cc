@@ -344,7 +344,7 @@ TEST(CliTest, PlannerTraceWritesPathsTargetsAndMeanDistances) {
   std::ifstream svg(root / "t" / "planner-trace.svg");
   const std::string text((std::istreambuf_iterator<char>(svg)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("small: random walk"), std::string::npos);
-  EXPECT_NE(text.find("dots: the planner's targets"), std::string::npos);
+  EXPECT_NE(text.find("dots: targets s̃(t+1)"), std::string::npos);
   EXPECT_EQ(text.find("(seed "), std::string::npos);
   // a task without a maze, and labels that do not match the datasets
   r = afb::testing_util::RunCommand(bin + " planner trace --task hopper-medium --out " +
