@@ -23,7 +23,7 @@ const std::vector<Preset>& AllPresets() {
                                     .horizon = 2,
                                     .context_transitions = 2,
                                     .replan_every = 2,
-                                    .weight_bits = 16};
+                                    .weights = nn::WeightFormat::kFp16};
   static const TtSearch kPaperTt = {};  // beam 32 x 2, horizon 5, context max, every step
   // clang-format off
   static const std::vector<Preset> presets = {

@@ -143,7 +143,7 @@ std::string TtFlags::First() const {
 TtSearch TtFlags::Resolve(const TtSearch& base) const {
   TtSearch s = base;
   for (size_t i = 0; i < values.size(); ++i)
-    if (values[i]) s.*kTtSearchFields[i].member = *values[i];
+    if (values[i]) kTtSearchFields[i].set(s, *values[i]);
   s.Validate();
   return s;
 }

@@ -5,8 +5,20 @@
 #include "algos/online/methods.h"
 #include "algos/online/online_loop.h"
 #include "algos/planners/planner_cache.h"
+#include "core/rng.h"
 
 namespace afb::online {
+
+planners::PlannerLoadOptions PlannerLoadOptionsFor(const OnlineConfig& config) {
+  planners::PlannerLoadOptions po;
+  po.updates = config.planner_updates;
+  po.seed = config.planner_seed;
+  po.checkpoint = config.planner_checkpoint;
+  po.planner.threads = config.planner_threads;
+  po.tt.search = config.tt_search;
+  po.tt.seed = SeedFor(uint64_t(config.seed), "tt-search");
+  return po;
+}
 
 std::unique_ptr<planners::Planner> LoadRunPlanner(const OnlineConfig& config, RunData* data) {
   const MethodSpec& method = FindMethod(config.method);
@@ -16,13 +28,7 @@ std::unique_ptr<planners::Planner> LoadRunPlanner(const OnlineConfig& config, Ru
         "method {} needs a task with a dataset for its planner (--task, e.g. {}-medium); '{}' "
         "is not one",
         method.report_name, config.task.env, config.task.name);
-  planners::PlannerLoadOptions po;
-  po.updates = config.planner_updates;
-  po.seed = config.planner_seed;
-  po.checkpoint = config.planner_checkpoint;
-  po.planner.threads = config.planner_threads;
-  if (method.planner == PlannerKind::kTrajectory)
-    po.tt = TtPlannerOptionsFor(config.tt_search, config.seed);
+  const planners::PlannerLoadOptions po = PlannerLoadOptionsFor(config);
   planners::PlannerProvenance prov;
   std::unique_ptr<planners::Planner> planner;
   try {

@@ -15,10 +15,16 @@
 
 #include "algos/online/run_config.h"
 #include "algos/planners/planner.h"
+#include "algos/planners/planner_cache.h"
 #include "core/error.h"
 #include "core/timer.h"
 
 namespace afb::online {
+
+// What the planner cache is asked for a run's planner: its training length, pretraining seed,
+// checkpoint and threads, and AF-Guide[TT]'s search as the run has it, sampling from
+// SeedFor(run seed, "tt-search") (plans deterministic per run, different between seeds).
+planners::PlannerLoadOptions PlannerLoadOptionsFor(const OnlineConfig& config);
 
 // The run's planner: for a method with one, the cached planner of config.task's dataset
 // (`afbench pretrain` makes it; its absence is an error naming that command), with `data` set to

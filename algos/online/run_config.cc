@@ -118,7 +118,7 @@ std::string OnlineConfig::ToJson(const RunData* data) const {
   j["planner_seed"] = planner_seed;
   if (m.planner == PlannerKind::kTrajectory) {  // the search of the one method that has one
     nlohmann::ordered_json tt;
-    for (const TtSearchField& f : kTtSearchFields) tt[f.key] = tt_search.*f.member;
+    for (const TtSearchField& f : kTtSearchFields) tt[f.key] = f.get(tt_search);
     j["tt_search"] = tt;
   }
   if (data != nullptr) {
@@ -243,7 +243,11 @@ OnlineConfig OnlineConfig::FromJson(const std::string& text, const std::string& 
     for (const TtSearchField& f : kTtSearchFields) {
       if (!j["tt_search"].contains(f.key) || !j["tt_search"][f.key].is_number_integer())
         Fail("{}: tt_search has no whole number '{}'", path, f.key);
-      c.tt_search.*f.member = j["tt_search"][f.key].get<int>();
+      try {
+        f.set(c.tt_search, j["tt_search"][f.key].get<int>());
+      } catch (const Error& e) {
+        Fail("{}: tt_search: {}", path, e.what());
+      }
     }
   }
   c.preset = get.operator()<std::string>("preset", "", false);

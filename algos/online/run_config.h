@@ -80,7 +80,7 @@ struct OnlineConfig {
   // batch draws before it is known).
   int planner_lag = 16;
   // AF-Guide[TT]'s beam search (af-guide-tt only; the other methods ignore it and do not record
-  // it): validated, forwarded to planners::TtPlannerOptions and recorded in config.json as
+  // it): validated, passed to the planner as its options' search and recorded in config.json as
   // "tt_search", so resuming with other settings is a config mismatch. The search samples from
   // a seed derived from the run seed (SeedFor(seed, "tt-search")), so plans are deterministic
   // per run and differ between seeds.

@@ -120,20 +120,17 @@ TtPlanner::TtPlanner(std::shared_ptr<const TtNet<float>> net, Discretizer disc,
   AFB_CHECK_EQ(int64_t(state_std_.size()), int64_t{D_}, "TtPlanner: state_std size");
   AFB_CHECK(V_ <= kMaxBins, "TtPlanner: {} bins, at most {}", V_, kMaxBins);
   const TtPlannerOptions& o = options_;
-  AFB_CHECK(o.beam_width >= 1 && o.expansion >= 1 && o.horizon >= 1,
-            "TtPlanner: beam width {}, expansion {}, horizon {} must be >= 1", o.beam_width,
-            o.expansion, o.horizon);
-  AFB_CHECK(o.top_k_state >= 1 && o.top_k_reward >= 1 && o.temperature > 0,
-            "TtPlanner: top-k {} / {} must be >= 1 and temperature {} > 0", o.top_k_state,
-            o.top_k_reward, o.temperature);
+  o.search.Validate();
+  AFB_CHECK(o.top_k_reward >= 1 && o.temperature > 0,
+            "TtPlanner: top-k {} must be >= 1 and temperature {} > 0", o.top_k_reward,
+            o.temperature);
   AFB_CHECK_GE(o.threads, 1, "TtPlanner threads");
   AFB_CHECK_GE(o.groups, 0, "TtPlanner groups");
-  AFB_CHECK_GE(o.replan_every, 1, "TtPlanner replan_every");
-  B_ = o.beam_width;
-  E_ = o.expansion;
+  B_ = o.search.beam_width;
+  E_ = o.search.expansion;
   BE_ = B_ * E_;
-  H_ = o.horizon;
-  CX_ = o.context_transitions < 0 ? c.context_len - 1 - H_ : o.context_transitions;
+  H_ = o.search.horizon;
+  CX_ = o.search.context_transitions < 0 ? c.context_len - 1 - H_ : o.search.context_transitions;
   AFB_CHECK(CX_ >= 0 && CX_ + H_ + 1 <= c.context_len,
             "TtPlanner: {} context transitions + horizon {} + 1 exceed the model's window of {} "
             "transitions",
@@ -152,9 +149,9 @@ TtPlanner::TtPlanner(std::shared_ptr<const TtNet<float>> net, Discretizer disc,
       qkv_b.middleRows(r, C_) = ps.Param(lin->bias());
       r += C_;
     }
-    w_[l].qkv.Pack(qkv, qkv_b.data(), o.weights);
+    w_[l].qkv.Pack(qkv, qkv_b.data(), o.search.weights);
     auto pack = [&](nn::PackedMatrix* p, const nn::Linear<float>& lin) {
-      p->Pack(ps.Param(lin.weight()), ps.Param(lin.bias()).data(), o.weights);
+      p->Pack(ps.Param(lin.weight()), ps.Param(lin.bias()).data(), o.search.weights);
     };
     pack(&w_[l].proj, b.proj);
     pack(&w_[l].fc, b.fc);
@@ -162,7 +159,7 @@ TtPlanner::TtPlanner(std::shared_ptr<const TtNet<float>> net, Discretizer disc,
   }
   head_w_.resize(M_);
   for (int m = 0; m < M_; ++m)
-    head_w_[m].Pack(ps.Param(net_->heads()[m].weight()), nullptr, o.weights);
+    head_w_[m].Pack(ps.Param(net_->heads()[m].weight()), nullptr, o.search.weights);
   // attention bias per prefix position: value tokens are hidden
   key_bias_.setZero(PM_);
   key_vis_.setOnes(PM_);
@@ -285,7 +282,7 @@ void TtPlanner::SaveState(BinaryWriter& w) const {
   w.PutVector(cur_value_);
   w.PutVector(planned_);
   w.PutVector(plan_count_);
-  w.Put<int32_t>(options_.replan_every);
+  w.Put<int32_t>(options_.search.replan_every);
   w.PutVector(plan_age_);
   w.PutVector(best_plan_);
 }
@@ -320,9 +317,9 @@ void TtPlanner::LoadState(BinaryReader& r) {
   get(&planned_, "plan flags");
   get(&plan_count_, "plan counters");
   const int replan = r.Get<int32_t>();
-  if (replan != options_.replan_every)
+  if (replan != options_.search.replan_every)
     Fail("{}: planner state replans every {} steps, this planner every {}", r.what(), replan,
-         options_.replan_every);
+         options_.search.replan_every);
   get(&plan_age_, "plan ages");
   get(&best_plan_, "plans");
   for (int e = 0; e < N_; ++e)
@@ -624,7 +621,7 @@ void TtPlanner::StepGroup(Group* g, int h) {
     for (int j = 0; j < n; ++j) {
       const int gc = g->ids[j], e = gc / BE_, c = gc % BE_;
       const float* lg = k == 0 ? bl.col(int64_t{e} * B_ + c / E_).data() : g->logits.col(j).data();
-      const int top_k = k < D_ ? options_.top_k_state : options_.top_k_reward;
+      const int top_k = k < D_ ? options_.search.top_k_state : options_.top_k_reward;
       const int32_t t = Sample(lg, top_k, DrawKey(e, h, c, k), e);
       cand_tok_[size_t(gc) * M_ + k] = t;
       g->tok[j] = t;
@@ -678,7 +675,7 @@ void TtPlanner::Plan(const float* obs, float* goal) {
   for (int e = 0; e < N_; ++e) {
     for (int d = 0; d < D_; ++d) cur_state_[size_t(e) * D_ + d] = disc_.Encode(d, obs[e * D_ + d]);
     planned_[e] = 1;
-    replan_[e] = plan_age_[e] >= std::min(options_.replan_every, H_);
+    replan_[e] = plan_age_[e] >= std::min(options_.search.replan_every, H_);
     any = any || replan_[e];
   }
   auto run = [&](auto&& f) {

@@ -35,16 +35,14 @@
 #include "algos/nn/task_team.h"
 #include "algos/planners/aftt_model.h"
 #include "algos/planners/planner.h"
+#include "algos/planners/tt_search.h"
 
 namespace afb::planners {
 
+// The planner's options: the search a run sets (tt_search.h: beam, expansion, horizon,
+// context, replan every, top-k of the state tokens, weight format), and what stays fixed.
 struct TtPlannerOptions {
-  int beam_width = 32;
-  int expansion = 2;  // candidates per beam and step
-  int horizon = 5;    // imagined transitions
-  // Past transitions in the prefix; -1: as many as the window allows (context_len - 1 - horizon).
-  int context_transitions = -1;
-  int top_k_state = 10;  // UNCONFIRMED (Faster-TT samples actions, k_obs 1): the only diversity
+  TtSearch search;
   int top_k_reward = 1;
   double temperature = 1.0;
   double discount = 0.99;
@@ -53,15 +51,6 @@ struct TtPlannerOptions {
   // Column groups, fixed so plans do not depend on threads; 0: one per 64 candidates (of all
   // envs), 1 to 4 (small GEMMs lose more than a second thread gains).
   int groups = 0;
-  // Search every k-th step per env (Faster-TT's plan_every); in between the goal is the next
-  // state of the env's last best plan (at most horizon steps old). An episode start searches.
-  int replan_every = 1;
-  // How the planner stores the blocks' and heads' weight matrices for its products (a copy made
-  // at construction; embeddings, LayerNorms and biases stay fp32, activations are fp32). fp32
-  // is the model's own numbers; bf16 and fp16 halve what each pass reads (the model fits L2)
-  // and round each weight by at most 2^-8 / 2^-11 relative (reports/results/tt-online/README.md
-  // has the speed and how far plans move).
-  nn::WeightFormat weights = nn::WeightFormat::kFp32;
 };
 
 class TtPlanner : public Planner {
@@ -107,7 +96,7 @@ class TtPlanner : public Planner {
   uint64_t DrawKey(int e, int h, int c, int k) const;
 
   std::shared_ptr<const TtNet<float>> net_;
-  // the products' weights in options.weights, per layer and per head (token type)
+  // the products' weights in options.search.weights, per layer and per head (token type)
   struct LayerWeights {
     nn::PackedMatrix qkv, proj, fc, fc2;  // (3C x C) query, key, value stacked; (C x C), ...
   };

@@ -80,19 +80,7 @@ PlannerKind TtKind() {
     TtPlannerOptions o = options.tt;
     o.threads = options.planner.threads;
     // The search must fit the model's window (TtPlanner checks it too; this names the flags).
-    const int window = f.model.context_len;
-    if (o.context_transitions < 0 && o.horizon + 1 > window)
-      Fail(
-          "the {} tt planner's model holds {} transitions: horizon {} + 1 does not fit "
-          "(--tt-horizon at most {})",
-          task.name, window, o.horizon, window - 1);
-    if (o.context_transitions >= 0 && o.context_transitions + o.horizon + 1 > window)
-      Fail(
-          "the {} tt planner's model holds {} transitions: context {} + horizon {} + 1 = {} do "
-          "not fit (--tt-context + --tt-horizon + 1 at most {}; --tt-context -1 takes what the "
-          "window allows)",
-          task.name, window, o.context_transitions, o.horizon,
-          o.context_transitions + o.horizon + 1, window);
+    o.search.CheckFits(f.model.context_len, fmt::format("the {} tt planner's model", task.name));
     const int index = SelectCheckpoint(f, options.checkpoint);
     *update = f.checkpoints[index].update;
     return MakeTtPlanner(f, index, o);

@@ -86,14 +86,14 @@ std::shared_ptr<const TtNet<float>> BenchTtNet() {
 void BM_Tt_Plan(benchmark::State& state) {
   const int N = int(state.range(0));
   TtPlannerOptions o;
-  o.beam_width = int(state.range(1));
-  o.expansion = int(state.range(2));
-  o.horizon = int(state.range(3));
+  o.search.beam_width = int(state.range(1));
+  o.search.expansion = int(state.range(2));
+  o.search.horizon = int(state.range(3));
   o.threads = int(state.range(4));
-  o.replan_every = int(state.range(5));
-  o.context_transitions = int(state.range(6));
-  o.weights = std::array{nn::WeightFormat::kFp32, nn::WeightFormat::kBf16,
-                         nn::WeightFormat::kFp16}[state.range(7)];
+  o.search.replan_every = int(state.range(5));
+  o.search.context_transitions = int(state.range(6));
+  o.search.weights = std::array{nn::WeightFormat::kFp32, nn::WeightFormat::kBf16,
+                                nn::WeightFormat::kFp16}[state.range(7)];
   const TtTokens tok = TokenizeView(BenchView(), 100, 0.99);
   TtPlanner planner(
       BenchTtNet(), tok.disc,
@@ -117,11 +117,13 @@ void BM_Tt_Plan(benchmark::State& state) {
   // tokens through the network per env step: the beams' (the last value is not fed) and the
   // prefix's (full history + s_t, then r_t and V_t)
   const int M = kStateDim + 2;
-  const int context = o.context_transitions < 0 ? 10 - 1 - o.horizon : o.context_transitions;
+  const int context =
+      o.search.context_transitions < 0 ? 10 - 1 - o.search.horizon : o.search.context_transitions;
   const double beam_tokens =
-      double(o.horizon) * o.beam_width * o.expansion * M - double(o.beam_width) * o.expansion;
+      double(o.search.horizon) * o.search.beam_width * o.search.expansion * M -
+      double(o.search.beam_width) * o.search.expansion;
   state.counters["tokens_per_env"] =
-      (beam_tokens + context * M + kStateDim + 2) / double(o.replan_every);
+      (beam_tokens + context * M + kStateDim + 2) / double(o.search.replan_every);
 }
 BENCHMARK(BM_Tt_Plan)
     ->ArgNames({"N", "beam", "expand", "horizon", "threads", "replan", "context", "weights"})

@@ -46,7 +46,7 @@ std::string Manifest::ToJson() const {
   j["preset"] = preset;
   j["steps"] = steps;
   json tt;
-  for (const TtSearchField& f : kTtSearchFields) tt[f.key] = tt_search.*f.member;
+  for (const TtSearchField& f : kTtSearchFields) tt[f.key] = f.get(tt_search);
   j["tt_search"] = tt;
   json settings = json::object();
   for (const auto& [k, v] : set) settings[k] = v;
@@ -105,7 +105,7 @@ Manifest LoadManifest(const std::string& dir) {
     m.tt_search = FindPreset(m.preset).tt_search;
     if (j.contains("tt_search"))
       for (const TtSearchField& f : kTtSearchFields)
-        m.tt_search.*f.member = j.at("tt_search").at(f.key).get<int>();
+        f.set(m.tt_search, j.at("tt_search").at(f.key).get<int>());
     if (j.contains("set"))  // (none before the field)
       for (const auto& [k, v] : j.at("set").items()) {
         runner::CheckTrainSetting(k, v.get<std::string>());  // a hand edit is checked too

@@ -27,12 +27,12 @@ TEST(RunnerTtTest, PresetsGiveTheirSearchAndFlagsGoOverIt) {
     EXPECT_EQ(FindPreset(name).tt_search.Describe(),
               "beam 4 x 1, horizon 2, context 2, replan every 2, top-k 10, fp16 weights")
         << name;
-  TtSearch bits = paper;
-  bits.weight_bits = 8;
-  EXPECT_THROW(bits.Validate(), Error) << "weight bits other than 32 or 16";
-  bits.weight_bits = 16;
-  EXPECT_NO_THROW(bits.Validate());
   TtFlags flags;
+  flags.values[6] = 8;  // --tt-weight-bits
+  EXPECT_THROW(flags.Resolve(paper), Error) << "weight bits other than 32 or 16";
+  flags.values[6] = 16;
+  EXPECT_EQ(flags.Resolve(paper).weights, nn::WeightFormat::kFp16);
+  flags = TtFlags();
   EXPECT_FALSE(flags.Any());
   EXPECT_EQ(flags.Resolve(paper), paper);
   flags.values[0] = 8;   // --tt-beam

@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "algos/online/plan_pipeline.h"
 #include "algos/planners/aftt_planner.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -73,18 +74,18 @@ const std::vector<std::string> kKeys = {"format",
 // The run's search reaches the planner's options field by field, fp16 weights included, with a
 // sampling seed of the run's own.
 TEST(TtSearchTest, EveryFieldReachesThePlannerOptions) {
-  const TtSearch quick = FindPreset("quick").tt_search;
-  const planners::TtPlannerOptions o = TtPlannerOptionsFor(quick, 3);
-  EXPECT_EQ(o.beam_width, quick.beam_width);
-  EXPECT_EQ(o.expansion, quick.expansion);
-  EXPECT_EQ(o.horizon, quick.horizon);
-  EXPECT_EQ(o.context_transitions, quick.context_transitions);
-  EXPECT_EQ(o.replan_every, quick.replan_every);
-  EXPECT_EQ(o.top_k_state, quick.top_k_state);
-  EXPECT_EQ(o.weights, nn::WeightFormat::kFp16);
+  OnlineConfig c;
+  c.method = "af-guide-tt";
+  c.seed = 3;
+  c.tt_search = FindPreset("quick").tt_search;
+  const planners::TtPlannerOptions o = PlannerLoadOptionsFor(c).tt;
+  EXPECT_EQ(o.search, c.tt_search);
+  EXPECT_EQ(o.search.weights, nn::WeightFormat::kFp16);
   EXPECT_EQ(o.seed, SeedFor(3, "tt-search"));
-  EXPECT_NE(o.seed, TtPlannerOptionsFor(quick, 4).seed);
-  EXPECT_EQ(TtPlannerOptionsFor(FindPreset("paper").tt_search, 3).weights, nn::WeightFormat::kFp32);
+  c.seed = 4;
+  EXPECT_NE(o.seed, PlannerLoadOptionsFor(c).tt.seed);
+  c.tt_search = FindPreset("paper").tt_search;
+  EXPECT_EQ(PlannerLoadOptionsFor(c).tt.search.weights, nn::WeightFormat::kFp32);
 }
 
 TEST(TtSearchTest, ConfigJsonRecordsTheSearchForAfGuideTtOnly) {
@@ -96,7 +97,7 @@ TEST(TtSearchTest, ConfigJsonRecordsTheSearchForAfGuideTtOnly) {
                  .context_transitions = 1,
                  .replan_every = 2,
                  .top_k_state = 5,
-                 .weight_bits = 16};
+                 .weights = nn::WeightFormat::kFp16};
   RunOnline(c);
   const auto j = nlohmann::ordered_json::parse(ReadFile(dir + "/config.json"));
   std::vector<std::string> keys = kKeys;

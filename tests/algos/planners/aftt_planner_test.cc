@@ -69,10 +69,10 @@ TEST(TtPlannerTest, FindsTheKnownBestPlanOfAKnownModel) {
   Discretizer disc({0.f, 0.f, 0.f}, {4.f, 4.f, 40.f}, V);
   auto plan = [&](int beam, int expand) {
     TtPlannerOptions o;
-    o.beam_width = beam;
-    o.expansion = expand;
-    o.horizon = 2;
-    o.top_k_state = 4;
+    o.search.beam_width = beam;
+    o.search.expansion = expand;
+    o.search.horizon = 2;
+    o.search.top_k_state = 4;
     o.discount = 0.5;
     o.seed = 3;
     TtPlanner p(net, disc, {1.f}, o);
@@ -157,7 +157,7 @@ int Rank(const std::vector<float>& lg, int32_t t) {
 void CheckAgainstFullRecompute(const TtNet<float>& net, const Discretizer& disc, const TtPlanner& p,
                                int e, int top_k_state, int top_k_reward) {
   const TtConfig& c = net.config();
-  const int D = c.state_dim, M = c.transition_dim(), H = p.options().horizon;
+  const int D = c.state_dim, M = c.transition_dim(), H = p.options().search.horizon;
   const double gamma = p.options().discount;
   std::vector<int32_t> seq = p.LastPrefix(e);
   ASSERT_EQ(int(seq.size()) % M, 0);
@@ -190,10 +190,10 @@ TEST(TtPlannerTest, BeamOneExpansionOneIsGreedyDecoding) {
   auto net = RandomNet(c, 4);
   const Discretizer disc = SmallDisc();
   TtPlannerOptions o;
-  o.beam_width = 1;
-  o.expansion = 1;
-  o.horizon = 2;  // context 6 - 1 - 2 = 3 past transitions
-  o.top_k_state = 1;
+  o.search.beam_width = 1;
+  o.search.expansion = 1;
+  o.search.horizon = 2;  // context 6 - 1 - 2 = 3 past transitions
+  o.search.top_k_state = 1;
   o.top_k_reward = 1;
   TtPlanner p(net, disc, {1.f, 1.f, 1.f}, o);
   const int N = 2, D = 3;
@@ -216,10 +216,10 @@ TEST(TtPlannerTest, CachedBeamSearchAgreesWithFullRecompute) {
   auto net = RandomNet(c, 5);
   const Discretizer disc = SmallDisc();
   TtPlannerOptions o;
-  o.beam_width = 4;
-  o.expansion = 3;
-  o.horizon = 3;
-  o.top_k_state = 3;
+  o.search.beam_width = 4;
+  o.search.expansion = 3;
+  o.search.horizon = 3;
+  o.search.top_k_state = 3;
   o.top_k_reward = 2;
   o.threads = 2;
   o.groups = 2;  // 36 candidate columns: env 1's are split between the groups
@@ -262,10 +262,10 @@ TEST(TtPlannerTest, SameSeedSamePlansAtAnyThreadCount) {
   const TtConfig c = SmallConfig();
   auto net = RandomNet(c, 6);
   TtPlannerOptions o;
-  o.beam_width = 5;
-  o.expansion = 2;
-  o.horizon = 2;
-  o.top_k_state = 4;
+  o.search.beam_width = 5;
+  o.search.expansion = 2;
+  o.search.horizon = 2;
+  o.search.top_k_state = 4;
   o.seed = 11;
   o.groups = 3;
   auto goals = [&](int threads, uint64_t seed) {
@@ -295,9 +295,9 @@ std::pair<std::shared_ptr<const TtNet<float>>, Discretizer> FullSizeModel() {
 TEST(TtPlannerTest, SamePlansAtAnyThreadCountAtFullSize) {
   const auto [net, disc] = FullSizeModel();
   TtPlannerOptions o;
-  o.beam_width = 8;
-  o.expansion = 2;
-  o.horizon = 3;
+  o.search.beam_width = 8;
+  o.search.expansion = 2;
+  o.search.horizon = 3;
   o.groups = 2;
   auto goals = [&](int threads) {
     TtPlannerOptions oo = o;
@@ -317,19 +317,19 @@ TEST(TtPlannerTest, SamePlansAtAnyThreadCountAtFullSize) {
 TEST(TtPlannerTest, SixteenBitWeightsPlanDeterministicallyAndCloseToFp32) {
   const auto [net, disc] = FullSizeModel();
   TtPlannerOptions o;
-  o.beam_width = 4;
-  o.expansion = 1;
-  o.horizon = 2;
-  o.context_transitions = 2;
-  o.replan_every = 1;
+  o.search.beam_width = 4;
+  o.search.expansion = 1;
+  o.search.horizon = 2;
+  o.search.context_transitions = 2;
+  o.search.replan_every = 1;
   o.groups = 2;
   auto goals = [&](nn::WeightFormat w, int threads, bool greedy) {
     TtPlannerOptions oo = o;
-    oo.weights = w;
+    oo.search.weights = w;
     oo.threads = threads;
     if (greedy) {
-      oo.beam_width = 1;
-      oo.top_k_state = 1;
+      oo.search.beam_width = 1;
+      oo.search.top_k_state = 1;
     }
     TtPlanner p(net, disc, std::vector<float>(17, 1.f), oo);
     p.Allocate(2);
@@ -362,10 +362,10 @@ TEST(TtPlannerTest, SaveLoadResumesBitwise) {
   const TtConfig c = SmallConfig();
   auto net = RandomNet(c, 7);
   TtPlannerOptions o;
-  o.beam_width = 3;
-  o.expansion = 2;
-  o.horizon = 2;
-  o.top_k_state = 3;
+  o.search.beam_width = 3;
+  o.search.expansion = 2;
+  o.search.horizon = 2;
+  o.search.top_k_state = 3;
   o.seed = 5;
   const int N = 2;
   TtPlanner a(net, SmallDisc(), {1.f, 1.f, 1.f}, o), b(net, SmallDisc(), {1.f, 1.f, 1.f}, o);
@@ -379,7 +379,7 @@ TEST(TtPlannerTest, SaveLoadResumesBitwise) {
   EXPECT_EQ(RunPlans(&a, 5, 2, N), RunPlans(&b, 5, 2, N));
   // a planner of another shape refuses the state
   TtPlannerOptions other = o;
-  other.beam_width = 4;
+  other.search.beam_width = 4;
   TtPlanner d(net, SmallDisc(), {1.f, 1.f, 1.f}, other);
   d.Allocate(N);
   BinaryReader r2(w.bytes(), "state");
@@ -392,16 +392,16 @@ TEST(TtPlannerTest, ReplanEveryFollowsTheLastPlanInBetween) {
   auto net = RandomNet(c, 9);
   const Discretizer disc = SmallDisc();
   TtPlannerOptions o;
-  o.beam_width = 3;
-  o.expansion = 2;
-  o.horizon = 3;
-  o.top_k_state = 3;
-  o.replan_every = 3;
+  o.search.beam_width = 3;
+  o.search.expansion = 2;
+  o.search.horizon = 3;
+  o.search.top_k_state = 3;
+  o.search.replan_every = 3;
   o.seed = 2;
   const int N = 2, D = 3, M = 5;
   TtPlanner p(net, disc, {1.f, 1.f, 1.f}, o), every(net, disc, {1.f, 1.f, 1.f}, [&] {
     TtPlannerOptions e = o;
-    e.replan_every = 1;
+    e.search.replan_every = 1;
     return e;
   }());
   p.Allocate(N);
@@ -441,10 +441,10 @@ TEST(TtPlannerTest, RejectsAPlanLongerThanTheWindow) {
   const TtConfig c = SmallConfig();  // 6 transitions
   auto net = RandomNet(c, 8);
   TtPlannerOptions o;
-  o.horizon = 3;
-  o.context_transitions = 3;  // 3 + 3 + 1 > 6
+  o.search.horizon = 3;
+  o.search.context_transitions = 3;  // 3 + 3 + 1 > 6
   EXPECT_THROW(TtPlanner(net, SmallDisc(), {1.f, 1.f, 1.f}, o), Error);
-  o.context_transitions = 2;
+  o.search.context_transitions = 2;
   EXPECT_NO_THROW(TtPlanner(net, SmallDisc(), {1.f, 1.f, 1.f}, o));
 }
 
@@ -464,11 +464,11 @@ TEST(TtPlannerTest, PlanDoesNotAllocate) {
   for (nn::WeightFormat w :
        {nn::WeightFormat::kFp32, nn::WeightFormat::kBf16, nn::WeightFormat::kFp16}) {
     TtPlannerOptions o;
-    o.beam_width = 4;
-    o.expansion = 2;
-    o.horizon = 2;
-    o.replan_every = 2;
-    o.weights = w;
+    o.search.beam_width = 4;
+    o.search.expansion = 2;
+    o.search.horizon = 2;
+    o.search.replan_every = 2;
+    o.search.weights = w;
     TtPlanner p(net, disc, std::vector<float>(17, 1.f), o);
     p.Allocate(2);
     std::vector<float> obs(34, 0.5f), goal(34), reward(2, 1.f);

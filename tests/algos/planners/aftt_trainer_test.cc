@@ -100,9 +100,9 @@ TEST(TtTrainerTest, OverfitsATinyDatasetAndPlansInsideItsBounds) {
   auto net = std::make_shared<TtNet<float>>(trainer.config().model);
   net->params().CopyParamsFrom(trainer.net().params());
   TtPlannerOptions o;
-  o.horizon = 2;
-  o.beam_width = 8;
-  o.top_k_state = 2;
+  o.search.horizon = 2;
+  o.search.beam_width = 8;
+  o.search.top_k_state = 2;
   TtPlanner p(net, trainer.discretizer(), {1.f, 1.f}, o);
   p.Allocate(1);
   const float* s = view.state(3);
@@ -147,7 +147,7 @@ TEST(TtTrainerTest, PlannerFileRoundTripAndKinds) {
   ASSERT_EQ(g.checkpoints.size(), f.checkpoints.size());
   EXPECT_EQ(g.checkpoints.back().params, f.checkpoints.back().params);
   TtPlannerOptions o;
-  o.horizon = 1;  // the tiny model's window is 4 transitions
+  o.search.horizon = 1;  // the tiny model's window is 4 transitions
   EXPECT_EQ(MakeTtPlanner(g, SelectCheckpoint(g), o)->kind(), "tt");
   // the AFDT loader names the mismatch instead of misreading the file
   EXPECT_THROW(LoadPlannerFile(path), Error);
@@ -192,7 +192,7 @@ TEST(TtTrainerTest, PretrainThenLoadCachedPlanner) {
   EXPECT_TRUE(std::filesystem::exists(path));
   PlannerLoadOptions o;
   o.updates = 2;
-  o.tt.beam_width = 4;
+  o.tt.search.beam_width = 4;
   EXPECT_THROW(LoadCachedPlanner(FindTask("maze2d-medium"), "tt", o),
                Error);  // valid_batches differs
   config.valid_batches = TtPretrainConfig{}.valid_batches;
