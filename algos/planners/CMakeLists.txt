@@ -1,5 +1,5 @@
 # algos/planners: the Planner interface, AFDT / AF-Imitation (model, trainer, batched
-# incremental planner) and the planner cache.
-add_library(afb_planners STATIC afdt_planner.cc afdt_trainer.cc planner_cache.cc planner_kinds.cc
-  aftt_planner.cc aftt_trainer.cc tt_search.cc)
+# incremental planner), AFTT, the planner file and cache, the planner kinds.
+add_library(afb_planners STATIC afdt_planner.cc afdt_trainer.cc planner_cache.cc planner_file.cc
+  planner_kinds.cc aftt_planner.cc aftt_trainer.cc tt_search.cc)
 target_link_libraries(afb_planners PUBLIC afb_nn afb_datasets afb_envs fmt::fmt)

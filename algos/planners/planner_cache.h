@@ -2,12 +2,11 @@
 // online loop uses.
 //
 // A planner file ($AFBENCH_CACHE/planners/<task>-<planner>-<key>.afb, default cache
-// ~/.cache/afbench) holds the architecture, the training config, the dataset hash, the
-// normalisation statistics, the task's RTG target/scale and every checkpoint (update count,
-// train and validation loss, weights). key = hash(dataset content hash, training config), so a
-// new dataset or a changed config never reuses a stale planner. Written atomically with magic,
-// version and checksum (afb::SaveBinaryFile). AFTT files ("tt") have their own magic and layout
-// (model, discretiser, state std, checkpoints), so AFDT / AF-Imitation files are unchanged.
+// ~/.cache/afbench) holds the architecture, the training config, the dataset hash, what planning
+// needs besides the weights (AFDT: normalisation statistics, RTG target/scale; AFTT: the token
+// bins, the state std) and every checkpoint (update count, train and validation loss, weights),
+// in the one planner file format of every kind (planner_file.h). key = hash(dataset content
+// hash, training config), so a new dataset or a changed config never reuses a stale planner.
 #pragma once
 
 #include <cstdint>
@@ -20,30 +19,14 @@
 #include "algos/planners/afdt_trainer.h"
 #include "algos/planners/aftt_planner.h"
 #include "algos/planners/aftt_trainer.h"
+#include "algos/planners/planner_file.h"
 #include "datasets/tasks.h"
 
 namespace afb::planners {
 
-inline constexpr char kPlannerFileMagic[] = "AFBPLANR";
-inline constexpr uint32_t kPlannerFileVersion = 1;
-
-struct PlannerFile {
-  std::string task;  // "maze2d-medium"
-  std::string kind;  // "afdt" | "imi"
-  AfdtConfig model;
-  std::string train_config;   // PretrainConfig::Describe()
-  uint64_t dataset_hash = 0;  // ActionFreeView::content_hash()
-  PlannerStats stats;
-  std::vector<Checkpoint> checkpoints;
-};
-
-// "afdt" | "imi" -> use_rtg; anything else ("tt" included: it has no RTG switch) is an
-// afb::Error naming the choices.
-bool PlannerUsesRtg(const std::string& kind);
-
-// The paper's pretraining setup for a task: 128 wide, task.planner_blocks blocks, K 20,
-// the task's rtg_scale; AF-Imitation without RTG tokens.
-PretrainConfig DefaultPretrainConfig(const TaskSpec& task, const std::string& kind);
+// The paper's AFDT pretraining setup for a task: 128 wide, task.planner_blocks blocks, K 20,
+// the task's rtg_scale; with RTG tokens (AFDT) or without (AF-Imitation).
+PretrainConfig DefaultPretrainConfig(const TaskSpec& task, bool use_rtg);
 
 // $AFBENCH_CACHE/planners (default ~/.cache/afbench/planners).
 std::string PlannerCacheDir();
@@ -54,9 +37,6 @@ uint64_t PlannerKey(uint64_t dataset_hash, const PretrainConfig& config);
 // <cache>/planners/<task>-<kind>-<key as 16 hex digits>.afb
 std::string PlannerCachePath(const std::string& task, const std::string& kind, uint64_t key);
 
-void SavePlannerFile(const std::string& path, const PlannerFile& file);
-PlannerFile LoadPlannerFile(const std::string& path);
-
 // Index of the checkpoint to use: `update` > 0 selects that update count (an error lists the
 // ones present, or names a non-finite loss); 0 selects the lowest finite validation loss. task and
 // kind name the planner in errors.
@@ -64,47 +44,24 @@ int SelectCheckpoint(const std::vector<Checkpoint>& checkpoints, const std::stri
                      const std::string& kind, int64_t update = 0);
 int SelectCheckpoint(const PlannerFile& file, int64_t update = 0);
 
-// A planner with the weights of checkpoint `index`.
-std::unique_ptr<AfdtPlanner> MakePlanner(const PlannerFile& file, int index,
-                                         const AfdtPlannerOptions& options = {});
-
-// Trains a planner for (task, kind) on `view` with `config` (state_dim taken from the view) and
-// writes it to PlannerCachePath(task, kind, PlannerKey(view hash, config)); returns the file.
+// Trains an AFDT planner for (task, kind: afdt | imi, as config.model.use_rtg) on `view` with
+// `config` (state_dim taken from the view) and writes it to PlannerCachePath(task, kind,
+// PlannerKey(view hash, config)); returns the file.
 // progress(update, loss) after every update.
 PlannerFile PretrainToCache(const TaskSpec& task, const std::string& kind,
                             const data::ActionFreeView& view, PretrainConfig config,
                             const std::function<void(int64_t, double)>& progress = {},
                             std::string* path = nullptr);
 
-// ---------------------------------------------------------------------------------------------
-// AFTT ("tt") planner files.
-inline constexpr char kTtPlannerFileMagic[] = "AFBTTPLN";
-inline constexpr uint32_t kTtPlannerFileVersion = 1;
-
-struct TtPlannerFile {
-  std::string task;
-  TtConfig model;
-  std::string train_config;   // TtPretrainConfig::Describe()
-  uint64_t dataset_hash = 0;  // ActionFreeView::content_hash()
-  Discretizer disc;           // (state_dim + 2) dims
-  std::vector<float> state_std;
-  std::vector<Checkpoint> checkpoints;
-};
-
 // Faster-TT's model (4 layers x 4 heads x 128, 100 bins, 10 transitions) and schedule (AdamW
 // 6e-4, warmup + cosine) at afbench's CPU batch and length (aftt_trainer.h).
 TtPretrainConfig DefaultTtPretrainConfig(const TaskSpec& task);
 uint64_t TtPlannerKey(uint64_t dataset_hash, const TtPretrainConfig& config);
-void SaveTtPlannerFile(const std::string& path, const TtPlannerFile& file);
-TtPlannerFile LoadTtPlannerFile(const std::string& path);
-int SelectCheckpoint(const TtPlannerFile& file, int64_t update = 0);
-std::unique_ptr<TtPlanner> MakeTtPlanner(const TtPlannerFile& file, int index,
-                                         const TtPlannerOptions& options = {});
 // Trains an AFTT planner on `view` and writes it to PlannerCachePath(task, "tt", key).
-TtPlannerFile TtPretrainToCache(const TaskSpec& task, const data::ActionFreeView& view,
-                                TtPretrainConfig config,
-                                const std::function<void(int64_t, double)>& progress = {},
-                                std::string* path = nullptr);
+PlannerFile TtPretrainToCache(const TaskSpec& task, const data::ActionFreeView& view,
+                              TtPretrainConfig config,
+                              const std::function<void(int64_t, double)>& progress = {},
+                              std::string* path = nullptr);
 
 struct PlannerLoadOptions {
   int64_t updates = 0;     // training length the planner was made with (0: the default 50k)
@@ -114,6 +71,11 @@ struct PlannerLoadOptions {
   // "tt": beam search settings; its threads are planner.threads, its sampling seed tt.seed.
   TtPlannerOptions tt;
 };
+
+// A planner with the weights of checkpoint `index` of `file`, made by the file's kind (an AFTT
+// search that does not fit the model's window is an afb::Error naming the flags).
+std::unique_ptr<Planner> MakePlanner(const PlannerFile& file, int index,
+                                     const PlannerLoadOptions& options = {});
 
 // Where a loaded planner came from: what a run records in its config.json so that each result
 // can be traced to its data and a resume can tell when either changed.

@@ -1,8 +1,8 @@
 // The planner kinds, one table: AFDT ("afdt"), AF-Imitation ("imi": AFDT without return-to-go
 // tokens) and AFTT ("tt"). Each kind registers its training config for a task, its pretraining
-// into the cache, the reading of its cache file and the making of a planner from that file.
-// The cache lookup, `afbench pretrain` and the online loop go through the table; nothing else
-// tells the kinds apart.
+// into the cache, its part of the planner file (planner_file.h) and the making of a planner from
+// that file. The planner file's save and load, the cache lookup, `afbench pretrain` and the
+// online loop go through the table; nothing else tells the kinds apart.
 #pragma once
 
 #include <cstdint>
@@ -12,6 +12,8 @@
 #include <vector>
 
 #include "algos/planners/planner_cache.h"
+#include "algos/planners/planner_file.h"
+#include "core/binary_io.h"
 
 namespace afb::planners {
 
@@ -35,13 +37,14 @@ struct PlannerKind {
                                         const PretrainRequest&, const PretrainProgress&,
                                         std::string* path)>
       pretrain;
-  // The checkpoints of a cache file (read whole, so a damaged file is an error).
-  std::function<std::vector<Checkpoint>(const std::string& path)> checkpoints;
-  // A planner from a cache file: checkpoint options.checkpoint (0: lowest validation loss),
-  // whose update count goes to *update.
-  std::function<std::unique_ptr<Planner>(const TaskSpec&, const std::string& path,
-                                         const PlannerLoadOptions&, int64_t* update)>
-      load;
+  // The kind's part of a planner file (planner_file.h): write puts file.payload, the training
+  // config, the dataset hash and the checkpoints; read fills them in from a file whose header
+  // (kind, task) has been read, a damaged part an afb::Error naming the file.
+  std::function<void(const PlannerFile&, BinaryWriter*)> write;
+  std::function<void(BinaryReader*, PlannerFile*)> read;
+  // A planner with the weights of checkpoint `index` of a file of this kind (MakePlanner).
+  std::function<std::unique_ptr<Planner>(const PlannerFile&, int index, const PlannerLoadOptions&)>
+      make;
 };
 
 const std::vector<PlannerKind>& PlannerKinds();

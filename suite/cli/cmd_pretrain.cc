@@ -59,7 +59,7 @@ void RunPretrain(const PretrainArgs& a) {
       data::ReadActionFreeView(data_path, envs::MakeEnvSpec(task.env).obs_dim);
   const std::string path = planners::CachedPlannerPath(task, kind, view, request);
   if (!a.force && std::filesystem::exists(path)) {
-    const size_t n = kind.checkpoints(path).size();  // reads the whole file: validates it
+    const size_t n = planners::LoadPlannerFile(path, kind.name).checkpoints.size();  // validates it
     fmt::print("{} {} planner already cached ({} checkpoints): {}\n", task.name, kind.name, n,
                path);
     return;

@@ -48,7 +48,8 @@ class Cache {
       pc.updates = kPlannerUpdates;
       planners::TtPretrainToCache(task, view, pc);
     } else {
-      planners::PretrainConfig pc = planners::DefaultPretrainConfig(task, kind);
+      planners::PretrainConfig pc =
+          planners::DefaultPretrainConfig(task, /*use_rtg=*/kind == "afdt");
       pc.updates = kPlannerUpdates;
       planners::PretrainToCache(task, kind, view, pc);
     }
@@ -77,11 +78,11 @@ class Cache {
     tiny.updates = 3;
     tiny.checkpoints = {3};
     tiny.valid_batches = 1;
-    const planners::TtPlannerFile f = planners::TtPretrainToCache(task, view, tiny);
+    const planners::PlannerFile f = planners::TtPretrainToCache(task, view, tiny);
     planners::TtPretrainConfig slot = planners::DefaultTtPretrainConfig(task);
     slot.updates = kTinyTtUpdates;
     slot.model.state_dim = view.obs_dim();
-    planners::SaveTtPlannerFile(
+    planners::SavePlannerFile(
         planners::PlannerCachePath(task.name, "tt",
                                    planners::TtPlannerKey(view.content_hash(), slot)),
         f);

@@ -480,7 +480,7 @@ TEST(GuidedProvenanceTest, ConfigRecordsTheDatasetAndPlanner) {
       data::ReadActionFreeView(data::FindDatasetFile(t.name, t.d4rl_file));
   EXPECT_EQ(j["data"]["dataset_file"], t.d4rl_file);
   EXPECT_EQ(j["data"]["dataset_hash"], fmt::format("{:016x}", view.content_hash()));
-  planners::PretrainConfig pc = planners::DefaultPretrainConfig(t, "afdt");
+  planners::PretrainConfig pc = planners::DefaultPretrainConfig(t, /*use_rtg=*/true);
   pc.updates = Cache::kPlannerUpdates;
   pc.model.state_dim = view.obs_dim();
   EXPECT_EQ(j["data"]["planner_key"],
@@ -514,7 +514,7 @@ TEST(GuidedProvenanceTest, ResumeOnAReplacedDatasetIsRefusedNamingBothHashes) {
   d.rewards[10] += 1.0f;
   data::WriteDataset(file, d);
   const data::ActionFreeView view = data::ReadActionFreeView(file);
-  planners::PretrainConfig pc = planners::DefaultPretrainConfig(t, "afdt");
+  planners::PretrainConfig pc = planners::DefaultPretrainConfig(t, /*use_rtg=*/true);
   pc.updates = Cache::kPlannerUpdates;
   planners::PretrainToCache(t, "afdt", view, pc);
   const std::string new_hash = fmt::format("{:016x}", view.content_hash());

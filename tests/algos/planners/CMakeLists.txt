@@ -1,5 +1,5 @@
 afb_add_test(NAME planners_test SOURCES
-  afdt_model_test.cc afdt_planner_test.cc afdt_trainer_test.cc
+  afdt_model_test.cc afdt_planner_test.cc afdt_trainer_test.cc planner_file_test.cc
   LIBS afb_planners)
 afb_add_test(NAME aftt_test SOURCES
   aftt_model_test.cc aftt_planner_test.cc aftt_trainer_test.cc

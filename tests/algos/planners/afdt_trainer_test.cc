@@ -175,20 +175,19 @@ TEST(AfdtTrainerTest, CheckpointsAndSameNumbersAtAnyThreadCount) {
   PlannerFile f;
   f.task = "toy";
   f.kind = "afdt";
-  f.model = one.config().model;
   f.train_config = p.Describe();
   f.dataset_hash = view.content_hash();
-  f.stats = StatsOf(view, 5, 10);
+  f.payload = AfdtPayload{.model = one.config().model, .stats = StatsOf(view, 5, 10)};
   f.checkpoints = ck;
   const std::string path =
       (std::filesystem::temp_directory_path() / "afdt_trainer_test.afb").string();
   SavePlannerFile(path, f);
-  const PlannerFile g = LoadPlannerFile(path);
+  const PlannerFile g = LoadPlannerFile(path, "afdt");
   EXPECT_EQ(g.task, "toy");
-  EXPECT_EQ(g.model.Describe(), f.model.Describe());
+  EXPECT_EQ(g.afdt().model.Describe(), f.afdt().model.Describe());
   ASSERT_EQ(g.checkpoints.size(), 3u);
   EXPECT_EQ(g.checkpoints[1].params, ck[1].params);
-  EXPECT_EQ(g.stats.delta_std, f.stats.delta_std);
+  EXPECT_EQ(g.afdt().stats.delta_std, f.afdt().stats.delta_std);
   EXPECT_EQ(SelectCheckpoint(g, 25), 1);
   EXPECT_THROW(SelectCheckpoint(g, 7), Error);
   int best = 0;
@@ -202,7 +201,7 @@ TEST(AfdtTrainerTest, CheckpointsAndSameNumbersAtAnyThreadCount) {
     bytes[bytes.size() / 2] ^= 0x5a;
     WriteFileAtomic(path, bytes);
   }
-  EXPECT_THROW(LoadPlannerFile(path), Error);
+  EXPECT_THROW(LoadPlannerFile(path, "afdt"), Error);
   std::filesystem::remove(path);
 }
 
@@ -241,7 +240,6 @@ TEST(PlannerCacheTest, KeyDependsOnDataAndConfigAndMissingPlannerSaysHowToMakeIt
   setenv("AFBENCH_CACHE", "/tmp/afb-planner-test-cache", 1);
   EXPECT_EQ(PlannerCachePath("maze2d-medium", "afdt", 0xabc),
             "/tmp/afb-planner-test-cache/planners/maze2d-medium-afdt-0000000000000abc.afb");
-  EXPECT_THROW(PlannerUsesRtg("tt"), Error);
 }
 
 }  // namespace
@@ -278,12 +276,12 @@ TEST(PlannerCacheTest, PretrainThenLoadCachedPlanner) {
   const data::ActionFreeView view =
       data::ReadActionFreeView((dir / "data" / task.d4rl_file).string());
 
-  PretrainConfig config = DefaultPretrainConfig(task, "afdt");
+  PretrainConfig config = DefaultPretrainConfig(task, /*use_rtg=*/true);
   config.updates = 3;
   std::string path;
   const PlannerFile f = PretrainToCache(task, "afdt", view, config, {}, &path);
   EXPECT_TRUE(std::filesystem::exists(path));
-  EXPECT_EQ(f.stats.rtg_target, task.rtg_target);
+  EXPECT_EQ(f.afdt().stats.rtg_target, task.rtg_target);
   PlannerLoadOptions o;
   o.updates = 3;
   const auto planner = LoadCachedPlanner(FindTask("maze2d-medium"), "afdt", o);

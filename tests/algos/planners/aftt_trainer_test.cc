@@ -10,6 +10,7 @@
 #include <filesystem>
 
 #include "algos/planners/planner_cache.h"
+#include "algos/planners/planner_kinds.h"
 #include "datasets/cache.h"
 #include "datasets/offline_dataset.h"
 #include "tests/algos/planners/synthetic.h"
@@ -132,26 +133,26 @@ TEST(TtTrainerTest, PlannerFileRoundTripAndKinds) {
   TaskSpec task;
   task.name = "toy";
   std::string path;
-  const TtPlannerFile f = TtPretrainToCache(task, view, Small(6), {}, &path);
+  const PlannerFile f = TtPretrainToCache(task, view, Small(6), {}, &path);
   EXPECT_EQ(path, PlannerCachePath("toy", "tt", TtPlannerKey(view.content_hash(), [] {
                                      TtPretrainConfig c = Small(6);
                                      c.model.state_dim = 2;
                                      return c;
                                    }())));
-  const TtPlannerFile g = LoadTtPlannerFile(path);
+  const PlannerFile g = LoadPlannerFile(path, "tt");
   EXPECT_EQ(g.task, "toy");
-  EXPECT_EQ(g.model.Describe(), f.model.Describe());
-  EXPECT_EQ(g.disc.lo(), f.disc.lo());
-  EXPECT_EQ(g.disc.hi(), f.disc.hi());
-  EXPECT_EQ(g.state_std, f.state_std);
+  EXPECT_EQ(g.tt().model.Describe(), f.tt().model.Describe());
+  EXPECT_EQ(g.tt().disc.lo(), f.tt().disc.lo());
+  EXPECT_EQ(g.tt().disc.hi(), f.tt().disc.hi());
+  EXPECT_EQ(g.tt().state_std, f.tt().state_std);
   ASSERT_EQ(g.checkpoints.size(), f.checkpoints.size());
   EXPECT_EQ(g.checkpoints.back().params, f.checkpoints.back().params);
-  TtPlannerOptions o;
-  o.search.horizon = 1;  // the tiny model's window is 4 transitions
-  EXPECT_EQ(MakeTtPlanner(g, SelectCheckpoint(g), o)->kind(), "tt");
-  // the AFDT loader names the mismatch instead of misreading the file
-  EXPECT_THROW(LoadPlannerFile(path), Error);
-  EXPECT_THROW(PlannerUsesRtg("nope"), Error);
+  PlannerLoadOptions o;
+  o.tt.search.horizon = 1;  // the tiny model's window is 4 transitions
+  EXPECT_EQ(MakePlanner(g, SelectCheckpoint(g), o)->kind(), "tt");
+  // asked for as an AFDT planner, the file is refused instead of misread
+  EXPECT_THROW(LoadPlannerFile(path, "afdt"), Error);
+  EXPECT_THROW(FindPlannerKind("nope"), Error);
   std::filesystem::remove_all(dir);
   unsetenv("AFBENCH_CACHE");
 }
