@@ -18,6 +18,14 @@ class Stopwatch {
   Clock::time_point start_;
 };
 
+// The seconds f() takes.
+template <typename F>
+double SecondsOf(F&& f) {
+  const Stopwatch watch;
+  f();
+  return watch.Seconds();
+}
+
 // Sums of seconds and counts per named phase ("env", "planner", "update", ...).
 class TimingTable {
  public:

@@ -5,10 +5,13 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "algos/online/methods.h"
+#include "algos/online/run_config.h"
 #include "algos/online/run_folder.h"
 #include "algos/planners/planner.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/rng.h"
 #include "envs/env.h"
 #include "reports/metric_sink.h"
 
@@ -81,6 +84,30 @@ void SaveCheckpoint(const std::string& ckpt_dir, const LoopState& state, const s
   LoadBinaryFile(loop_path, kLoopMagic, kLoopVersion, "checkpoint");
   WriteFileAtomic(ckpt_dir + "/LATEST", std::to_string(step));
   PruneCheckpoints(ckpt_dir, step);
+}
+
+void LoopState::TrackEpisodes(const envs::StepBatch& batch, std::vector<uint8_t>* ended) {
+  for (size_t i = 0; i < episode_return.size(); ++i) {
+    episode_return[i] += batch.reward[i];
+    (*ended)[i] = batch.terminated[i] || batch.truncated[i];
+    if ((*ended)[i]) {
+      iv.episode_return += episode_return[i];
+      ++iv.episodes;
+      episode_return[i] = 0;
+    }
+  }
+}
+
+bool ResumeOrStart(const OnlineConfig& config, LoopState* state, sac::SacAgent& agent,
+                   envs::BatchedEnv& env, envs::StepBatch& batch, planners::Planner* planner) {
+  if (ResumeNewestCheckpoint(config.run_dir + "/checkpoint", state, agent, env, batch, planner,
+                             FindMethod(config.method).report_name)) {
+    LogEvent(config.run_dir, fmt::format("resume step={} commit={}", state->step, config.commit));
+    return true;
+  }
+  env.Reset(SeedFor(config.seed, "train"), &batch);
+  LogEvent(config.run_dir, config.StartEvent());
+  return false;
 }
 
 bool ResumeNewestCheckpoint(const std::string& ckpt_dir, LoopState* state, sac::SacAgent& agent,

@@ -26,6 +26,8 @@ class MetricSink;
 
 namespace afb::online {
 
+struct OnlineConfig;
+
 // Averages of the update statistics since the last log.
 struct TrainStats {
   double critic = 0, actor = 0, alpha = 0, q = 0, guide = 0, guide_q = 0;
@@ -80,6 +82,10 @@ struct LoopState {
   std::vector<double> episode_return;  // (N) of each training env's running episode
   TrainStats stats;                    // update statistics since the last progress row
   IntervalStats iv;                    // sums since the last progress row
+
+  // After an env step: its rewards join the running episodes, ended[i] says whether env i's
+  // ended (terminated or truncated), and an ended episode's return goes to iv.
+  void TrackEpisodes(const envs::StepBatch& batch, std::vector<uint8_t>* ended);
 };
 
 // Writes the generation at state.step (progress.csv flushed with it), reads it back, then points
@@ -93,6 +99,12 @@ void SaveCheckpoint(const std::string& ckpt_dir, const LoopState& state, const s
 // a warning line on stderr): the agent, `state`, every env (and `batch`'s observations) and the
 // planner. False when the folder has no checkpoint; an error when none can be read.
 // method_name names the method in the error for a checkpoint with or without planner state.
+// The loop's start: resumed from the run folder's newest checkpoint (ResumeNewestCheckpoint;
+// true, events.log says "resume"), or every training env reset from the run seed (false,
+// events.log gets the start line).
+bool ResumeOrStart(const OnlineConfig& config, LoopState* state, sac::SacAgent& agent,
+                   envs::BatchedEnv& env, envs::StepBatch& batch, planners::Planner* planner);
+
 bool ResumeNewestCheckpoint(const std::string& ckpt_dir, LoopState* state, sac::SacAgent& agent,
                             envs::BatchedEnv& env, envs::StepBatch& batch,
                             planners::Planner* planner, const std::string& method_name);

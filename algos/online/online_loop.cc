@@ -1,29 +1,23 @@
 #include "algos/online/online_loop.h"
 
 #include <fmt/format.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <array>
-#include <atomic>
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <memory>
-#include <nlohmann/json.hpp>
-#include <thread>
-#include <utility>
+#include <string>
+#include <vector>
 
 #include "algos/nn/gemm.h"
 #include "algos/online/checkpoint.h"
 #include "algos/online/methods.h"
 #include "algos/online/plan_pipeline.h"
 #include "algos/online/run_folder.h"
-#include "algos/planners/planner_cache.h"
+#include "algos/planners/planner.h"
 #include "algos/sac/sac.h"
 #include "core/atomic_file.h"
-#include "core/binary_io.h"
 #include "core/error.h"
+#include "core/progress.h"
 #include "core/rng.h"
 #include "core/timer.h"
 #include "datasets/tasks.h"
@@ -33,8 +27,6 @@
 
 namespace afb::online {
 namespace {
-
-namespace fs = std::filesystem;
 
 // The first non-finite quantity of an update, or nullptr.
 const char* NonFinite(const sac::SacStats& s) {
@@ -66,6 +58,28 @@ const char* NonFiniteParams(sac::SacAgent& agent, bool guided) {
   if (bad(agent.critic(0)) || bad(agent.critic(1))) return "critic parameters";
   if (guided && bad(agent.guide())) return "guide critic parameters";
   return nullptr;
+}
+
+// The gradient step at env step t; a non-finite one stops the run (FailDiverged).
+sac::SacStats CheckedTrainStep(sac::SacAgent& agent, const std::string& dir, int64_t t) {
+  const sac::SacStats s = agent.TrainStep();
+  if (const char* bad = NonFinite(s)) [[unlikely]]
+    FailDiverged(dir, t, bad, NonFiniteValue(s));
+  return s;
+}
+
+// Before a checkpoint keeps them: a non-finite parameter stops the run (FailDiverged).
+void CheckParamsFinite(sac::SacAgent& agent, const MethodSpec& method, const std::string& dir,
+                       int64_t step) {
+  if (const char* bad = NonFiniteParams(agent, method.guide == sac::GuideMode::kCritic))
+    FailDiverged(dir, step, bad, std::nan(""));
+}
+
+// Exploration before learning_starts: every action uniform in [-1, 1], env by env.
+void RandomActions(Rng& rng, nn::Mat<float>* actions) {
+  for (int i = 0; i < actions->cols(); ++i)
+    for (int k = 0; k < actions->rows(); ++k)
+      (*actions)(k, i) = static_cast<float>(rng.Uniform(-1, 1));
 }
 
 // What an evaluation's progress rows hold for a run.
@@ -111,6 +125,66 @@ double LogRows(reports::MetricSink& sink, const Row& row, int64_t step, double t
   return score;
 }
 
+// A run's evaluations (evaluate.h): the deterministic policy on the eval envs, seeded from
+// SeedFor(run seed, "eval") and the evaluation's index, and their progress rows.
+class Evaluations {
+ public:
+  Evaluations(const OnlineConfig& config, const MethodSpec& method, envs::BatchedEnv& env,
+              sac::SacAgent& agent, planners::Planner* planner, reports::MetricSink& sink)
+      : config_(config),
+        method_(method),
+        env_(env),
+        agent_(agent),
+        planner_(planner),
+        sink_(sink),
+        row_{.task = config.task,
+             .guide = method.guide,
+             .planner = planner != nullptr,
+             .has_goal = env.spec().has_goal},
+        seed_(SeedFor(config.seed, "eval")) {}
+
+  // The evaluation at env step `step` (wall time wall_s; at the last one of a maze task also its
+  // paths and the planner's targets, trajectories.csv) and its rows; the training averages and
+  // phase times of `state` start again from zero. *status: the progress bar's line.
+  EvalResult Run(int64_t step, double wall_s, LoopState* state, std::string* status) {
+    const Stopwatch watch;
+    const uint64_t seed = SeedFor(seed_, state->eval_index++);
+    const auto policy = [this](nn::CMatRef<float> o, nn::MatRef<float> a) {
+      Rng unused(0);
+      agent_.Act(o, /*deterministic=*/true, unused, a);
+    };
+    EvalResult ev;
+    if (step + config_.eval_every > config_.total_steps && row_.has_goal) {
+      std::string csv;
+      ev = EvaluateWithPaths(env_, seed, policy, planner_, config_.num_envs, method_.report_name,
+                             &csv);
+      WriteFileAtomic(config_.run_dir + "/trajectories.csv", csv);
+    } else {
+      ev = Evaluate(env_, seed, policy);
+    }
+    const double score = LogRows(sink_, row_, step, wall_s, ev, state->stats, state->iv,
+                                 watch.Seconds(), interval_.Seconds());
+    interval_.Restart();
+    state->stats = TrainStats();
+    state->iv = IntervalStats();
+    *status = config_.task.scored()
+                  ? fmt::format("eval return {:.1f} score {:.1f}", ev.mean_return, score)
+                  : fmt::format("eval return {:.2f}", ev.mean_return);
+    return ev;
+  }
+
+ private:
+  const OnlineConfig& config_;
+  const MethodSpec& method_;
+  envs::BatchedEnv& env_;
+  sac::SacAgent& agent_;
+  planners::Planner* planner_;
+  reports::MetricSink& sink_;
+  const Row row_;
+  const uint64_t seed_;
+  Stopwatch interval_;  // since the last evaluation
+};
+
 }  // namespace
 
 void GuideRewards(const float* next_obs, const float* goal, std::span<const float> sigma,
@@ -142,50 +216,29 @@ OnlineResult RunOnline(const OnlineConfig& config) {
 
   // --- run folder: a different config in it is an error, a finished run is not redone ---
   const std::string& dir = config.run_dir;
-  const std::string ckpt_dir = dir + "/checkpoint";
   const std::string config_json = config.ToJson(data);
   const nn::ScopedGemmBackend gemm_scope(config.RunGemmBackend());
   const std::unique_ptr<RunLock> lock = OpenRunFolder(config, config_json, data);
 
-  // --- envs, agent, generators ---
-  envs::EnvOptions train_options;
-  train_options.num_threads = config.threads;
-  train_options.capsule_inertia = config.capsule_inertia;
-  envs::BatchedEnv env(config.task.env, config.num_envs, train_options);
-  envs::EnvOptions eval_options = train_options;
-  envs::BatchedEnv eval_env(config.task.env, config.eval_episodes, eval_options);
+  // --- envs, agent, per-step buffers (allocated once), the loop's state ---
+  envs::BatchedEnv env(config.task.env, config.num_envs, config.TrainEnvOptions());
+  envs::BatchedEnv eval_env(config.task.env, config.eval_episodes, config.TrainEnvOptions());
   const envs::EnvSpec& spec = env.spec();
-  const int N = config.num_envs, A = spec.act_dim, D = spec.obs_dim;
+  const int N = config.num_envs, D = spec.obs_dim;
   if (planner) {
     AFB_CHECK_EQ(planner->obs_dim(), D, "planner state size vs the env's observation size");
     planner->Allocate(N);
   }
-
   sac::SacAgent agent(config.AgentConfig(spec));
-  const uint64_t eval_seed = SeedFor(config.seed, "eval");
-
-  // Per-step buffers, allocated once.
   envs::StepBatch batch = env.MakeBatch();
-  nn::Mat<float> obs(D, N), actions(A, N);
+  nn::Mat<float> obs(D, N), actions(spec.act_dim, N);
   std::vector<uint8_t> ended(N, 0);
   LoopState st(N, SeedFor(config.seed, "actions"));
-  int64_t& step = st.step;  // the loop's state under its own names
-  int64_t& eval_index = st.eval_index;
-  Rng& act_rng = st.act_rng;
-  std::vector<double>& episode_return = st.episode_return;
-  TrainStats& stats = st.stats;
+  int64_t& step = st.step;  // env steps taken
   IntervalStats& iv = st.iv;
 
-  // --- resume from the last checkpoint ---
-  const int64_t ckpt_every = config.CheckpointEvery();
-  const std::string latest_path = ckpt_dir + "/LATEST";
-  if (ResumeNewestCheckpoint(ckpt_dir, &st, agent, env, batch, planner.get(), method.report_name)) {
-    result.resumed = true;
-    LogEvent(dir, fmt::format("resume step={} commit={}", step, config.commit));
-  } else {
-    env.Reset(SeedFor(config.seed, "train"), &batch);
-    LogEvent(dir, config.StartEvent());
-  }
+  // --- resume from the last checkpoint, or start; a finished run is done ---
+  result.resumed = ResumeOrStart(config, &st, agent, env, batch, planner.get());
   reports::MetricSink sink(dir + "/progress.csv", config.task.name, method.report_name, config.seed,
                            result.resumed ? step : -1);
   if (step >= config.total_steps) {
@@ -194,54 +247,23 @@ OnlineResult RunOnline(const OnlineConfig& config) {
     return result;
   }
 
-  std::unique_ptr<PlanPipeline> pipe;  // the planner's thread (set up below)
+  // Planning runs behind the env on its own thread; its r_g reach the replay buffer as its jobs
+  // finish.
+  const std::unique_ptr<PlanPipeline> pipe =
+      StartPlanPipeline(planner.get(), agent, D, config.planner_lag, &iv);
   auto save_checkpoint = [&] {
     AFB_CHECK(!pipe || pipe->idle(), "checkpoint while the planner is planning");
-    SaveCheckpoint(ckpt_dir, st, agent, env, planner.get(), sink);
+    SaveCheckpoint(dir + "/checkpoint", st, agent, env, planner.get(), sink);
     LogEvent(dir, fmt::format("checkpoint step={}", step));
   };
-
-  auto policy = [&](nn::CMatRef<float> o, nn::MatRef<float> a) {
-    Rng unused(0);
-    agent.Act(o, /*deterministic=*/true, unused, a);
-  };
-
+  const int64_t ckpt_every = config.CheckpointEvery();
+  Evaluations evaluations(config, method, eval_env, agent, planner.get(), sink);
   ProgressBar bar(fmt::format("{} {} seed {}", config.task.name, method.report_name, config.seed),
                   config.total_steps, config.progress);
   bar.Update(step);
-  Stopwatch interval, phase;
   std::string status;
 
-  // Planning runs behind the env on its own thread (declared after the planner and the agent:
-  // destroyed first). Its r_g reach the replay buffer as the jobs finish.
-  if (planner) {
-    pipe = std::make_unique<PlanPipeline>(planner.get(), N, D, config.planner_lag,
-                                          [&](const float* rg) {
-                                            agent.buffer().FillGuideRewards(rg, N);
-                                            for (int i = 0; i < N; ++i) iv.guide_reward += rg[i];
-                                          });
-    agent.buffer().DeferGuideRewards([&] { pipe->CollectOne(); });
-  }
-  auto drain_planner = [&] {
-    if (!pipe) return;
-    pipe->Drain();
-    iv.planner_s += pipe->TakePlannerSeconds();
-    iv.planner_wait_s += pipe->TakeWaitSeconds();
-  };
-
-  // A non-finite update or parameter stops the run at once: the folder is marked failed and the
-  // last good checkpoint stays.
-  auto diverged = [&](const char* what, double value) {
-    MarkFailed(dir, {.reason = "diverged", .step = step, .quantity = what, .value = value});
-    LogEvent(dir, fmt::format("diverged step={} quantity=\"{}\" value={}", step, what, value));
-    const std::string kept = fs::exists(latest_path) ? ReadFile(latest_path) : "none";
-    Fail(
-        "run diverged at env step {}: {} is {}; the run folder is marked failed, its last good "
-        "checkpoint (step {}) is kept ({})",
-        step, what, value, kept, dir);
-  };
-
-  // --- the loop: plan, act, step, guide reward, store, update, evaluate, checkpoint ---
+  // --- the loop: plan, act, step, store, update; evaluate, checkpoint ---
   while (step < config.total_steps) {
     // Plan: the planner's target s~(t+1) for every env from obs_t, on the planner's thread
     // (usually handed over with the last step's results).
@@ -249,30 +271,18 @@ OnlineResult RunOnline(const OnlineConfig& config) {
     if (pipe && !pipe->begun()) pipe->Begin(obs.data());
 
     // Act: uniform random actions until learning_starts, then the stochastic policy.
-    if (step < config.learning_starts) {
-      for (int i = 0; i < N; ++i)
-        for (int k = 0; k < A; ++k) actions(k, i) = static_cast<float>(act_rng.Uniform(-1, 1));
-    } else {
-      agent.Act(obs, /*deterministic=*/false, act_rng, actions);
-    }
+    if (step < config.learning_starts)
+      RandomActions(st.act_rng, &actions);
+    else
+      agent.Act(obs, /*deterministic=*/false, st.act_rng, actions);
 
     // Step; the replay buffer gets the real final observation of ended episodes, and r_g is
-    // measured against it (by the planner's job for this step; pending in the buffer till then).
-    phase.Restart();
-    env.Step(actions, &batch);
-    iv.env_s += phase.Seconds();
-    // (r_g nullptr: pending until the planner's job gives it, or 0 without a planner)
+    // measured against it (by the planner's job for this step: r_g nullptr, pending in the buffer
+    // till then, or 0 without a planner).
+    iv.env_s += SecondsOf([&] { env.Step(actions, &batch); });
     agent.buffer().Add(obs, actions, batch.reward.data(), batch.final_obs, batch.terminated.data(),
                        nullptr);
-    for (int i = 0; i < N; ++i) {
-      episode_return[i] += batch.reward[i];
-      ended[i] = batch.terminated[i] || batch.truncated[i];
-      if (ended[i]) {
-        iv.episode_return += episode_return[i];
-        ++iv.episodes;
-        episode_return[i] = 0;
-      }
-    }
+    st.TrackEpisodes(batch, &ended);
     // The step's results go to the planner's job, with obs_t+1 for the next one unless an
     // evaluation (and maybe a checkpoint of the planner's state) or the end comes first.
     // A stop asked for now takes effect at the end of this step (the planner gets no next job).
@@ -285,72 +295,39 @@ OnlineResult RunOnline(const OnlineConfig& config) {
       pipe->Collect();
     }
 
-    // Update: one gradient step at every env step t >= learning_starts with t % every == 0.
-    phase.Restart();
-    for (int64_t t = step; t < step + N; ++t)
-      if (t >= config.learning_starts && t % config.train_every == 0) {
-        const sac::SacStats s = agent.TrainStep();
-        if (const char* bad = NonFinite(s)) [[unlikely]] {
-          step = t;
-          diverged(bad, NonFiniteValue(s));
-        }
-        stats.Add(s);
-      }
-    iv.update_s += phase.Seconds();
+    // Update: one gradient step at every env step t >= learning_starts with t % every == 0. A
+    // non-finite one stops the run: the folder is marked failed, the last good checkpoint stays.
+    iv.update_s += SecondsOf([&] {
+      for (int64_t t = step; t < step + N; ++t)
+        if (t >= config.learning_starts && t % config.train_every == 0)
+          st.stats.Add(CheckedTrainStep(agent, dir, t));
+    });
     step += N;
     iv.env_steps += N;
     if (config.on_step) config.on_step(step);
 
-    // Evaluate and log (the planner idle: every job of the interval taken).
+    // Evaluate and log (the planner idle: every job of the interval taken); checkpoint.
     if (step % config.eval_every == 0) {
-      drain_planner();
-      const bool final_eval = step + config.eval_every > config.total_steps;
-      phase.Restart();
-      const uint64_t seed = SeedFor(eval_seed, eval_index++);
-      EvalResult ev;
-      if (final_eval && spec.has_goal) {  // the paths too, and the planner's targets
-        std::string csv;
-        ev = EvaluateWithPaths(eval_env, seed, policy, planner.get(), N, method.report_name, &csv);
-        WriteFileAtomic(dir + "/trajectories.csv", csv);
-      } else {
-        ev = Evaluate(eval_env, seed, policy);
-      }
-      const double eval_s = phase.Seconds();
-      const Row row{.task = config.task,
-                    .guide = method.guide,
-                    .planner = planner != nullptr,
-                    .has_goal = spec.has_goal};
-      const double score =
-          LogRows(sink, row, step, wall.Seconds(), ev, stats, iv, eval_s, interval.Seconds());
-      interval.Restart();
-      stats = TrainStats();
-      iv = IntervalStats();
-      result.last_eval = ev;
-      if (config.on_eval) config.on_eval(step, ev, agent);
-      status = config.task.scored()
-                   ? fmt::format("eval return {:.1f} score {:.1f}", ev.mean_return, score)
-                   : fmt::format("eval return {:.2f}", ev.mean_return);
+      DrainPlanner(pipe.get(), &iv);
+      result.last_eval = evaluations.Run(step, wall.Seconds(), &st, &status);
+      if (config.on_eval) config.on_eval(step, result.last_eval, agent);
       if (ckpt_every > 0 && step % ckpt_every == 0 && step < config.total_steps) {
-        if (const char* bad = NonFiniteParams(agent, method.guide == sac::GuideMode::kCritic))
-          diverged(bad, std::nan(""));
+        CheckParamsFinite(agent, method, dir, step);
         save_checkpoint();
       }
     }
     bar.Update(step, status);
-    if (stop) {
-      drain_planner();
+    if (stop) {  // this step's checkpoint, then the run stops (the same command resumes it)
+      DrainPlanner(pipe.get(), &iv);
       save_checkpoint();
       bar.Finish();
-      LogEvent(dir, fmt::format("interrupted step={} signal={}", step, StopSignals::Signal()));
-      throw Interrupted(fmt::format(
-          "stopped by signal {} at env step {}; its checkpoint is written and the same command "
-          "resumes it ({})",
-          StopSignals::Signal(), step, dir));
+      ThrowInterrupted(dir, step);
     }
   }
-  drain_planner();
-  if (const char* bad = NonFiniteParams(agent, method.guide == sac::GuideMode::kCritic))
-    diverged(bad, std::nan(""));
+
+  // --- finish: the last checkpoint ---
+  DrainPlanner(pipe.get(), &iv);
+  CheckParamsFinite(agent, method, dir, step);
   save_checkpoint();
   bar.Finish();
   LogEvent(dir, fmt::format("finish step={} wall_s={:.1f}", step, wall.Seconds()));

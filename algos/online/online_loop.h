@@ -8,6 +8,11 @@
 // Resuming from a checkpoint (also after SIGKILL) gives bitwise the same metric values as a run
 // that was never interrupted (time/* rows and wall_s excepted).
 //
+// RunOnline: setup (the planner: plan_pipeline.h; the run folder: run_config.h; envs, agent,
+// buffers), resume or start (checkpoint.h), then the loop below, an evaluation with its
+// progress rows every eval_every env steps and a checkpoint every checkpoint_every, and the
+// final checkpoint.
+//
 // Per env step, for all N training envs at once (facts.md §1.7-1.10, Part A):
 //   goal = planner.Plan(obs_t)                       s~(t+1), methods with a planner
 //   a_t  = uniform random (t < learning_starts) or a sample of pi(.|obs_t)

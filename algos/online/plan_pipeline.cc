@@ -123,4 +123,25 @@ void PlanPipeline::Loop() {
   }
 }
 
+std::unique_ptr<PlanPipeline> StartPlanPipeline(planners::Planner* planner, sac::SacAgent& agent,
+                                                int obs_dim, int planner_lag, IntervalStats* iv) {
+  if (planner == nullptr) return nullptr;
+  const int N = planner->num_envs();
+  auto pipe = std::make_unique<PlanPipeline>(planner, N, obs_dim, planner_lag,
+                                             [&agent, iv, N](const float* rg) {
+                                               agent.buffer().FillGuideRewards(rg, N);
+                                               for (int i = 0; i < N; ++i)
+                                                 iv->guide_reward += rg[i];
+                                             });
+  agent.buffer().DeferGuideRewards([p = pipe.get()] { p->CollectOne(); });
+  return pipe;
+}
+
+void DrainPlanner(PlanPipeline* pipe, IntervalStats* iv) {
+  if (pipe == nullptr) return;
+  pipe->Drain();
+  iv->planner_s += pipe->TakePlannerSeconds();
+  iv->planner_wait_s += pipe->TakeWaitSeconds();
+}
+
 }  // namespace afb::online

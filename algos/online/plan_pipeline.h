@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "algos/online/checkpoint.h"
 #include "algos/online/run_config.h"
 #include "algos/planners/planner.h"
 #include "algos/planners/planner_cache.h"
@@ -131,5 +132,16 @@ class PlanPipeline {
   double planner_s_ = 0, wait_s_ = 0;
   std::thread thread_;
 };
+
+// The run's planner thread (nullptr without a planner): a PlanPipeline of planner_lag jobs
+// whose r_g fill the agent's replay buffer and add to iv->guide_reward as they finish, the
+// buffer set to wait for a pending r_g a batch draws. Declared after the planner and the agent,
+// so that it goes first.
+std::unique_ptr<PlanPipeline> StartPlanPipeline(planners::Planner* planner, sac::SacAgent& agent,
+                                                int obs_dim, int planner_lag, IntervalStats* iv);
+
+// Waits for every job of `pipe` (nullptr: none) to finish and adds the planner's seconds and the
+// loop's waiting to iv: the planner is then idle (evaluations, checkpoints, the end).
+void DrainPlanner(PlanPipeline* pipe, IntervalStats* iv);
 
 }  // namespace afb::online

@@ -308,6 +308,13 @@ sac::SacConfig OnlineConfig::AgentConfig(const envs::EnvSpec& spec) const {
   return sc;
 }
 
+envs::EnvOptions OnlineConfig::TrainEnvOptions() const {
+  envs::EnvOptions o;
+  o.num_threads = threads;
+  o.capsule_inertia = capsule_inertia;
+  return o;
+}
+
 int64_t OnlineConfig::CheckpointEvery() const {
   return checkpoint_every == 0 ? 0 : (checkpoint_every + eval_every - 1) / eval_every * eval_every;
 }

@@ -131,6 +131,8 @@ struct OnlineConfig {
   // The agent of this run on an env of `spec`: the method's guidance, beta, the batch and replay
   // capacity (buffer_size, or total_steps when 0), seeded from the run seed.
   sac::SacConfig AgentConfig(const envs::EnvSpec& spec) const;
+  // The training and evaluation envs' options: threads, capsule inertia.
+  envs::EnvOptions TrainEnvOptions() const;
   // checkpoint_every rounded up to a multiple of eval_every (0: at the end only).
   int64_t CheckpointEvery() const;
   // events.log's line for a run's start.

@@ -154,6 +154,17 @@ void MarkFailed(const std::string& dir, const RunFailure& f) {
   WriteFileAtomic(dir + "/failed.json", j.dump(2) + "\n");
 }
 
+void FailDiverged(const std::string& dir, int64_t step, const char* quantity, double value) {
+  MarkFailed(dir, {.reason = "diverged", .step = step, .quantity = quantity, .value = value});
+  LogEvent(dir, fmt::format("diverged step={} quantity=\"{}\" value={}", step, quantity, value));
+  const std::string latest_path = dir + "/checkpoint/LATEST";
+  const std::string kept = fs::exists(latest_path) ? ReadFile(latest_path) : "none";
+  Fail(
+      "run diverged at env step {}: {} is {}; the run folder is marked failed, its last good "
+      "checkpoint (step {}) is kept ({})",
+      step, quantity, value, kept, dir);
+}
+
 std::optional<RunFailure> ReadFailure(const std::string& dir) {
   const std::string path = dir + "/failed.json";
   std::error_code ec;
@@ -217,5 +228,13 @@ bool StopSignals::Requested() { return g_stop_signal.load(std::memory_order_rela
 int StopSignals::Signal() { return g_stop_signal.load(std::memory_order_relaxed); }
 void StopSignals::Clear() { g_stop_signal.store(0, std::memory_order_relaxed); }
 void StopSignals::Raise(int sig) { g_stop_signal.store(sig, std::memory_order_relaxed); }
+
+void ThrowInterrupted(const std::string& dir, int64_t step) {
+  LogEvent(dir, fmt::format("interrupted step={} signal={}", step, StopSignals::Signal()));
+  throw Interrupted(fmt::format(
+      "stopped by signal {} at env step {}; its checkpoint is written and the same command "
+      "resumes it ({})",
+      StopSignals::Signal(), step, dir));
+}
 
 }  // namespace afb::online

@@ -55,6 +55,12 @@ struct RunFailure {
 void MarkFailed(const std::string& dir, const RunFailure& failure);
 std::optional<RunFailure> ReadFailure(const std::string& dir);
 
+// A run that diverged at env step `step` (`quantity` is `value`) stops at once: the folder is
+// marked failed, events.log says so, and the afb::Error names the last good checkpoint, which
+// stays.
+[[noreturn]] void FailDiverged(const std::string& dir, int64_t step, const char* quantity,
+                               double value);
+
 // SIGTERM and SIGINT: while a StopSignals object lives, either signal sets a flag the loop reads
 // between steps (it then checkpoints the current step and stops); the previous handlers come
 // back when it goes.
@@ -69,5 +75,9 @@ class StopSignals {
   static void Clear();     // tests
   static void Raise(int);  // as if the signal had arrived (tests)
 };
+
+// A run stopped by a stop signal at env step `step`, its checkpoint written: events.log says so
+// and afb::Interrupted tells the caller that the same command resumes it.
+[[noreturn]] void ThrowInterrupted(const std::string& dir, int64_t step);
 
 }  // namespace afb::online
