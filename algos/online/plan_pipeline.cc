@@ -5,8 +5,20 @@
 #include "algos/online/methods.h"
 #include "algos/online/online_loop.h"
 #include "algos/planners/planner_cache.h"
+#include "core/rng.h"
 
 namespace afb::online {
+
+planners::PlannerLoadOptions PlannerLoadOptionsFor(const OnlineConfig& config) {
+  planners::PlannerLoadOptions po;
+  po.updates = config.planner_updates;
+  po.seed = config.planner_seed;
+  po.checkpoint = config.planner_checkpoint;
+  po.planner.threads = config.planner_threads;
+  po.tt.search = config.tt_search;
+  po.tt.seed = SeedFor(uint64_t(config.seed), "tt-search");
+  return po;
+}
 
 std::unique_ptr<planners::Planner> LoadRunPlanner(const OnlineConfig& config, RunData* data) {
   const MethodSpec& method = FindMethod(config.method);
@@ -16,13 +28,7 @@ std::unique_ptr<planners::Planner> LoadRunPlanner(const OnlineConfig& config, Ru
         "method {} needs a task with a dataset for its planner (--task, e.g. {}-medium); '{}' "
         "is not one",
         method.report_name, config.task.env, config.task.name);
-  planners::PlannerLoadOptions po;
-  po.updates = config.planner_updates;
-  po.seed = config.planner_seed;
-  po.checkpoint = config.planner_checkpoint;
-  po.planner.threads = config.planner_threads;
-  if (method.planner == PlannerKind::kTrajectory)
-    po.tt = TtPlannerOptionsFor(config.tt_search, config.seed);
+  const planners::PlannerLoadOptions po = PlannerLoadOptionsFor(config);
   planners::PlannerProvenance prov;
   std::unique_ptr<planners::Planner> planner;
   try {
@@ -115,6 +121,27 @@ void PlanPipeline::Loop() {
     done_.store(j + 1, std::memory_order_release);
     done_.notify_one();
   }
+}
+
+std::unique_ptr<PlanPipeline> StartPlanPipeline(planners::Planner* planner, sac::SacAgent& agent,
+                                                int obs_dim, int planner_lag, IntervalStats* iv) {
+  if (planner == nullptr) return nullptr;
+  const int N = planner->num_envs();
+  auto pipe = std::make_unique<PlanPipeline>(planner, N, obs_dim, planner_lag,
+                                             [&agent, iv, N](const float* rg) {
+                                               agent.buffer().FillGuideRewards(rg, N);
+                                               for (int i = 0; i < N; ++i)
+                                                 iv->guide_reward += rg[i];
+                                             });
+  agent.buffer().DeferGuideRewards([p = pipe.get()] { p->CollectOne(); });
+  return pipe;
+}
+
+void DrainPlanner(PlanPipeline* pipe, IntervalStats* iv) {
+  if (pipe == nullptr) return;
+  pipe->Drain();
+  iv->planner_s += pipe->TakePlannerSeconds();
+  iv->planner_wait_s += pipe->TakeWaitSeconds();
 }
 
 }  // namespace afb::online

@@ -80,7 +80,7 @@ struct OnlineConfig {
   // batch draws before it is known).
   int planner_lag = 16;
   // AF-Guide[TT]'s beam search (af-guide-tt only; the other methods ignore it and do not record
-  // it): validated, forwarded to planners::TtPlannerOptions and recorded in config.json as
+  // it): validated, passed to the planner as its options' search and recorded in config.json as
   // "tt_search", so resuming with other settings is a config mismatch. The search samples from
   // a seed derived from the run seed (SeedFor(seed, "tt-search")), so plans are deterministic
   // per run and differ between seeds.
@@ -131,6 +131,8 @@ struct OnlineConfig {
   // The agent of this run on an env of `spec`: the method's guidance, beta, the batch and replay
   // capacity (buffer_size, or total_steps when 0), seeded from the run seed.
   sac::SacConfig AgentConfig(const envs::EnvSpec& spec) const;
+  // The training and evaluation envs' options: threads, capsule inertia.
+  envs::EnvOptions TrainEnvOptions() const;
   // checkpoint_every rounded up to a multiple of eval_every (0: at the end only).
   int64_t CheckpointEvery() const;
   // events.log's line for a run's start.

@@ -10,6 +10,7 @@
 #include <filesystem>
 
 #include "algos/planners/planner_cache.h"
+#include "algos/planners/planner_kinds.h"
 #include "datasets/cache.h"
 #include "datasets/offline_dataset.h"
 #include "tests/algos/planners/synthetic.h"
@@ -100,9 +101,9 @@ TEST(TtTrainerTest, OverfitsATinyDatasetAndPlansInsideItsBounds) {
   auto net = std::make_shared<TtNet<float>>(trainer.config().model);
   net->params().CopyParamsFrom(trainer.net().params());
   TtPlannerOptions o;
-  o.horizon = 2;
-  o.beam_width = 8;
-  o.top_k_state = 2;
+  o.search.horizon = 2;
+  o.search.beam_width = 8;
+  o.search.top_k_state = 2;
   TtPlanner p(net, trainer.discretizer(), {1.f, 1.f}, o);
   p.Allocate(1);
   const float* s = view.state(3);
@@ -132,26 +133,26 @@ TEST(TtTrainerTest, PlannerFileRoundTripAndKinds) {
   TaskSpec task;
   task.name = "toy";
   std::string path;
-  const TtPlannerFile f = TtPretrainToCache(task, view, Small(6), {}, &path);
+  const PlannerFile f = TtPretrainToCache(task, view, Small(6), {}, &path);
   EXPECT_EQ(path, PlannerCachePath("toy", "tt", TtPlannerKey(view.content_hash(), [] {
                                      TtPretrainConfig c = Small(6);
                                      c.model.state_dim = 2;
                                      return c;
                                    }())));
-  const TtPlannerFile g = LoadTtPlannerFile(path);
+  const PlannerFile g = LoadPlannerFile(path, "tt");
   EXPECT_EQ(g.task, "toy");
-  EXPECT_EQ(g.model.Describe(), f.model.Describe());
-  EXPECT_EQ(g.disc.lo(), f.disc.lo());
-  EXPECT_EQ(g.disc.hi(), f.disc.hi());
-  EXPECT_EQ(g.state_std, f.state_std);
+  EXPECT_EQ(g.tt().model.Describe(), f.tt().model.Describe());
+  EXPECT_EQ(g.tt().disc.lo(), f.tt().disc.lo());
+  EXPECT_EQ(g.tt().disc.hi(), f.tt().disc.hi());
+  EXPECT_EQ(g.tt().state_std, f.tt().state_std);
   ASSERT_EQ(g.checkpoints.size(), f.checkpoints.size());
   EXPECT_EQ(g.checkpoints.back().params, f.checkpoints.back().params);
-  TtPlannerOptions o;
-  o.horizon = 1;  // the tiny model's window is 4 transitions
-  EXPECT_EQ(MakeTtPlanner(g, SelectCheckpoint(g), o)->kind(), "tt");
-  // the AFDT loader names the mismatch instead of misreading the file
-  EXPECT_THROW(LoadPlannerFile(path), Error);
-  EXPECT_THROW(PlannerUsesRtg("nope"), Error);
+  PlannerLoadOptions o;
+  o.tt.search.horizon = 1;  // the tiny model's window is 4 transitions
+  EXPECT_EQ(MakePlanner(g, SelectCheckpoint(g), o)->kind(), "tt");
+  // asked for as an AFDT planner, the file is refused instead of misread
+  EXPECT_THROW(LoadPlannerFile(path, "afdt"), Error);
+  EXPECT_THROW(FindPlannerKind("nope"), Error);
   std::filesystem::remove_all(dir);
   unsetenv("AFBENCH_CACHE");
 }
@@ -192,7 +193,7 @@ TEST(TtTrainerTest, PretrainThenLoadCachedPlanner) {
   EXPECT_TRUE(std::filesystem::exists(path));
   PlannerLoadOptions o;
   o.updates = 2;
-  o.tt.beam_width = 4;
+  o.tt.search.beam_width = 4;
   EXPECT_THROW(LoadCachedPlanner(FindTask("maze2d-medium"), "tt", o),
                Error);  // valid_batches differs
   config.valid_batches = TtPretrainConfig{}.valid_batches;
