@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "algos/planners/planner_file.h"
 #include "algos/planners/planner_kinds.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -192,8 +193,10 @@ void RunTrace(const TraceArgs& a) {
     planners::PlannerLoadOptions options;
     options.updates = a.updates;
     options.checkpoint = a.checkpoint;
-    int64_t update = 0;
-    const std::unique_ptr<planners::Planner> planner = kind.load(task, path, options, &update);
+    const planners::PlannerFile file = planners::LoadPlannerFile(path, kind.name);
+    const int index = planners::SelectCheckpoint(file, a.checkpoint);
+    const int64_t update = file.checkpoints[index].update;
+    const std::unique_ptr<planners::Planner> planner = kind.make(file, index, options);
     const std::string label =
         a.labels.empty() ? std::filesystem::path(files[f]).filename().string() : a.labels[f];
     const auto rows = EpisodeFromStart(view, x0, y0, a.steps + 1);
