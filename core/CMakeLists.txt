@@ -1,12 +1,14 @@
-# core: leaf utilities every target may use (errors, files, binary I/O, rng, progress, the
-# build's commit and machine description).
+# core: leaf utilities every target may use (errors, files, binary I/O, rng, progress, stop
+# signals, file locks, the build's commit and machine description).
 add_library(afb_core STATIC
   atomic_file.cc
   binary_io.cc
   build_info.cc
   error.cc
+  file_lock.cc
   progress.cc
-  provenance.cc)
+  provenance.cc
+  stop_signals.cc)
 target_link_libraries(afb_core PUBLIC afb_options fmt::fmt Threads::Threads)
 
 # The source commit, captured at every build into a generated header (build_info.h).

@@ -34,7 +34,7 @@ ProgressBar::~ProgressBar() {
 
 std::string ProgressBar::Line() const {
   const double elapsed = watch_.Seconds();
-  const double rate = elapsed > 0 ? static_cast<double>(done_) / elapsed : 0.0;
+  const double rate = elapsed > 0 ? static_cast<double>(done_ - start_) / elapsed : 0.0;
   const double frac = total_ > 0 ? std::min(1.0, static_cast<double>(done_) / total_) : 0.0;
   constexpr int kWidth = 24;
   const int filled = static_cast<int>(frac * kWidth);
@@ -45,6 +45,12 @@ std::string ProgressBar::Line() const {
                      FormatCount(done_), FormatCount(total_), FormatCount(rate),
                      FormatDuration(elapsed), finished_ ? "0s" : FormatDuration(eta),
                      status_.empty() ? "" : "  ", status_);
+}
+
+void ProgressBar::StartAt(int64_t done) {
+  start_ = done;
+  done_ = done;
+  watch_.Restart();
 }
 
 void ProgressBar::Update(int64_t done, const std::string& status) {

@@ -19,6 +19,8 @@ class ProgressBar {
   // Sets the absolute count and an optional status string; redraws if due.
   void Update(int64_t done, const std::string& status = "");
   void Add(int64_t n, const std::string& status = "") { Update(done_ + n, status); }
+  // A loop resumed at `done`: the rate and the ETA count from here and now.
+  void StartAt(int64_t done);
   // Draws the final line and a newline.
   void Finish();
 
@@ -30,6 +32,7 @@ class ProgressBar {
   std::string label_;
   int64_t total_;
   int64_t done_ = 0;
+  int64_t start_ = 0;  // the count the rate is measured from
   std::string status_;
   bool enabled_;
   bool finished_ = false;

@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 
 #include "core/atomic_file.h"
@@ -122,6 +123,36 @@ std::vector<MetricRow> ReadMetricsTree(const std::string& root) {
     rows.insert(rows.end(), r.begin(), r.end());
   }
   return rows;
+}
+
+int64_t LastEventStep(const std::string& run_dir, std::string_view event) {
+  std::ifstream in(run_dir + "/events.log");
+  const std::string prefix = std::string(event) + " step=";
+  int64_t step = -1;
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind(prefix, 0) == 0) {
+      try {
+        step = std::stoll(line.substr(prefix.size()));
+      } catch (const std::exception&) {
+        // a torn last line: the one before it stands
+      }
+    }
+  return step;
+}
+
+int64_t LatestCheckpointStep(const std::string& run_dir) {
+  const std::string latest = run_dir + "/checkpoint/LATEST";
+  if (!std::filesystem::exists(latest)) return 0;
+  try {
+    return std::stoll(ReadFile(latest));
+  } catch (const std::exception&) {
+    return 0;
+  }
+}
+
+bool RunFolderFinished(const std::string& run_dir, int64_t total_steps) {
+  return total_steps > 0 && (LatestCheckpointStep(run_dir) >= total_steps ||
+                             LastEventStep(run_dir, "finish") >= total_steps);
 }
 
 }  // namespace afb::reports

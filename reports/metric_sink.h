@@ -54,4 +54,17 @@ std::vector<MetricRow> ReadMetrics(const std::string& path);
 // Reads every progress.csv below `root` (recursively).
 std::vector<MetricRow> ReadMetricsTree(const std::string& root);
 
+// The env step of the last "<event> step=N ..." line of <run_dir>/events.log (event: "finish",
+// "checkpoint", ...); -1 when there is none or no events.log. A committed run folder keeps no
+// checkpoints: its last "finish step=N" is what says it finished.
+int64_t LastEventStep(const std::string& run_dir, std::string_view event);
+
+// The env step <run_dir>/checkpoint/LATEST names; 0 when there is none or it does not parse.
+int64_t LatestCheckpointStep(const std::string& run_dir);
+
+// Whether the run folder holds a finished run of `total_steps` env steps: its newest checkpoint
+// is at the end, or its events.log's last finish line is (a committed folder keeps no
+// checkpoints). The one rule `train`, `run`, `sweep` and `report` read.
+bool RunFolderFinished(const std::string& run_dir, int64_t total_steps);
+
 }  // namespace afb::reports

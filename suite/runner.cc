@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
+#include <poll.h>
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/stat.h>
@@ -20,11 +21,14 @@
 #include <filesystem>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <thread>
 
+#include "algos/planners/planner_cache.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/stop_signals.h"
 #include "datasets/cache.h"
 #include "reports/aggregate.h"
 #include "reports/metric_sink.h"
@@ -148,6 +152,13 @@ TtSearch TtFlags::Resolve(const TtSearch& base) const {
   return s;
 }
 
+TtSearch TtFlags::ResolveFor(const TtSearch& base, const TaskSpec& task) const {
+  const TtSearch s = Resolve(base);
+  const planners::TtConfig model = planners::DefaultTtPretrainConfig(task).model;
+  s.CheckModel(model.context_len, model.bins, fmt::format("the {} tt planner's model", task.name));
+  return s;
+}
+
 void TtFlags::CheckUsed(const std::vector<const online::MethodSpec*>& methods) const {
   if (!Any()) return;
   for (const auto* m : methods)
@@ -194,6 +205,9 @@ pid_t Spawn(const std::vector<std::string>& argv, int stdout_fd, int stderr_fd, 
   const pid_t pid = ::fork();
   if (pid < 0) Fail("cannot start {}: {}", CommandLine(argv), std::strerror(errno));
   if (pid == 0) {
+    sigset_t none;  // a parent's StopSignals blocks the stop signals; its child takes them again
+    sigemptyset(&none);
+    ::sigprocmask(SIG_SETMASK, &none, nullptr);
     if (own_group) ::setpgid(0, 0);
     ::prctl(PR_SET_PDEATHSIG, SIGTERM);
     if (::getppid() != parent) ::_exit(1);  // the parent died before prctl
@@ -220,12 +234,34 @@ int WaitChild(pid_t pid) {
   return ExitCode(status);
 }
 
+int WaitChildPassingStops(pid_t pid) {
+  int status = 0;
+  bool forwarded = false;
+  for (pid_t r; (r = ::waitpid(pid, &status, WNOHANG)) == 0 || (r < 0 && errno == EINTR);) {
+    if (StopSignals::Requested() && !forwarded) {
+      ::kill(pid, SIGTERM);
+      forwarded = true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return ExitCode(status);
+}
+
 int RunForwarding(const std::vector<std::string>& argv, bool capture_stderr,
-                  std::string* error_line, std::string* output) {
+                  std::string* error_line, std::string* output, int* stop_signal) {
+  std::optional<StopSignals> forward;
+  if (stop_signal != nullptr) forward.emplace();
   int fds[2];
   if (::pipe(fds) != 0) Fail("pipe: {}", std::strerror(errno));
   const pid_t pid = Spawn(argv, fds[1], capture_stderr ? fds[1] : -1, /*own_group=*/false);
   ::close(fds[1]);
+  bool forwarded = false;
+  auto pass_on = [&] {
+    if (forward && StopSignals::Requested() && !forwarded) {
+      ::kill(pid, SIGTERM);
+      forwarded = true;
+    }
+  };
   std::string pending;
   char buf[4096];
   ssize_t n;
@@ -239,7 +275,16 @@ int RunForwarding(const std::vector<std::string>& argv, bool capture_stderr,
     fmt::print("  {}\n", line);
     std::fflush(stdout);
   };
-  while ((n = ::read(fds[0], buf, sizeof(buf))) != 0) {
+  for (;;) {
+    // with stops passed on: wait for output at most 0.2 s at a time, so none is missed
+    if (forward) {
+      pass_on();
+      pollfd p{fds[0], POLLIN, 0};
+      const int ready = ::poll(&p, 1, 200);
+      if (ready == 0 || (ready < 0 && errno == EINTR)) continue;
+    }
+    n = ::read(fds[0], buf, sizeof(buf));
+    if (n == 0) break;
     if (n < 0) {
       if (errno == EINTR) continue;
       break;
@@ -252,7 +297,11 @@ int RunForwarding(const std::vector<std::string>& argv, bool capture_stderr,
   }
   if (!pending.empty()) line_done(pending);
   ::close(fds[0]);
-  return WaitChild(pid);
+  if (!forward) return WaitChild(pid);
+  // the child may still be saving: a stop not passed on yet goes on to it until it ends
+  const int code = forwarded ? WaitChild(pid) : WaitChildPassingStops(pid);
+  *stop_signal = StopSignals::Signal();
+  return code;
 }
 
 std::string FindOnPath(const std::string& program) {
@@ -348,20 +397,10 @@ FolderCheck InspectRunFolder(const CellSpec& c) {
     check.state = FolderCheck::State::kDifferent;
     return check;
   }
-  check.checkpoint = LatestCheckpoint(c.dir);
-  check.state = check.checkpoint >= c.total_steps ? FolderCheck::State::kFinished
-                                                  : FolderCheck::State::kPartial;
+  check.checkpoint = reports::LatestCheckpointStep(c.dir);
+  check.state = reports::RunFolderFinished(c.dir, c.total_steps) ? FolderCheck::State::kFinished
+                                                                 : FolderCheck::State::kPartial;
   return check;
-}
-
-int64_t LatestCheckpoint(const std::string& dir) {
-  const std::string latest = dir + "/checkpoint/LATEST";
-  if (!fs::exists(latest)) return 0;
-  try {
-    return std::stoll(ReadFile(latest));
-  } catch (const std::exception&) {
-    return 0;
-  }
 }
 
 std::string LastLogLine(const std::string& path) {
@@ -560,7 +599,13 @@ PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, co
   std::fflush(stdout);
   std::string error, output;
   Stopwatch watch;
-  const int code = RunForwarding(argv, /*capture_stderr=*/false, &error, &output);
+  int stop = 0;
+  const int code = RunForwarding(argv, /*capture_stderr=*/false, &error, &output, &stop);
+  if (code == kExitInterrupted)
+    throw Interrupted(fmt::format(
+        "pretraining the {} planner for {} stopped{}; its training state is kept and running "
+        "this again resumes it",
+        kind, task.name, stop != 0 ? fmt::format(" by signal {}", stop) : std::string()));
   if (code != 0)
     Fail("pretraining the {} planner for {} failed (exit {}; its error is on the line above)", kind,
          task.name, code);
@@ -575,6 +620,9 @@ PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, co
     }
   }
   WriteFileAtomic(record_path, rec.ToJson());
+  if (stop != 0)  // the planner was done before the signal reached it: the stop is ours
+    throw Interrupted(fmt::format("stopped by signal {} once the {} planner for {} was pretrained",
+                                  stop, kind, task.name));
   return rec;
 }
 
@@ -609,9 +657,6 @@ int64_t EstimatedSteps(const Cell& c) {
   const int64_t est = c.steps + static_cast<int64_t>(c.sps * std::max(0.0, now - c.rows_mtime));
   return std::min({est, c.steps + c.spec.EvalEvery(), c.spec.total_steps});
 }
-
-volatile std::sig_atomic_t g_stop = 0;
-void OnStopSignal(int) { g_stop = 1; }
 
 }  // namespace
 
@@ -689,15 +734,10 @@ void Display::Clear() {
 bool RunCellPool(std::vector<Cell>& cells, int jobs, Display& display,
                  const std::function<pid_t(Cell&)>& launch, int* stopped) {
   *stopped = 0;
-  struct sigaction stop {
-  }, old_int{}, old_term{};
-  stop.sa_handler = OnStopSignal;
-  sigemptyset(&stop.sa_mask);
-  ::sigaction(SIGINT, &stop, &old_int);
-  ::sigaction(SIGTERM, &stop, &old_term);
+  const StopSignals stop_signals;
   auto start = [&](Cell& c) {
     if (c.replace) fs::remove_all(c.spec.dir);
-    c.start_steps = c.steps = LatestCheckpoint(c.spec.dir);
+    c.start_steps = c.steps = reports::LatestCheckpointStep(c.spec.dir);
     c.pid = launch(c);
     c.clock.Restart();
     c.state = Cell::State::kRunning;
@@ -709,7 +749,7 @@ bool RunCellPool(std::vector<Cell>& cells, int jobs, Display& display,
   size_t next = 0;
   int running = 0;
   while (true) {
-    if (g_stop) break;
+    if (StopSignals::Requested()) break;
     while (running < jobs) {
       while (next < cells.size() && cells[next].state != Cell::State::kWaiting) ++next;
       if (next == cells.size()) break;
@@ -741,7 +781,7 @@ bool RunCellPool(std::vector<Cell>& cells, int jobs, Display& display,
     display.Draw(cells);
     std::this_thread::sleep_for(std::chrono::milliseconds(250));
   }
-  if (g_stop) {
+  if (StopSignals::Requested()) {
     for (Cell& c : cells)
       if (c.state == Cell::State::kRunning) {
         ::kill(-c.pid, SIGTERM);
@@ -755,8 +795,6 @@ bool RunCellPool(std::vector<Cell>& cells, int jobs, Display& display,
     display.Clear();
     return false;
   }
-  ::sigaction(SIGINT, &old_int, nullptr);
-  ::sigaction(SIGTERM, &old_term, nullptr);
   display.Draw(cells, /*force=*/true);
   display.Clear();
   return true;

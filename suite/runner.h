@@ -58,6 +58,9 @@ struct TtFlags {
   std::string First() const;  // the first given flag's name ("--tt-beam"), "" if none
   // `base` with the given values over it, validated (TtSearch::Validate).
   TtSearch Resolve(const TtSearch& base) const;
+  // Resolve, then checked against the tt planner model `task` pretrains (its window and bins:
+  // TtSearch::CheckModel), so a search that cannot run is refused before any work starts.
+  TtSearch ResolveFor(const TtSearch& base, const TaskSpec& task) const;
   // --tt-* flags apply to AF-Guide[TT] only: given without af-guide-tt among `methods` they
   // are an error saying how to include it.
   void CheckUsed(const std::vector<const online::MethodSpec*>& methods) const;
@@ -78,17 +81,24 @@ void AppendSelectionFlags(std::vector<std::string>* argv, const std::string& met
                           int64_t steps, const TtFlags& tt);
 // Forks and execs argv[0]. stdout goes to `stdout_fd` (-1: inherited), stderr to `stderr_fd`
 // (-1: inherited); `own_group` puts the child in its own process group (terminal Ctrl-C then
-// reaches only us). The child gets SIGTERM when this process dies.
+// reaches only us). The child starts with no signal blocked and gets SIGTERM when this process
+// dies.
 pid_t Spawn(const std::vector<std::string>& argv, int stdout_fd, int stderr_fd, bool own_group);
 // Exit code of a finished child, or 128 + signal.
 int ExitCode(int status);
 // Waits for a child to end (retrying on EINTR); its ExitCode.
 int WaitChild(pid_t pid);
+// The same while a StopSignals object lives: a stop this process receives goes on to the child
+// as SIGTERM, once (it then saves its state and exits), checked every 50 ms.
+int WaitChildPassingStops(pid_t pid);
 // Runs a child to completion with its stdout passed through line by line (indented); its
 // one-line error ("afbench: error: ...") is held back in `error_line` instead. With
 // `capture_stderr` false the child's stderr stays ours. `output` (optional) gets every line.
+// With `stop_signal` given, a SIGTERM or SIGINT that reaches this process while the child runs
+// goes on to the child as SIGTERM (so that it can save its state and exit 3) and is recorded
+// there (0: none).
 int RunForwarding(const std::vector<std::string>& argv, bool capture_stderr,
-                  std::string* error_line, std::string* output);
+                  std::string* error_line, std::string* output, int* stop_signal = nullptr);
 // Runs a program found on PATH to completion; returns its exit code (127: could not start).
 int RunCaptured(const std::vector<std::string>& argv, std::string* out, std::string* err);
 // The full path of `program` on PATH, "" if it is not there.
@@ -123,13 +133,11 @@ struct FolderCheck {
   std::string differs;     // kDifferent: "total_steps 1000 (this run: 1500)"
 };
 // The folder's config.json against the cell's (CellConfig): the same run is kPartial or
-// kFinished, anything else kDifferent with the first setting that differs (or why the file
-// cannot be read as a run's config: another version's, an AF-Guide[TT] run from before its
-// search was recorded).
+// kFinished (reports::RunFolderFinished at the cell's steps), anything else kDifferent with the
+// first setting that differs (or why the file cannot be read as a run's config: another version's,
+// an AF-Guide[TT] run from before its search was recorded).
 FolderCheck InspectRunFolder(const CellSpec& c);
 
-// Step of checkpoint/LATEST, 0 without one.
-int64_t LatestCheckpoint(const std::string& dir);
 // The last line of a log (its error message without the "afbench: error: " prefix).
 std::string LastLogLine(const std::string& path);
 
@@ -170,7 +178,9 @@ struct PretrainRecord {
   std::string ToJson() const;
 };
 // Pretrains (or finds in the cache) the task's `kind` planner with an `afbench pretrain`
-// child and writes its record into `task_dir`. Throws afb::Error when pretraining fails.
+// child and writes its record into `task_dir`. Throws afb::Error when pretraining fails and
+// afb::Interrupted when it was stopped (SIGTERM or SIGINT, passed on to the child, which keeps
+// its training state; the same command resumes it).
 PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, const Preset& preset,
                                int threads, const std::string& progress,
                                const std::string& task_dir, const std::string& self);

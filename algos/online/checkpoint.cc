@@ -105,6 +105,17 @@ bool ResumeOrStart(const OnlineConfig& config, LoopState* state, sac::SacAgent& 
     LogEvent(config.run_dir, fmt::format("resume step={} commit={}", state->step, config.commit));
     return true;
   }
+  const int64_t finished = reports::LastEventStep(config.run_dir, "finish");
+  if (finished >= config.total_steps) {
+    state->step = finished;
+    return true;
+  }
+  const int64_t saved = reports::LastEventStep(config.run_dir, "checkpoint");
+  if (saved >= 0)
+    Fail(
+        "no checkpoint to resume from, though events.log records one at env step {}; its "
+        "progress rows are kept: pass --overwrite to start the run again ({})",
+        saved, config.run_dir);
   env.Reset(SeedFor(config.seed, "train"), &batch);
   LogEvent(config.run_dir, config.StartEvent());
   return false;

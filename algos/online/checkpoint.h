@@ -95,16 +95,19 @@ void SaveCheckpoint(const std::string& ckpt_dir, const LoopState& state, const s
                     const envs::BatchedEnv& env, planners::Planner* planner,
                     reports::MetricSink& sink);
 
+// The loop's start: resumed from the run folder's newest checkpoint (ResumeNewestCheckpoint;
+// true, events.log says "resume"), or every training env reset from the run seed (false,
+// events.log gets the start line). A folder without checkpoints whose events.log says it
+// finished (a committed folder) is finished: true, with state->step at its finish step and
+// nothing written. One without checkpoints whose events.log records some is refused: starting
+// over would replace its progress rows.
+bool ResumeOrStart(const OnlineConfig& config, LoopState* state, sac::SacAgent& agent,
+                   envs::BatchedEnv& env, envs::StepBatch& batch, planners::Planner* planner);
+
 // Resumes from the newest generation that reads back (LATEST's, else an older complete one, with
 // a warning line on stderr): the agent, `state`, every env (and `batch`'s observations) and the
 // planner. False when the folder has no checkpoint; an error when none can be read.
 // method_name names the method in the error for a checkpoint with or without planner state.
-// The loop's start: resumed from the run folder's newest checkpoint (ResumeNewestCheckpoint;
-// true, events.log says "resume"), or every training env reset from the run seed (false,
-// events.log gets the start line).
-bool ResumeOrStart(const OnlineConfig& config, LoopState* state, sac::SacAgent& agent,
-                   envs::BatchedEnv& env, envs::StepBatch& batch, planners::Planner* planner);
-
 bool ResumeNewestCheckpoint(const std::string& ckpt_dir, LoopState* state, sac::SacAgent& agent,
                             envs::BatchedEnv& env, envs::StepBatch& batch,
                             planners::Planner* planner, const std::string& method_name);

@@ -19,6 +19,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/rng.h"
+#include "core/stop_signals.h"
 #include "core/timer.h"
 #include "datasets/tasks.h"
 #include "envs/env.h"
@@ -203,7 +204,7 @@ void GuideRewards(const float* next_obs, const float* goal, std::span<const floa
 OnlineResult RunOnline(const OnlineConfig& config) {
   config.Validate();
   // SIGTERM / SIGINT from here on: the loop checkpoints the current step, then stops. First, so
-  // that every thread the run starts has them blocked (run_folder.h).
+  // that every thread the run starts has them blocked (core/stop_signals.h).
   const StopSignals stop_signals;
   const MethodSpec& method = FindMethod(config.method);
   Stopwatch wall;
@@ -239,13 +240,13 @@ OnlineResult RunOnline(const OnlineConfig& config) {
 
   // --- resume from the last checkpoint, or start; a finished run is done ---
   result.resumed = ResumeOrStart(config, &st, agent, env, batch, planner.get());
-  reports::MetricSink sink(dir + "/progress.csv", config.task.name, method.report_name, config.seed,
-                           result.resumed ? step : -1);
-  if (step >= config.total_steps) {
+  if (step >= config.total_steps) {  // its files are left as they are
     result.already_finished = true;
     result.env_steps = step;
     return result;
   }
+  reports::MetricSink sink(dir + "/progress.csv", config.task.name, method.report_name, config.seed,
+                           result.resumed ? step : -1);
 
   // Planning runs behind the env on its own thread; its r_g reach the replay buffer as its jobs
   // finish.

@@ -1,23 +1,16 @@
 #include "algos/online/run_folder.h"
 
-#include <fcntl.h>
 #include <fmt/format.h>
-#include <pthread.h>
-#include <sys/file.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <cerrno>
-#include <csignal>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <thread>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/stop_signals.h"
 
 namespace afb::online {
 namespace fs = std::filesystem;
@@ -32,15 +25,6 @@ const std::set<std::string>& OwnEntries() {
   return kOwn;
 }
 
-std::atomic<int> g_stop_signal{0};
-struct sigaction g_old_term, g_old_int;
-sigset_t g_old_mask;
-int g_installed = 0;
-std::thread g_watcher;
-std::atomic<bool> g_watcher_stop{false};
-
-extern "C" void OnStopSignal(int sig) { g_stop_signal.store(sig, std::memory_order_relaxed); }
-
 // Parses the step of "agent-<step>.bin" / "loop-<step>.bin"; -1 otherwise.
 int64_t StepOf(const std::string& name, const std::string& prefix) {
   if (name.rfind(prefix, 0) != 0 || name.size() <= prefix.size() + 4) return -1;
@@ -52,32 +36,12 @@ int64_t StepOf(const std::string& name, const std::string& prefix) {
 
 }  // namespace
 
-RunLock::RunLock(const std::string& dir) {
-  const std::string path = dir + "/.lock";
-  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (fd_ < 0) Fail("cannot open {}: {}", path, std::strerror(errno));
-  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-    const int err = errno;
-    char buf[32] = {};
-    const ssize_t n = ::pread(fd_, buf, sizeof(buf) - 1, 0);
-    ::close(fd_);
-    fd_ = -1;
-    if (err != EWOULDBLOCK) Fail("cannot lock {}: {}", path, std::strerror(err));
-    std::string holder = n > 0 ? std::string(buf, size_t(n)) : std::string("?");
-    holder.erase(std::remove(holder.begin(), holder.end(), '\n'), holder.end());
+RunLock::RunLock(const std::string& dir) : lock_(dir + "/.lock", FileLock::Mode::kTry) {
+  if (!lock_.held())
     Fail(
         "run folder {} is in use by another afbench process (pid {}); wait for it or stop it "
-        "({})",
-        dir, holder, path);
-  }
-  const std::string pid = std::to_string(::getpid()) + "\n";
-  if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, pid.data(), pid.size(), 0) < 0) {
-    // the lock holds without the pid; the message of a second writer then says '?'
-  }
-}
-
-RunLock::~RunLock() {
-  if (fd_ >= 0) ::close(fd_);  // releases the flock
+        "({}/.lock)",
+        dir, lock_.holder(), dir);
 }
 
 void LogEvent(const std::string& dir, const std::string& line) {
@@ -184,51 +148,6 @@ std::optional<RunFailure> ReadFailure(const std::string& dir) {
   }
   return f;
 }
-
-// The signals are blocked in the constructing thread (and so in every thread it starts later:
-// the env and GEMM workers) and taken by a thread of their own with sigwait: a signal frame is
-// never pushed onto a thread running JIT GEMM code, which keeps data below its stack pointer
-// (delivering SIGTERM there corrupted the heap). A handler stays installed for threads made
-// before (a test process's worker pool); it only stores the signal.
-StopSignals::StopSignals() {
-  if (g_installed++ > 0) return;
-  struct sigaction sa {};
-  sa.sa_handler = OnStopSignal;
-  sigemptyset(&sa.sa_mask);
-  sa.sa_flags = SA_RESTART;  // system calls go on: only the loop reads the flag
-  ::sigaction(SIGTERM, &sa, &g_old_term);
-  ::sigaction(SIGINT, &sa, &g_old_int);
-  sigset_t set;
-  sigemptyset(&set);
-  sigaddset(&set, SIGTERM);
-  sigaddset(&set, SIGINT);
-  ::pthread_sigmask(SIG_BLOCK, &set, &g_old_mask);
-  g_watcher_stop.store(false);
-  g_watcher = std::thread([set] {
-    for (;;) {
-      int sig = 0;
-      if (::sigwait(&set, &sig) != 0) continue;
-      if (g_watcher_stop.load()) return;  // the destructor's wake-up
-      g_stop_signal.store(sig, std::memory_order_relaxed);
-    }
-  });
-}
-
-StopSignals::~StopSignals() {
-  if (--g_installed > 0) return;
-  g_watcher_stop.store(true);
-  // sigwait returns and the watcher ends by itself (SIGTERM is blocked: it does not kill it)
-  ::pthread_kill(g_watcher.native_handle(), SIGTERM);  // NOLINT(bugprone-bad-signal-to-kill-thread)
-  g_watcher.join();
-  ::pthread_sigmask(SIG_SETMASK, &g_old_mask, nullptr);
-  ::sigaction(SIGTERM, &g_old_term, nullptr);
-  ::sigaction(SIGINT, &g_old_int, nullptr);
-}
-
-bool StopSignals::Requested() { return g_stop_signal.load(std::memory_order_relaxed) != 0; }
-int StopSignals::Signal() { return g_stop_signal.load(std::memory_order_relaxed); }
-void StopSignals::Clear() { g_stop_signal.store(0, std::memory_order_relaxed); }
-void StopSignals::Raise(int sig) { g_stop_signal.store(sig, std::memory_order_relaxed); }
 
 void ThrowInterrupted(const std::string& dir, int64_t step) {
   LogEvent(dir, fmt::format("interrupted step={} signal={}", step, StopSignals::Signal()));

@@ -7,11 +7,12 @@
 // afbench wrote; a folder holding anything else is left alone.
 #pragma once
 
-#include <atomic>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include "core/file_lock.h"
 
 namespace afb::online {
 
@@ -21,12 +22,9 @@ namespace afb::online {
 class RunLock {
  public:
   explicit RunLock(const std::string& dir);
-  ~RunLock();
-  RunLock(const RunLock&) = delete;
-  RunLock& operator=(const RunLock&) = delete;
 
  private:
-  int fd_ = -1;
+  FileLock lock_;
 };
 
 // Appends one line to <dir>/events.log (best effort; never fails a run).
@@ -60,21 +58,6 @@ std::optional<RunFailure> ReadFailure(const std::string& dir);
 // stays.
 [[noreturn]] void FailDiverged(const std::string& dir, int64_t step, const char* quantity,
                                double value);
-
-// SIGTERM and SIGINT: while a StopSignals object lives, either signal sets a flag the loop reads
-// between steps (it then checkpoints the current step and stops); the previous handlers come
-// back when it goes.
-class StopSignals {
- public:
-  StopSignals();
-  ~StopSignals();
-  StopSignals(const StopSignals&) = delete;
-  StopSignals& operator=(const StopSignals&) = delete;
-  static bool Requested();
-  static int Signal();     // the signal that asked (0: none)
-  static void Clear();     // tests
-  static void Raise(int);  // as if the signal had arrived (tests)
-};
 
 // A run stopped by a stop signal at env step `step`, its checkpoint written: events.log says so
 // and afb::Interrupted tells the caller that the same command resumes it.

@@ -102,6 +102,9 @@ void RunSweep(const SweepArgs& a, const std::string& command) {
   runner::ParseProgressMode(a.progress);
   a.tt.CheckUsed(methods);
   const TtSearch tt_search = a.tt.Resolve(preset.tt_search);
+  for (const online::MethodSpec* m : methods)
+    if (m->planner == online::PlannerKind::kTrajectory)
+      for (const TaskSpec* t : tasks) a.tt.ResolveFor(preset.tt_search, *t);
   CheckBackend(a.backend, a.dry_run);
   // the resources are only ever written into #SBATCH lines (sweep.json keeps them for a later
   // `resubmit --backend slurm`)

@@ -2,20 +2,21 @@
 
 #include <fmt/format.h>
 #include <signal.h>
-#include <sys/wait.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/file_lock.h"
 #include "core/progress.h"
 #include "core/provenance.h"
+#include "core/stop_signals.h"
 #include "core/timer.h"
 #include "datasets/tasks.h"
+#include "reports/metric_sink.h"
 #include "suite/presets.h"
 #include "suite/runner.h"
 #include "suite/sweep/manifest.h"
@@ -24,9 +25,6 @@
 
 namespace afb::sweep {
 namespace {
-
-volatile std::sig_atomic_t g_signal = 0;
-void OnSignal(int sig) { g_signal = sig; }
 
 // --threads, else SLURM_CPUS_PER_TASK, else the manifest's --cpus-per-task (slurm) or the cores.
 int DefaultThreads(const Manifest& m, int threads) {
@@ -48,8 +46,10 @@ void RunCell(const std::string& dir, int index, int threads_flag) {
   const std::string state_path = StatePath(dir, "cell", index);
   const std::string name = CellName(cell);
   // one process per cell at a time
-  if (!TryLock(fmt::format("{}/state/cell-{}.lock", dir, index), /*wait=*/false))
-    Fail("cell {} ({}) is being run by another process (see {})", index, name, state_path);
+  const FileLock cell_lock(fmt::format("{}/state/cell-{}.lock", dir, index), FileLock::Mode::kTry);
+  if (!cell_lock.held())
+    Fail("cell {} ({}) is being run by another process (pid {}; see {})", index, name,
+         cell_lock.holder(), state_path);
 
   const runner::FolderCheck check = runner::InspectRunFolder(spec);
   if (check.state == runner::FolderCheck::State::kFinished) {
@@ -84,27 +84,13 @@ void RunCell(const std::string& dir, int index, int threads_flag) {
 
   // the train child; SIGTERM / SIGINT (scancel, a local stop) go on to it as SIGTERM, and so does
   // SIGUSR1 (Slurm's --signal ahead of the time limit), after which the job is requeued
-  struct sigaction on {};
-  on.sa_handler = OnSignal;
-  sigemptyset(&on.sa_mask);
-  ::sigaction(SIGTERM, &on, nullptr);
-  ::sigaction(SIGINT, &on, nullptr);
-  ::sigaction(SIGUSR1, &on, nullptr);
+  const StopSignals stop_signals;
   Stopwatch watch;
   const pid_t pid = runner::StartTrain(spec, threads, SourceCommit(), runner::SelfPath(),
                                        /*own_group=*/false);
-  int status = 0;
-  bool forwarded = false;
-  while (::waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) break;
-    if (g_signal && !forwarded) {
-      ::kill(pid, SIGTERM);
-      forwarded = true;
-    }
-  }
-  const int code = runner::ExitCode(status);
+  const int code = runner::WaitChildPassingStops(pid);
   const std::string log = spec.dir + "/train.log";
-  const int64_t at = runner::LatestCheckpoint(spec.dir);
+  const int64_t at = reports::LatestCheckpointStep(spec.dir);
   if (code == 0) {
     json done = StateBase("done");
     done["started"] = st["started"];
@@ -115,13 +101,14 @@ void RunCell(const std::string& dir, int index, int threads_flag) {
                FormatDuration(watch.Seconds()));
     return;
   }
-  if (g_signal || code == kExitInterrupted) {
+  const int stop_sig = StopSignals::Signal();
+  if (stop_sig != 0 || code == kExitInterrupted) {
     // the child checkpointed its current step (exit 3) or was stopped by a signal
-    const int sig = g_signal ? int(g_signal) : SIGTERM;
+    const int sig = stop_sig != 0 ? stop_sig : SIGTERM;
     json stop = StateBase("interrupted");
     stop["why"] = fmt::format("stopped by signal {} at checkpoint {}", sig, at);
     const char* job = std::getenv("SLURM_JOB_ID");
-    if (g_signal == SIGUSR1 && job != nullptr) {
+    if (stop_sig == SIGUSR1 && job != nullptr) {
       // the time limit is near: back into the queue; the requeued task resumes the checkpoint
       std::string error;
       const int rc = runner::RunForwarding({"scontrol", "requeue", job}, /*capture_stderr=*/true,
@@ -159,11 +146,18 @@ void RunPretrainJob(const std::string& dir, int index, int threads_flag) {
   try {
     {
       // one job per task makes a missing dataset; the others wait for it
-      TryLock(fmt::format("{}/state/dataset-{}.lock", dir, task.name), /*wait=*/true);
+      const FileLock dataset_lock(fmt::format("{}/state/dataset-{}.lock", dir, task.name),
+                                  FileLock::Mode::kWait);
       runner::EnsureDataset(task, self);
     }
     runner::PretrainPlanner(task, job.planner, FindPreset(m.preset),
                             DefaultThreads(m, threads_flag), "never", dir + "/" + task.name, self);
+  } catch (const Interrupted& e) {
+    // stopped with its training state kept: running the job again resumes it
+    json stop = StateBase("interrupted");
+    stop["why"] = e.what();
+    WriteFileAtomic(state_path, stop.dump(2) + "\n");
+    throw;
   } catch (const Error& e) {
     json failed = StateBase("failed");
     failed["error"] = e.what();

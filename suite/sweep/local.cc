@@ -51,10 +51,16 @@ void RunLocal(const Manifest& m, const std::string& dir, const std::vector<int>&
     fmt::print("{}\n", plan[k]);
     std::fflush(stdout);
     std::string error;
+    int stop = 0;  // a stop goes on to the job, which keeps its training state
     const int code =
         runner::RunForwarding({self, "sweep", "pretrain", dir, "--index", std::to_string(j),
                                "--threads", std::to_string(pretrain_threads)},
-                              /*capture_stderr=*/true, &error, nullptr);
+                              /*capture_stderr=*/true, &error, nullptr, &stop);
+    if (code == kExitInterrupted || (stop != 0 && code == 0))
+      throw Interrupted(fmt::format(
+          "pretraining job {} ({} {}) stopped; no cell ran (`afbench sweep resubmit {}` "
+          "continues from its kept training state)",
+          j, m.pretrain[j].task, m.pretrain[j].planner, dir));
     if (code != 0)
       Fail(
           "pretraining job {} ({} {}) failed: {}; no cell ran (`afbench sweep resubmit {}` "

@@ -1,20 +1,17 @@
 #include "suite/sweep/state.h"
 
-#include <fcntl.h>
 #include <fmt/format.h>
 #include <signal.h>
-#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <cerrno>
-#include <cstring>
 #include <filesystem>
 #include <vector>
 
 #include "algos/online/methods.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "reports/metric_sink.h"
 #include "suite/runner.h"
 
 namespace afb::sweep {
@@ -22,8 +19,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Whether a `sweep cell` process with that pid runs on this machine.
-bool CellProcessAlive(int64_t pid) {
+// Whether a `sweep <kind>` process (cell or pretrain) with that pid runs on this machine.
+bool UnitProcessAlive(int64_t pid, const std::string& kind) {
   if (pid <= 0 || ::kill(static_cast<pid_t>(pid), 0) != 0) return false;
   std::string cmdline;
   try {
@@ -31,7 +28,74 @@ bool CellProcessAlive(int64_t pid) {
   } catch (const Error&) {
     return false;
   }
-  return cmdline.find(std::string("sweep\0cell", 10)) != std::string::npos;
+  return cmdline.find("sweep" + std::string(1, '\0') + kind) != std::string::npos;
+}
+
+// Unit i's status (kind "cell" or "pretrain") from its state file's JSON `st` (running ones
+// checked against the queue or the process table), then, if it is not running or done, from the
+// Slurm submissions in <dir>/slurm/jobs.json that still hold it.
+CellStatus StatusFromState(const json& st, const std::string& dir, const std::string& kind, int i,
+                           Queue& queue) {
+  CellStatus s;
+  const std::string state = st.is_object() ? st.value("state", std::string()) : "";
+  const std::string job = st.is_object() ? st.value("job_id", std::string()) : "";
+  const std::string host = st.is_object() ? st.value("host", std::string()) : "";
+  if (state == "running") {
+    bool alive;
+    if (!job.empty() && queue.Known()) {
+      alive = queue.Has(job);
+    } else if (host == ShortHostname()) {
+      alive = UnitProcessAlive(st.value("pid", int64_t{0}), kind);
+    } else {
+      alive = true;
+      s.note = fmt::format("on {} (cannot check from here)", host);
+    }
+    s.state = alive ? "running" : "interrupted";
+    if (s.note.empty())
+      s.note = job.empty() ? fmt::format("pid {} on {}", st.value("pid", int64_t{0}), host)
+                           : fmt::format("job {} on {}", job, host);
+    if (!alive) s.note += ", gone";
+  } else if (state == "interrupted") {
+    s.state = "interrupted";
+    s.note = st.value("why", std::string("stopped"));
+  } else if (state == "failed") {
+    s.state = "failed";
+    s.note = st.contains("exit_code")
+                 ? fmt::format("exit {}: {}; log {}", st.value("exit_code", -1),
+                               st.value("error", std::string()), st.value("log", std::string()))
+                 : st.value("error", std::string());
+  } else if (state == "done") {
+    s.state = "done";
+  } else {
+    s.state = "pending";
+  }
+  // not running, but submitted and still in the queue (waiting, or requeued)
+  if (s.state != "running" && s.state != "done") {
+    const std::string jobs_path = dir + "/slurm/jobs.json";
+    const json jobs =
+        fs::exists(jobs_path) ? json::parse(ReadFile(jobs_path), nullptr, false) : json();
+    const std::string units = kind == "cell" ? "cells" : "pretrain";
+    if (jobs.is_array())
+      for (const json& sub : jobs) {
+        const std::vector<int> listed = sub.value(units, std::vector<int>());
+        const std::string array =
+            sub.value(units == "cells" ? "cells_job" : "pretrain_job", std::string());
+        if (std::find(listed.begin(), listed.end(), i) != listed.end() && !array.empty() &&
+            queue.HasTask(array, i)) {
+          s.state = "pending";
+          s.note = fmt::format("queued as job {}_{}", array, i);
+        }
+      }
+  }
+  return s;
+}
+
+// "1 done, 0 running, 0 interrupted, 0 failed, 2 pending"
+std::string CountLine(std::map<std::string, int>& counts) {
+  std::string line;
+  for (const char* k : {"done", "running", "interrupted", "failed", "pending"})
+    line += fmt::format("{}{} {}", line.empty() ? "" : ", ", counts[k], k);
+  return line;
 }
 
 }  // namespace
@@ -58,18 +122,6 @@ json StateBase(const std::string& state) {
                     : Env("SLURM_ARRAY_JOB_ID") + "_" + Env("SLURM_ARRAY_TASK_ID");
   j["updated"] = Now();
   return j;
-}
-
-bool TryLock(const std::string& path, bool wait) {
-  MakeDirs(fs::path(path).parent_path().string());
-  const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (fd < 0) Fail("cannot open the lock file {}: {}", path, std::strerror(errno));
-  while (::flock(fd, LOCK_EX | (wait ? 0 : LOCK_NB)) != 0) {
-    if (errno == EINTR) continue;
-    ::close(fd);
-    return false;
-  }
-  return true;  // the descriptor stays open (and locked) until exit
 }
 
 bool Queue::Known() {
@@ -121,7 +173,7 @@ CellStatus StatusOf(const Manifest& m, const std::string& dir, int i, Queue& que
   runner::Cell progress;
   progress.spec = spec;
   runner::ReadCellProgress(progress);
-  s.steps = std::max(progress.steps, runner::LatestCheckpoint(spec.dir));
+  s.steps = std::max(progress.steps, reports::LatestCheckpointStep(spec.dir));
   s.score = progress.score;
   const runner::FolderCheck check = runner::InspectRunFolder(spec);
   if (check.state == runner::FolderCheck::State::kFinished) {
@@ -133,53 +185,19 @@ CellStatus StatusOf(const Manifest& m, const std::string& dir, int i, Queue& que
     s.note = "its folder holds another run: " + check.differs;
     return s;
   }
-  const json st = ReadState(StatePath(dir, "cell", i));
-  const std::string state = st.is_object() ? st.value("state", std::string()) : "";
-  const std::string job = st.is_object() ? st.value("job_id", std::string()) : "";
-  const std::string host = st.is_object() ? st.value("host", std::string()) : "";
-  if (state == "running") {
-    bool alive;
-    if (!job.empty() && queue.Known()) {
-      alive = queue.Has(job);
-    } else if (host == ShortHostname()) {
-      alive = CellProcessAlive(st.value("pid", int64_t{0}));
-    } else {
-      alive = true;
-      s.note = fmt::format("on {} (cannot check from here)", host);
-    }
-    s.state = alive ? "running" : "interrupted";
-    if (s.note.empty())
-      s.note = job.empty() ? fmt::format("pid {} on {}", st.value("pid", int64_t{0}), host)
-                           : fmt::format("job {} on {}", job, host);
-    if (!alive) s.note += ", gone";
-  } else if (state == "interrupted") {
-    s.state = "interrupted";
-    s.note = st.value("why", std::string("stopped"));
-  } else if (state == "failed") {
-    s.state = "failed";
-    s.note = fmt::format("exit {}: {}; log {}", st.value("exit_code", -1),
-                         st.value("error", std::string()), st.value("log", std::string()));
-  } else {
-    s.state = "pending";
-    if (check.state == runner::FolderCheck::State::kPartial)
-      s.note = fmt::format("checkpoint at step {}", check.checkpoint);
-  }
-  // not running, but submitted and still in the queue (waiting, or requeued)
-  if (s.state != "running") {
-    const std::string jobs_path = dir + "/slurm/jobs.json";
-    const json jobs =
-        fs::exists(jobs_path) ? json::parse(ReadFile(jobs_path), nullptr, false) : json();
-    if (jobs.is_array())
-      for (const json& sub : jobs) {
-        const std::vector<int> cells = sub.value("cells", std::vector<int>());
-        const std::string job = sub.value("cells_job", std::string());
-        if (std::find(cells.begin(), cells.end(), i) != cells.end() && !job.empty() &&
-            queue.HasTask(job, i)) {
-          s.state = "pending";
-          s.note = fmt::format("queued as job {}_{}", job, i);
-        }
-      }
-  }
+  const CellStatus from_state =
+      StatusFromState(ReadState(StatePath(dir, "cell", i)), dir, "cell", i, queue);
+  s.state = from_state.state == "done" ? "pending" : from_state.state;  // the folder says done
+  s.note = from_state.note;
+  if (s.state == "pending" && s.note.empty() && check.state == runner::FolderCheck::State::kPartial)
+    s.note = fmt::format("checkpoint at step {}", check.checkpoint);
+  return s;
+}
+
+CellStatus PretrainStatusOf(const std::string& dir, int j, Queue& queue) {
+  const json st = ReadState(StatePath(dir, "pretrain", j));
+  CellStatus s = StatusFromState(st, dir, "pretrain", j, queue);
+  if (s.state == "done" && st.contains("updated")) s.note = "at " + st.value("updated", "");
   return s;
 }
 
@@ -187,6 +205,18 @@ void PrintStatusTable(const Manifest& m, const std::string& dir,
                       std::map<std::string, int>* counts) {
   Queue queue;
   fmt::print("sweep {}: {}, preset {}, backend {}\n", dir, CellShape(m), m.preset, m.backend);
+  if (!m.pretrain.empty()) {
+    std::map<std::string, int> jobs;
+    fmt::print("  {:>4}  {:<22} {:<14} {:<11}  {}\n", "job", "pretraining", "planner", "state",
+               "note");
+    for (size_t j = 0; j < m.pretrain.size(); ++j) {
+      const PretrainJob& p = m.pretrain[j];
+      CellStatus s = PretrainStatusOf(dir, static_cast<int>(j), queue);
+      ++jobs[s.state];
+      fmt::print("  {:>4}  {:<22} {:<14} {:<11}  {}\n", j, p.task, p.planner, s.state, s.note);
+    }
+    fmt::print("{} pretraining job(s): {}\n", m.pretrain.size(), CountLine(jobs));
+  }
   fmt::print("  {:>4}  {:<22} {:<14} {:>4}  {:<11} {:>15}  {:>7}  {}\n", "cell", "task", "method",
              "seed", "state", "steps", "score", "note");
   for (size_t i = 0; i < m.cells.size(); ++i) {
@@ -198,10 +228,7 @@ void PrintStatusTable(const Manifest& m, const std::string& dir,
                fmt::format("{}/{}", s.steps, c.total_steps),
                std::isfinite(s.score) ? fmt::format("{:.1f}", s.score) : "-", s.note);
   }
-  std::string line;
-  for (const char* k : {"done", "running", "interrupted", "failed", "pending"})
-    line += fmt::format("{}{} {}", line.empty() ? "" : ", ", (*counts)[k], k);
-  fmt::print("{} cells: {}\n", m.cells.size(), line);
+  fmt::print("{} cells: {}\n", m.cells.size(), CountLine(*counts));
 }
 
 }  // namespace afb::sweep

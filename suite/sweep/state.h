@@ -23,10 +23,6 @@ json ReadState(const std::string& path);
 // The fields every state has: the state, who runs it and where (host, pid, Slurm job id), when.
 json StateBase(const std::string& state);
 
-// An exclusive lock on a file for the life of this process (flock; released when it dies).
-// Returns false if another process holds it (`wait`: waits for it instead).
-bool TryLock(const std::string& path, bool wait);
-
 // Slurm jobs in the queue (pending, running, completing) by squeue's %i: "12" or "12_7" for
 // array task 7 (pending tasks of an array show as one "12_[3-7]" entry). squeue is asked once,
 // and only when a cell has a job id to look up.
@@ -54,7 +50,12 @@ struct CellStatus {
 // Cell i's status, from its run folder, its state file and (submitted to Slurm) the queue.
 CellStatus StatusOf(const Manifest& m, const std::string& dir, int i, Queue& queue);
 
-// `afbench sweep status`: one line per cell, then the count of each state (also in `counts`).
+// Pretraining job j's status from its state file (and the queue): done | running | interrupted |
+// failed | pending.
+CellStatus PretrainStatusOf(const std::string& dir, int j, Queue& queue);
+
+// `afbench sweep status`: one line per pretraining job and their count, then one line per cell
+// and the count of each state (also in `counts`, cells only).
 void PrintStatusTable(const Manifest& m, const std::string& dir,
                       std::map<std::string, int>* counts);
 

@@ -99,6 +99,16 @@ TEST(SweepTest, LocalBackendRunsCellsKeepsFinishedOnesAndReports) {
   EXPECT_TRUE(Has(r.out, "already complete (1000 env steps), skipped")) << r.out;
   EXPECT_EQ(fs::last_write_time(dir + "/maze2d-umaze/sac/seed-0/progress.csv"), before);
 
+  // the sweep as a clean clone has it (collected files only: no state, no checkpoints) is done
+  fs::remove_all(dir + "/state");
+  for (const char* cell : {"seed-0", "seed-1"})
+    fs::remove_all(dir + "/maze2d-umaze/sac/" + std::string(cell) + "/checkpoint");
+  r = box.Cli(kSweep + dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(Has(r.out, "2 done (kept), 0 running, 0 to run")) << r.out;
+  EXPECT_FALSE(Has(r.out, "started")) << r.out;
+  EXPECT_EQ(fs::last_write_time(dir + "/maze2d-umaze/sac/seed-0/progress.csv"), before);
+
   // a dry run prints the local plan and runs nothing
   r = box.Cli(kSweep + box.Out() + "/plan --dry-run");
   ASSERT_EQ(r.code, 0) << r.out;
@@ -244,7 +254,13 @@ TEST(SweepTest, TtSearchIsRecordedAndReachesEveryCell) {
   // bad or unused flags: one line, nothing written
   const std::string other = " --out " + box.Out() + "/other";
   for (const auto& [args, expect] : std::vector<std::pair<std::string, std::string>>{
-           {"--methods af-guide-tt --tt-expansion 0", "--tt-expansion must be 1 or more (got 0)"},
+           {"--methods af-guide-tt --tt-expansion 0",
+            "expansion 0 is out of range: 1 or more (--tt-expansion)"},
+           {"--methods af-guide-tt --tt-top-k 101",
+            "top-k 101 is out of range: 1 to the maze2d-umaze tt planner's model's 100 bins"},
+           {"--methods af-guide-tt --tt-context 8",
+            "context 8 + horizon 2 + 1 = 11 transitions do not fit the maze2d-umaze tt planner's "
+            "model's window of 10"},
            {"--methods sac,af-guide --tt-top-k 3", "af-guide-tt is not among the methods"}}) {
     r = box.Cli("sweep --tasks maze2d-umaze --preset smoke " + args + other);
     EXPECT_EQ(r.code, 1) << args << "\n" << r.out;
@@ -311,24 +327,124 @@ TEST(SweepTest, StoppedCellIsInterruptedAndResumes) {
   const std::string dir = box.Out() + "/stop";
   Result r = box.Cli(
       "sweep --backend local --dry-run --tasks maze2d-umaze --methods sac --seeds 0 "
-      "--preset smoke --steps 30000 --out " +
+      "--preset smoke --steps 4000 --out " +
       dir);
   ASSERT_EQ(r.code, 0) << r.out;
-  r = afb::testing_util::RunCommand(box.Env() + "timeout --preserve-status -s TERM 6 " +
-                                    AFB_BINARY + " sweep cell " + dir + " --index 0 --threads 1");
-  EXPECT_EQ(r.code, 3) << r.out;
+  // once the run has a row, its `afbench train` child is frozen, the cell gets SIGTERM and
+  // passes it on, and the child is let go: it stops partway however fast the machine trains
+  const std::string run = dir + "/maze2d-umaze/sac/seed-0";
+  const fs::path script = box.root / "stop.sh";
+  WriteExecutable(script, box.Env() + AFB_BINARY + " sweep cell " + dir +
+                              " --index 0 --threads 1 > " + (box.root / "cell.log").string() +
+                              " 2>&1 &\n"
+                              "pid=$!\n"
+                              "for i in $(seq 12000); do\n"
+                              "  [ \"$(wc -l < " +
+                              run +
+                              "/progress.csv 2>/dev/null)\" -ge 2 ] 2>/dev/null && break\n"
+                              "  sleep 0.01\n"
+                              "done\n"
+                              "child=$(awk -v p=$pid '$4 == p { print $1 }' /proc/[0-9]*/stat "
+                              "2>/dev/null)\n"
+                              "kill -STOP $child\n"
+                              "kill -TERM $pid\n"
+                              "sleep 0.5\n"
+                              "kill -CONT $child\n"
+                              "wait $pid\n"
+                              "echo \"exit $?\"\n");
+  r = afb::testing_util::RunCommand("sh " + script.string());
+  EXPECT_TRUE(Has(r.out, "exit 3")) << r.out << afb::ReadFile((box.root / "cell.log").string());
   const nlohmann::json st = nlohmann::json::parse(afb::ReadFile(dir + "/state/cell-0.json"));
   EXPECT_EQ(st["state"], "interrupted") << st.dump(2);
-  const std::string run = dir + "/maze2d-umaze/sac/seed-0";
   const std::string events = afb::ReadFile(run + "/events.log");
   EXPECT_TRUE(Has(events, "interrupted step=")) << events;
   const int64_t at = std::stoll(afb::ReadFile(run + "/checkpoint/LATEST"));
   EXPECT_GT(at, 0);
-  EXPECT_LT(at, 30000);
+  EXPECT_LT(at, 4000);
   r = box.Cli("sweep cell " + dir + " --index 0 --threads 2");
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(Has(r.out, "resuming at step " + std::to_string(at))) << r.out;
   EXPECT_EQ(nlohmann::json::parse(afb::ReadFile(dir + "/state/cell-0.json"))["state"], "done");
+}
+
+// SIGTERM to a running pretraining job: it goes on to the `afbench pretrain` child, which saves
+// its training state and exits 3; the job is recorded as interrupted and exits 3 too, and
+// running the sweep again resumes the pretraining at the update it stopped and finishes.
+TEST(SweepTest, StoppedPretrainingIsInterruptedAndResumes) {
+  const Sandbox box("sweep_pretrain_stop");
+  Result r = box.Cli("dataset make --task maze2d-umaze --size 20000 --num-envs 4");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string dir = box.Out() + "/stop";
+  const std::string sweep =
+      "sweep --backend local --tasks maze2d-umaze --methods af-guide --seeds 0 --preset smoke "
+      "--steps 1000 --progress never --out " +
+      dir;
+  r = box.Cli(sweep + " --dry-run");
+  ASSERT_EQ(r.code, 0) << r.out;
+  // the job in the background. Once its `afbench pretrain` child says it trains, the child is
+  // frozen (SIGSTOP), the job gets SIGTERM and passes it on, and the child is let go (SIGCONT):
+  // it meets the signal after its next update however fast the machine trains.
+  const std::string log = (box.root / "pretrain.log").string();
+  const fs::path script = box.root / "stop.sh";
+  WriteExecutable(script, box.Env() + AFB_BINARY + " sweep pretrain " + dir +
+                              " --index 0 --threads 1 > " + log + " 2>&1 &\n" +
+                              "pid=$!\n"
+                              "for i in $(seq 6000); do\n"
+                              "  grep -q 'pretraining afdt on' " +
+                              log +
+                              " && break\n"
+                              "  sleep 0.01\n"
+                              "done\n"
+                              // the child: the process whose parent is the job (/proc/PID/stat's
+                              // fourth field), found without procps
+                              "child=$(awk -v p=$pid '$4 == p { print $1 }' /proc/[0-9]*/stat "
+                              "2>/dev/null)\n"
+                              "kill -STOP $child\n"
+                              "kill -TERM $pid\n"
+                              "sleep 0.5\n"  // the job passes stops on within 0.2 s
+                              "kill -CONT $child\n"
+                              "wait $pid\n"
+                              "echo \"exit $?\"\n");
+  r = afb::testing_util::RunCommand("sh " + script.string());
+  const std::string job = afb::ReadFile(log);
+  EXPECT_TRUE(Has(r.out, "exit 3")) << r.out << job;
+  const nlohmann::json st = nlohmann::json::parse(afb::ReadFile(dir + "/state/pretrain-0.json"));
+  EXPECT_EQ(st["state"], "interrupted") << st.dump(2);
+  EXPECT_TRUE(Has(st.value("why", ""), "pretraining the afdt planner for maze2d-umaze stopped"))
+      << st.dump(2);
+  const std::string prefix = "afbench: interrupted: stopped by signal 15 at update ";
+  const size_t at_pos = job.find(prefix);
+  ASSERT_NE(at_pos, std::string::npos) << job;
+  const int64_t at = std::stoll(job.substr(at_pos + prefix.size()));
+  EXPECT_GT(at, 0) << job;
+  EXPECT_LT(at, 200) << job;
+  std::vector<fs::path> states;
+  for (const auto& e : fs::directory_iterator(box.root / "cache" / "planners"))
+    if (e.path().extension() == ".state") states.push_back(e.path());
+  ASSERT_EQ(states.size(), 1u);
+  // status lists the pretraining job beside the cells
+  r = box.Cli("sweep status " + dir);
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(Has(r.out, "maze2d-umaze           afdt           interrupted  pretraining the afdt"))
+      << r.out;
+  EXPECT_TRUE(
+      Has(r.out, "1 pretraining job(s): 0 done, 0 running, 1 interrupted, 0 failed, 0 pending"))
+      << r.out;
+  EXPECT_TRUE(Has(r.out, "1 cells: 0 done, 0 running, 0 interrupted, 0 failed, 1 pending"))
+      << r.out;
+
+  r = box.Cli(sweep);
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(Has(r.out, "resuming afdt pretraining of maze2d-umaze at update " +
+                             std::to_string(at) + " (" + states[0].string() + ")"))
+      << r.out;
+  EXPECT_EQ(nlohmann::json::parse(afb::ReadFile(dir + "/state/pretrain-0.json"))["state"], "done");
+  EXPECT_FALSE(fs::exists(states[0]));
+  EXPECT_TRUE(fs::exists(states[0].parent_path() / states[0].stem()));  // the planner file
+  EXPECT_TRUE(Has(r.out, "finished maze2d-umaze AF-Guide seed 0")) << r.out;
+  r = box.Cli("sweep status " + dir);
+  EXPECT_TRUE(Has(r.out, "1 pretraining job(s): 1 done")) << r.out;
+  EXPECT_TRUE(Has(r.out, "1 cells: 1 done")) << r.out;
 }
 
 TEST(SweepTest, BadInputIsOneLineAndKeepsFinishedCells) {

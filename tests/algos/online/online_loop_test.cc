@@ -16,6 +16,7 @@
 #include "algos/online/run_folder.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/stop_signals.h"
 #include "reports/metric_sink.h"
 
 namespace afb::online {
@@ -89,6 +90,39 @@ TEST(OnlineLoopTest, SmokeRunWritesMetricsConfigAndCheckpoint) {
   const OnlineResult again = RunOnline(Small(dir));
   EXPECT_TRUE(again.already_finished);
   fs::remove_all(dir);
+}
+
+// A committed run folder keeps config.json, progress.csv and events.log but no checkpoints: its
+// finish line says it is finished, and nothing in it is rewritten. A folder whose checkpoints
+// are gone partway is refused rather than started over: its rows would be replaced.
+TEST(OnlineLoopTest, AFolderKeptWithoutCheckpointsIsFinishedOrRefusedNeverRestarted) {
+  const std::string dir = TempDir("committed");
+  RunOnline(Small(dir));
+  fs::remove_all(dir + "/checkpoint");
+  const std::string rows = ReadFile(dir + "/progress.csv"), events = ReadFile(dir + "/events.log");
+  const OnlineResult again = RunOnline(Small(dir));
+  EXPECT_TRUE(again.already_finished);
+  EXPECT_EQ(again.env_steps, 600);
+  EXPECT_EQ(ReadFile(dir + "/progress.csv"), rows);
+  EXPECT_EQ(ReadFile(dir + "/events.log"), events);
+  fs::remove_all(dir);
+
+  const std::string part = TempDir("lost_checkpoints");
+  OnlineConfig crash = Small(part);
+  crash.on_step = [](int64_t step) {
+    if (step == 500) throw std::runtime_error("simulated crash");
+  };
+  EXPECT_THROW(RunOnline(crash), std::runtime_error);
+  fs::remove_all(part + "/checkpoint");
+  const std::string part_rows = ReadFile(part + "/progress.csv");
+  const std::string error = RunError(Small(part));
+  EXPECT_NE(error.find("no checkpoint to resume from, though events.log records one at env step "
+                       "400"),
+            std::string::npos)
+      << error;
+  EXPECT_NE(error.find("--overwrite"), std::string::npos) << error;
+  EXPECT_EQ(ReadFile(part + "/progress.csv"), part_rows);
+  fs::remove_all(part);
 }
 
 TEST(OnlineLoopTest, ResumeAfterACrashGivesTheSameMetrics) {
