@@ -8,6 +8,7 @@ add_library(afb_datasets STATIC
   hdf5_file.cc
   inspect.cc
   offline_dataset.cc
+  random_walk.cc
   replay_check.cc
   tasks.cc
   window_sampler.cc)

@@ -57,6 +57,35 @@ int64_t WindowSampler::NextTrajectory() {
   return order_[next_++];
 }
 
+void WindowSampler::SaveState(BinaryWriter* w) const {
+  w->PutVector(order_);
+  w->Put<uint64_t>(next_);
+  w->Put<int64_t>(epoch_);
+  w->Put(rng_.state());
+}
+
+void WindowSampler::LoadState(BinaryReader* r) {
+  std::vector<int64_t> order;
+  r->GetVector(&order, order_.size());
+  // the same trajectories in another order
+  std::vector<int64_t> have = order_, got = order;
+  std::sort(have.begin(), have.end());
+  std::sort(got.begin(), got.end());
+  if (got != have)
+    Fail("{}: the window sampler's state is for other trajectories ({} of them, not {})", r->what(),
+         order.size(), order_.size());
+  const auto next = r->Get<uint64_t>();
+  const auto epoch = r->Get<int64_t>();
+  if (next > order.size() || epoch < 0)
+    Fail("{}: the window sampler's state is corrupt (position {} of {}, epoch {})", r->what(), next,
+         order.size(), epoch);
+  const auto state = r->Get<Rng::State>();
+  order_ = std::move(order);
+  next_ = static_cast<size_t>(next);
+  epoch_ = epoch;
+  rng_.set_state(state);
+}
+
 void WindowSampler::Sample(WindowBatch* batch) {
   AFB_CHECK_EQ(batch->obs_dim, view_->obs_dim(), "batch allocated for another obs_dim");
   AFB_CHECK_EQ(batch->context_len, options_.context_len, "batch allocated for another K");
@@ -116,6 +145,16 @@ TrainValidSplit SplitTrainValid(int64_t num_trajectories, uint64_t seed) {
   TrainValidSplit split;
   split.train.assign(ids.begin(), ids.begin() + num_train);
   split.valid.assign(ids.begin() + num_train, ids.end());
+  return split;
+}
+
+TrainValidSplit SplitTrainValidOrAll(int64_t num_trajectories, uint64_t seed) {
+  TrainValidSplit split = SplitTrainValid(num_trajectories, seed);
+  if (split.train.empty() || split.valid.empty()) {
+    split.train.resize(num_trajectories);
+    std::iota(split.train.begin(), split.train.end(), 0);
+    split.valid = split.train;
+  }
   return split;
 }
 

@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/binary_io.h"
 #include "core/rng.h"
 #include "datasets/action_free_view.h"
 
@@ -59,6 +60,12 @@ class WindowSampler {
   int64_t epoch() const { return epoch_; }
   const Options& options() const { return options_; }
 
+  // Where the sampler is: this epoch's order, the position in it, the epoch count and the
+  // generator, so that a sampler restored by LoadState draws what the saved one would have.
+  // LoadState takes the state of a sampler over the same trajectories (afb::Error otherwise).
+  void SaveState(BinaryWriter* w) const;
+  void LoadState(BinaryReader* r);
+
  private:
   int64_t NextTrajectory();
   void FillWindow(int64_t trajectory_index, int b, WindowBatch* batch);
@@ -79,5 +86,8 @@ struct TrainValidSplit {
 // Seeded random split of trajectories 0..n-1: train = floor(n / 10) * 9, the rest valid
 // (the reference uses torch random_split with these sizes, unseeded).
 TrainValidSplit SplitTrainValid(int64_t num_trajectories, uint64_t seed);
+// The planners' split: SplitTrainValid, except that with under 10 trajectories (one side empty)
+// both sides hold all of them.
+TrainValidSplit SplitTrainValidOrAll(int64_t num_trajectories, uint64_t seed);
 
 }  // namespace afb::data

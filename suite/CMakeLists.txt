@@ -19,6 +19,7 @@ add_executable(afbench
   cli/cmd_report.cc
   cli/cmd_pretrain.cc
   cli/cmd_planner.cc
+  cli/cmd_planner_eval.cc
   cli/cmd_behavior.cc
   cli/cmd_bench.cc
   cli/tt_flags.cc)

@@ -159,10 +159,19 @@ void PanelKernel(const void* w, int cols, const float* x, int64_t ldx, const flo
 template <WeightFormat F, int R>
 void PanelColumns(const void* w, int cols, const float* x, int64_t ldx, int n, const float* bias,
                   float* y, int64_t ldy, int valid) {
+  // 6 columns at a time with 64 rows (24 accumulators), 4 with fewer rows; then the rest
+  constexpr int kCols = R == 4 ? 6 : 4;
   int j = 0;
-  for (; j + 4 <= n; j += 4)
+  for (; j + kCols <= n; j += kCols)
+    PanelKernel<F, R, kCols>(w, cols, x + j * ldx, ldx, bias, y + j * ldy, ldy, valid);
+  if (kCols == 6 && n - j >= 4) {
     PanelKernel<F, R, 4>(w, cols, x + j * ldx, ldx, bias, y + j * ldy, ldy, valid);
+    j += 4;
+  }
   switch (n - j) {
+    case 5:
+      PanelKernel<F, R, 5>(w, cols, x + j * ldx, ldx, bias, y + j * ldy, ldy, valid);
+      break;
     case 3:
       PanelKernel<F, R, 3>(w, cols, x + j * ldx, ldx, bias, y + j * ldy, ldy, valid);
       break;

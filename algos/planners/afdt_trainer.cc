@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "algos/nn/gemm.h"
+#include "algos/nn/serialize.h"
 #include "core/error.h"
 
 namespace afb::planners {
@@ -53,12 +54,7 @@ AfdtTrainer::AfdtTrainer(const data::ActionFreeView& view, const PretrainConfig&
   adam_ = nn::Adam<float>(nn::AdamWConfig(config_.lr, config_.weight_decay), net_->params().size());
 
   // 90/10 split by trajectories; with under 10 trajectories both sides use all of them
-  split_ = data::SplitTrainValid(view.num_trajectories(), SeedFor(config_.seed, "afdt-split"));
-  if (split_.train.empty() || split_.valid.empty()) {
-    split_.train.resize(view.num_trajectories());
-    for (int64_t i = 0; i < view.num_trajectories(); ++i) split_.train[i] = i;
-    split_.valid = split_.train;
-  }
+  split_ = AfdtSplit(view, config_.seed);
   data::WindowSampler::Options o;
   o.context_len = K_;
   o.rtg_scale = config_.rtg_scale;
@@ -150,9 +146,38 @@ double AfdtTrainer::ValidationLoss() {
   return count > 0 ? sum / count : 0.0;
 }
 
+void SaveRngs(const std::vector<Rng>& rngs, BinaryWriter* w) {
+  w->Put<uint64_t>(rngs.size());
+  for (const Rng& r : rngs) w->Put(r.state());
+}
+
+void LoadRngs(BinaryReader* r, std::vector<Rng>* rngs) {
+  const auto n = r->Get<uint64_t>();
+  if (n != rngs->size())
+    Fail("{}: the state holds {} dropout streams, the trainer has {} shards", r->what(), n,
+         rngs->size());
+  for (Rng& g : *rngs) g.set_state(r->Get<Rng::State>());
+}
+
+void AfdtTrainer::SaveState(BinaryWriter* w) const {
+  nn::WriteParams(net_->params(), w);
+  adam_.Save(w);
+  sampler_->SaveState(w);
+  SaveRngs(dropout_rng_, w);
+}
+
+void AfdtTrainer::LoadState(BinaryReader* r) {
+  nn::ReadParams(r, &net_->params());
+  adam_.Load(r);
+  sampler_->LoadState(r);
+  LoadRngs(r, &dropout_rng_);
+}
+
 std::vector<Checkpoint> AfdtTrainer::Train(const std::function<void(int64_t, double)>& progress) {
-  return TrainWithCheckpoints(*this, net_->params(), config_.checkpoints, config_.updates,
-                              progress);
+  TrainProgress state;
+  TrainWithCheckpoints(*this, net_->params(), config_.checkpoints, config_.updates, progress,
+                       &state);
+  return state.checkpoints;
 }
 
 }  // namespace afb::planners

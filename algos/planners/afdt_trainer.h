@@ -22,7 +22,9 @@
 #include "algos/nn/optim.h"
 #include "algos/nn/task_team.h"
 #include "algos/planners/afdt_model.h"
+#include "core/binary_io.h"
 #include "core/error.h"
+#include "core/rng.h"
 #include "datasets/action_free_view.h"
 #include "datasets/window_sampler.h"
 
@@ -59,20 +61,29 @@ struct Checkpoint {
   std::vector<float> params;  // the network's flat parameter buffer
 };
 
+// What the training schedule carries from update to update besides the trainer: the checkpoints
+// recorded so far and the training-loss sum since the last one. Part of a saved training state
+// (pretrain_state.h).
+struct TrainProgress {
+  std::vector<Checkpoint> checkpoints;
+  double loss_sum = 0;  // over the updates since the last checkpoint
+  int64_t loss_n = 0;
+};
+
 // The training schedule both planner trainers share: trainer.Step() until `updates`, a Checkpoint
-// (mean train loss since the previous one, validation loss, weights) at every listed update and
-// at the end; continues from trainer.step() when resumed. progress(update, loss) after each step.
+// (mean train loss since the previous one, validation loss, weights) into state->checkpoints at
+// every listed update and at the end. It continues from trainer.step() and `state`, so a trainer
+// and progress restored from a saved state go on as if never stopped. progress(update, loss)
+// after each step; then after(at_checkpoint), which may save the state and returns false to stop
+// there (trainer.step() < updates tells the caller the training stopped early).
 template <typename Trainer, typename Params>
-std::vector<Checkpoint> TrainWithCheckpoints(Trainer& trainer, const Params& params,
-                                             std::vector<int64_t> checkpoints, int64_t updates,
-                                             const std::function<void(int64_t, double)>& progress) {
+void TrainWithCheckpoints(Trainer& trainer, const Params& params, std::vector<int64_t> checkpoints,
+                          int64_t updates, const std::function<void(int64_t, double)>& progress,
+                          TrainProgress* state, const std::function<bool(bool)>& after = {}) {
   std::erase_if(checkpoints, [&](int64_t c) { return c > updates; });
   if (checkpoints.empty() || *std::max_element(checkpoints.begin(), checkpoints.end()) != updates)
     checkpoints.push_back(updates);
   std::sort(checkpoints.begin(), checkpoints.end());
-  std::vector<Checkpoint> out;
-  double loss_sum = 0;
-  int64_t loss_n = 0;
   size_t next = 0;
   while (next < checkpoints.size() && checkpoints[next] <= trainer.step()) ++next;
   while (trainer.step() < updates) {
@@ -80,22 +91,33 @@ std::vector<Checkpoint> TrainWithCheckpoints(Trainer& trainer, const Params& par
     if (!std::isfinite(loss)) [[unlikely]]
       Fail("planner training diverged at update {}: the training loss is {}; nothing was saved",
            trainer.step(), loss);
-    loss_sum += loss;
-    ++loss_n;
+    state->loss_sum += loss;
+    ++state->loss_n;
     if (progress) progress(trainer.step(), loss);
-    if (next < checkpoints.size() && trainer.step() == checkpoints[next]) {
+    const bool at_checkpoint = next < checkpoints.size() && trainer.step() == checkpoints[next];
+    if (at_checkpoint) {
       Checkpoint c;
       c.update = trainer.step();
-      c.train_loss = loss_sum / double(loss_n);
+      c.train_loss = state->loss_sum / double(state->loss_n);
       c.valid_loss = trainer.ValidationLoss();
       c.params.assign(params.params(), params.params() + params.size());
-      out.push_back(std::move(c));
-      loss_sum = 0;
-      loss_n = 0;
+      state->checkpoints.push_back(std::move(c));
+      state->loss_sum = 0;
+      state->loss_n = 0;
       ++next;
     }
+    if (after && !after(at_checkpoint)) return;
   }
-  return out;
+}
+
+// Each shard's dropout stream in a training state: the count, then the generators' states.
+// LoadRngs refuses another count (afb::Error naming the reader's source).
+void SaveRngs(const std::vector<Rng>& rngs, BinaryWriter* w);
+void LoadRngs(BinaryReader* r, std::vector<Rng>* rngs);
+
+// The trajectories an AFDT or AF-Imitation pretraining of `seed` trains and validates on (90/10).
+inline data::TrainValidSplit AfdtSplit(const data::ActionFreeView& view, uint64_t seed) {
+  return data::SplitTrainValidOrAll(view.num_trajectories(), SeedFor(seed, "afdt-split"));
 }
 
 class AfdtTrainer {
@@ -111,6 +133,13 @@ class AfdtTrainer {
   // Runs config.updates updates (from the current step), recording a Checkpoint at every
   // listed update <= updates and at the last one. progress(update, loss) after every update.
   std::vector<Checkpoint> Train(const std::function<void(int64_t, double)>& progress = {});
+
+  // The whole training state but the schedule's (TrainProgress): weights, AdamW's step count and
+  // moments, the window sampler and each shard's dropout stream. LoadState takes what SaveState
+  // wrote for the same config and dataset; anything else is an afb::Error, after which the
+  // trainer is in an unknown state (make a new one).
+  void SaveState(BinaryWriter* w) const;
+  void LoadState(BinaryReader* r);
 
   int64_t step() const { return adam_.step(); }
   const PretrainConfig& config() const { return config_; }

@@ -26,6 +26,7 @@
 #include <unsupported/Eigen/SpecialFunctions>
 #include <vector>
 
+#include "algos/nn/gemm.h"
 #include "algos/nn/layers.h"
 #include "algos/nn/losses.h"
 #include "algos/nn/param_store.h"
@@ -147,6 +148,9 @@ struct TtCache {
 template <typename T>
 class TtNet {
  public:
+  // Attention works on blocks of this many queries, each over the keys up to its end.
+  static constexpr int kQueryBlock = 64;
+
   explicit TtNet(const TtConfig& c) : c_(c) {
     c.Validate();
     const int C = c.hidden, M = c.transition_dim(), V = c.bins;
@@ -355,27 +359,41 @@ class TtNet {
       for (int h = 0; h < NH; ++h) {
         const int col = (b * NH + h) * TT;
         auto P = bc.att.middleCols(col, TT);
-        P.noalias() =
-            bc.k.block(h * hs, b * TT, hs, TT).transpose() * bc.q.block(h * hs, b * TT, hs, TT);
-        // softmax per query column over its visible keys, vectorised: hidden keys get -1e30
-        // before the column max and exactly 0 after exp
-        P.array() = P.array() * scale + c->bias.array();
-        c->colmax = P.colwise().maxCoeff();
-        P.array().rowwise() -= c->colmax.array();
-        P.array() = P.array().exp() * c->vis.array();
-        c->colmax = P.colwise().sum();
-        P.array().rowwise() /= c->colmax.array();
+        // per block of queries [q0, q1), the keys before q1 only (later ones are causally hidden:
+        // their probabilities are set to exactly 0)
+        for (int q0 = 0; q0 < TT; q0 += kQueryBlock) {
+          const int q1 = std::min(TT, q0 + kQueryBlock), n = q1 - q0;
+          auto Pb = P.block(0, q0, q1, n);
+          nn::Gemm<T>(bc.k.block(h * hs, b * TT, hs, q1), true,
+                      bc.q.block(h * hs, b * TT + q0, hs, n), false, Pb, false);
+          // softmax per query column over its visible keys, vectorised: hidden keys get -1e30
+          // before the column max and exactly 0 after exp
+          auto mx = c->colmax.segment(q0, n);
+          Pb.array() = Pb.array() * scale + c->bias.block(0, q0, q1, n).array();
+          mx = Pb.colwise().maxCoeff();
+          Pb.array().rowwise() -= mx.array();
+          Pb.array() = Pb.array().exp() * c->vis.block(0, q0, q1, n).array();
+          mx = Pb.colwise().sum();
+          Pb.array().rowwise() /= mx.array();
+          P.block(q1, q0, TT - q1, n).setZero();
+        }
         auto Pd = bc.att_drop.middleCols(col, TT);
         if (drop.Active(training)) {
           const T keep = T(1.0 / (1.0 - c_.dropout));
           auto mask = bc.att_mask.middleCols(col, TT);
-          for (int i = 0; i < TT; ++i)
-            for (int j = 0; j < TT; ++j) mask(j, i) = rng.Uniform() < c_.dropout ? T(0) : keep;
+          // the (TT x TT) block is contiguous: one mask draw over it (two entries per draw)
+          Rng r = rng;
+          nn::DropoutMask<T>(r, c_.dropout, keep, mask.data(), int64_t{TT} * TT);
+          rng = r;
           Pd = P.cwiseProduct(mask);
         } else {
           Pd = P;
         }
-        bc.yh.block(h * hs, b * TT, hs, TT).noalias() = bc.v.block(h * hs, b * TT, hs, TT) * Pd;
+        for (int q0 = 0; q0 < TT; q0 += kQueryBlock) {
+          const int q1 = std::min(TT, q0 + kQueryBlock), n = q1 - q0;
+          nn::Gemm<T>(bc.v.block(h * hs, b * TT, hs, q1), false, Pd.block(0, q0, q1, n), false,
+                      bc.yh.block(h * hs, b * TT + q0, hs, n), false);
+        }
       }
     // x1 = x + Dropout(proj(yh))
     blk.proj.Forward(ps, bc.yh, bc.a);
@@ -424,19 +442,36 @@ class TtNet {
         const auto P = bc.att.middleCols(col, TT);
         const auto Pd = bc.att_drop.middleCols(col, TT);
         const auto dYh = bc.dyh.block(h * hs, b * TT, hs, TT);
-        // dV = dYh Pd^T;  dP = V^T dYh (through the dropout mask)
-        bc.dv.block(h * hs, b * TT, hs, TT).noalias() = dYh * Pd.transpose();
-        bc.dp.noalias() = bc.v.block(h * hs, b * TT, hs, TT).transpose() * dYh;
-        if (drop.Active(training)) bc.dp.array() *= bc.att_mask.middleCols(col, TT).array();
-        // softmax backward per query: dS = P (dP - <P, dP>) * scale (zero where masked: P = 0)
-        for (int i = 0; i < TT; ++i) {
-          const T dot = P.col(i).dot(bc.dp.col(i));
-          bc.ds.col(i) = (P.col(i).array() * (bc.dp.col(i).array() - dot) * scale).matrix();
+        // by blocks of [k0, k1) keys / queries: key j only meets queries i >= j (P = 0 above)
+        for (int k0 = 0; k0 < TT; k0 += kQueryBlock) {
+          const int k1 = std::min(TT, k0 + kQueryBlock), n = k1 - k0;
+          // dV = dYh Pd^T over the queries from k0 on;  dP = V^T dYh over the keys before k1
+          // (through the dropout mask)
+          nn::Gemm<T>(dYh.middleCols(k0, TT - k0), false, Pd.block(k0, k0, n, TT - k0), true,
+                      bc.dv.block(h * hs, b * TT + k0, hs, n), false);
+          auto dPb = bc.dp.block(0, k0, k1, n);
+          nn::Gemm<T>(bc.v.block(h * hs, b * TT, hs, k1), true, dYh.middleCols(k0, n), false, dPb,
+                      false);
+          if (drop.Active(training))
+            dPb.array() *= bc.att_mask.middleCols(col, TT).block(0, k0, k1, n).array();
+          // softmax backward per query: dS = P (dP - <P, dP>) * scale (zero where masked)
+          for (int i = k0; i < k1; ++i) {
+            const auto p = P.col(i).head(k1);
+            const T dot = p.dot(bc.dp.col(i).head(k1));
+            bc.ds.col(i).head(k1) =
+                (p.array() * (bc.dp.col(i).head(k1).array() - dot) * scale).matrix();
+          }
         }
-        // dQ = K dS;  dK = Q dS^T
-        bc.dq.block(h * hs, b * TT, hs, TT).noalias() = bc.k.block(h * hs, b * TT, hs, TT) * bc.ds;
-        bc.dk.block(h * hs, b * TT, hs, TT).noalias() =
-            bc.q.block(h * hs, b * TT, hs, TT) * bc.ds.transpose();
+        // dQ = K dS over the keys before each block's end;  dK = Q dS^T over the queries from
+        // each block's start
+        for (int k0 = 0; k0 < TT; k0 += kQueryBlock) {
+          const int k1 = std::min(TT, k0 + kQueryBlock), n = k1 - k0;
+          nn::Gemm<T>(bc.k.block(h * hs, b * TT, hs, k1), false, bc.ds.block(0, k0, k1, n), false,
+                      bc.dq.block(h * hs, b * TT + k0, hs, n), false);
+          nn::Gemm<T>(bc.q.block(h * hs, b * TT + k0, hs, TT - k0), false,
+                      bc.ds.block(k0, k0, n, TT - k0), true,
+                      bc.dk.block(h * hs, b * TT + k0, hs, n), false);
+        }
       }
     bc.dh1.setZero();
     blk.q.Backward(ps, bc.h1, bc.dq, bc.dh1, grads);

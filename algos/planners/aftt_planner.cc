@@ -20,7 +20,8 @@ constexpr int kMaxRuns = 64;    // key runs of a column: the prefix, H - 1 ances
 constexpr int kPad = 16;
 using Vec16 = Eigen::Array<float, kPad, 1>;
 using CMap16 = Eigen::Map<const Vec16>;
-constexpr int kJoint = 4;  // columns sharing a prefix that read its keys and values together
+constexpr int kJoint = 4;      // columns sharing a prefix that read its keys and values together
+constexpr int kMaxPieces = 8;  // 16-channel pieces of the hidden state on the all-heads path
 
 // f(std::integral_constant<int, n>) for n in 1..kJoint (so accumulators stay in registers)
 template <typename F>
@@ -46,7 +47,29 @@ void WithCount(int n, F&& f) {
 template <int NC>
 void PrefixScores(const float* k0, int64_t ld, int len, int hs, const float* const* q,
                   float* const* s) {
-  for (int i0 = 0; i0 < len; i0 += kPad) {
+  int i0 = 0;
+  // two pieces of 16 keys at a time while both hold keys (the same sums, interleaved)
+  for (; i0 + kPad < len; i0 += 2 * kPad) {
+    Vec16 acc[NC], bcc[NC];
+    for (int j = 0; j < NC; ++j) {
+      acc[j].setZero();
+      bcc[j].setZero();
+    }
+    for (int d = 0; d < hs; ++d) {
+      const Vec16 k = CMap16(k0 + d * ld + i0);
+      const Vec16 k2 = CMap16(k0 + d * ld + i0 + kPad);
+      for (int j = 0; j < NC; ++j) {
+        acc[j] += q[j][d] * k;
+        bcc[j] += q[j][d] * k2;
+      }
+    }
+    const int m = std::min(kPad, len - i0 - kPad);
+    for (int j = 0; j < NC; ++j) {
+      std::copy(acc[j].data(), acc[j].data() + kPad, s[j] + i0);
+      std::copy(bcc[j].data(), bcc[j].data() + m, s[j] + i0 + kPad);
+    }
+  }
+  for (; i0 < len; i0 += kPad) {
     Vec16 acc[NC];
     for (int j = 0; j < NC; ++j) acc[j].setZero();
     for (int d = 0; d < hs; ++d) {
@@ -69,6 +92,87 @@ void PrefixValues(const float* v0, int64_t ld, int len, const float* const* p, V
     for (int j = 0; j < NC; ++j) a[j] += p[j][i] * v;
   }
   for (int j = 0; j < NC; ++j) acc[j] = a[j];
+}
+
+// PrefixValues for two 16-channel pieces at once (channels at v0 and v0 + 16).
+template <int NC>
+void PrefixValuesPair(const float* v0, int64_t ld, int len, const float* const* p, Vec16* acc,
+                      Vec16* acc2) {
+  Vec16 a[NC], b[NC];
+  for (int j = 0; j < NC; ++j) {
+    a[j] = acc[j];
+    b[j] = acc2[j];
+  }
+  for (int i = 0; i < len; ++i) {
+    const Vec16 v = CMap16(v0 + i * ld);
+    const Vec16 v2 = CMap16(v0 + i * ld + kPad);
+    for (int j = 0; j < NC; ++j) {
+      a[j] += p[j][i] * v;
+      b[j] += p[j][i] * v2;
+    }
+  }
+  for (int j = 0; j < NC; ++j) {
+    acc[j] = a[j];
+    acc2[j] = b[j];
+  }
+}
+
+// Scores of the 16 keys at k0 (key i's dimension d at k0[d * ld + i]) for query q over hs
+// dimensions, as four partial sums over d % 4, into s[0..m).
+inline void ChunkPiece(const float* k0, int64_t ld, int hs, const float* q, float* s, int m) {
+  Vec16 acc[4] = {Vec16::Zero(), Vec16::Zero(), Vec16::Zero(), Vec16::Zero()};
+  int d = 0;
+  for (; d + 4 <= hs; d += 4)
+    for (int u = 0; u < 4; ++u) acc[u] += q[d + u] * CMap16(k0 + (d + u) * ld);
+  for (; d < hs; ++d) acc[0] += q[d] * CMap16(k0 + d * ld);
+  acc[0] = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+  std::copy(acc[0].data(), acc[0].data() + m, s);
+}
+
+// ChunkPiece for two pieces at once (keys i0 and i0 + 16; the same sums, interleaved).
+inline void ChunkPiecePair(const float* k0, int64_t ld, int hs, const float* q, float* s, int m2) {
+  Vec16 a[4] = {Vec16::Zero(), Vec16::Zero(), Vec16::Zero(), Vec16::Zero()};
+  Vec16 b[4] = {Vec16::Zero(), Vec16::Zero(), Vec16::Zero(), Vec16::Zero()};
+  int d = 0;
+  for (; d + 4 <= hs; d += 4)
+    for (int u = 0; u < 4; ++u) {
+      a[u] += q[d + u] * CMap16(k0 + (d + u) * ld);
+      b[u] += q[d + u] * CMap16(k0 + (d + u) * ld + kPad);
+    }
+  for (; d < hs; ++d) {
+    a[0] += q[d] * CMap16(k0 + d * ld);
+    b[0] += q[d] * CMap16(k0 + d * ld + kPad);
+  }
+  a[0] = (a[0] + a[1]) + (a[2] + a[3]);
+  b[0] = (b[0] + b[1]) + (b[2] + b[3]);
+  std::copy(a[0].data(), a[0].data() + kPad, s);
+  std::copy(b[0].data(), b[0].data() + m2, s + kPad);
+}
+
+// Chunk values of one column over all P 16-channel pieces of its C = 16 P channels at once:
+// acc[p] (even keys of each run) and acc2[p] (odd keys) += prob[p][o + i] * v_i[16 p ...],
+// value i of a run at v + i * ld. prob[p]: the probabilities of piece p's head.
+template <int P>
+void ChunkValuesAll(const float* const* v, const int* len, const int* off, int nr, int64_t ld,
+                    const float* const* prob, Vec16* acc) {
+  Vec16 a[P], b[P];
+  for (int p = 0; p < P; ++p) {
+    a[p] = acc[p];
+    b[p].setZero();
+  }
+  for (int r = 0; r < nr; ++r) {
+    const float* v0 = v[r];
+    const int o = off[r], n = len[r];
+    int i = 0;
+    for (; i + 2 <= n; i += 2)
+      for (int p = 0; p < P; ++p) {
+        a[p] += prob[p][o + i] * CMap16(v0 + i * ld + p * kPad);
+        b[p] += prob[p][o + i + 1] * CMap16(v0 + (i + 1) * ld + p * kPad);
+      }
+    if (i < n)
+      for (int p = 0; p < P; ++p) a[p] += prob[p][o + i] * CMap16(v0 + i * ld + p * kPad);
+  }
+  for (int p = 0; p < P; ++p) acc[p] = a[p] + b[p];
 }
 }  // namespace
 
@@ -97,7 +201,9 @@ struct TtPlanner::Group {
   Mat<float> f;                       // (4C x W)
   Mat<float> logits;                  // (V x W)
   nn::LayerNormCache<float> ln1, ln2, lnf;
-  Mat<float> scores;  // (PM + H*KC x kJoint) attention scores / probabilities of a few columns
+  // per head (PM + H*KC x kJoint): attention scores / probabilities of a few columns (each its
+  // own allocation, so a column's alignment is the same for every head)
+  std::vector<Mat<float>> scores;
 };
 
 TtPlanner::TtPlanner(std::shared_ptr<const TtNet<float>> net, Discretizer disc,
@@ -187,11 +293,14 @@ void TtPlanner::Allocate(int num_envs) {
   best_plan_.assign(size_t(H_) * M_ * N, 0);
   pre_tok_.assign(size_t(PM_) * N, 0);
   pre_len_.assign(N, 0);
-  pre_k_.assign(L_, Mat<float>::Zero(int64_t{PM_} * N + kPad, C_));
-  pre_v_.assign(L_, Mat<float>::Zero(C_, int64_t{PM_} * N + 1));
+  // each env's prefix keys start at a multiple of 16 rows in a column whose length is one too,
+  // so the 16-key pieces are aligned loads
+  PS_ = (PM_ + kPad - 1) / kPad * kPad;
+  pre_k_.assign(L_, Mat<float>::Zero(int64_t{PS_} * N + kPad, C_));
+  pre_v_.assign(L_, Mat<float>::Zero(C_, int64_t{PS_} * N + 1));
   env_logits_.setZero(V_, N);
   chk_k_.assign(H_,
-                std::vector<Mat<float>>(L_, Mat<float>::Zero(int64_t{KC_} * N * BE_ + kPad, C_)));
+                std::vector<Mat<float>>(L_, Mat<float>::Zero(KC_, int64_t{C_} * N * BE_ + kPad)));
   chk_v_.assign(H_, std::vector<Mat<float>>(L_, Mat<float>::Zero(C_, int64_t{KC_} * N * BE_ + 1)));
   cand_logits_.setZero(V_, int64_t{N} * BE_);
   cand_tok_.assign(size_t(M_) * N * BE_, 0);
@@ -206,9 +315,12 @@ void TtPlanner::Allocate(int num_envs) {
   beam_score_.assign(size_t(N) * B_, 0);
   order_.assign(BE_, 0);
   cur_ = 0;
-  // groups: envs split for the prefix, candidates split for the beams; fixed by options.groups,
-  // not by threads (a GEMM's rounding can depend on its column count)
-  const int want = options_.groups > 0 ? options_.groups : std::clamp(N * BE_ / 64, 1, 4);
+  // groups: envs split for the prefix, candidates split for the beams; by default one per 64
+  // candidates (a group's keys and values stay in cache between its tokens) and at least one
+  // per thread. A column's arithmetic does not depend on its group: the products sum each
+  // column alone, and joint attention sets start at fixed candidates.
+  const int want =
+      options_.groups > 0 ? options_.groups : std::max(options_.threads, (N * BE_ + 63) / 64);
   const int G = std::max(1, std::min(want, N * BE_));
   groups_.clear();
   for (int gi = 0; gi < G; ++gi) {
@@ -229,7 +341,7 @@ void TtPlanner::Allocate(int num_envs) {
     g->ln1.Allocate(C_, W);
     g->ln2.Allocate(C_, W);
     g->lnf.Allocate(C_, W);
-    g->scores.setZero(PM_ + H_ * KC_, kJoint);
+    g->scores.assign(net_->config().heads, Mat<float>::Zero(PM_ + H_ * KC_, kJoint));
     groups_.push_back(std::move(g));
   }
   const int threads = std::min(options_.threads, G);
@@ -348,11 +460,17 @@ uint64_t TtPlanner::DrawKey(int e, int h, int c, int k) const {
 int32_t TtPlanner::Sample(const float* logits, int top_k, uint64_t key, int /*e*/) const {
   const int k = std::min(top_k, V_);
   if (k == 1) return int32_t(std::max_element(logits, logits + V_) - logits);
+  // the k best bins in order (larger logit first, then lower bin), by insertion: bins come in
+  // ascending order, so an equal logit never passes one already kept
   int32_t ids[kMaxBins];
-  for (int i = 0; i < V_; ++i) ids[i] = i;
-  std::partial_sort(ids, ids + k, ids + V_, [&](int32_t a, int32_t b) {
-    return logits[a] > logits[b] || (logits[a] == logits[b] && a < b);
-  });
+  int n = 0;
+  for (int i = 0; i < V_; ++i) {
+    const float v = logits[i];
+    if (n == k && !(v > logits[ids[k - 1]])) continue;
+    int p = n < k ? n++ : k - 1;
+    for (; p > 0 && logits[ids[p - 1]] < v; --p) ids[p] = ids[p - 1];
+    ids[p] = i;
+  }
   const double mx = logits[ids[0]], inv_t = 1.0 / options_.temperature;
   double w[kMaxBins], sum = 0;
   for (int i = 0; i < k; ++i) sum += (w[i] = std::exp((logits[ids[i]] - mx) * inv_t));
@@ -384,6 +502,9 @@ void TtPlanner::Feed(Group* g, int n, int n_head) {
   const nn::ParamStore<float>& ps = net.params();
   const int C = C_, NH = net.config().heads, hs = C / NH, KC = KC_;
   const float scale = 1.0f / std::sqrt(float(hs));
+  // whole 16-channel pieces per head, 2, 4 or 8 of them: values of all heads at once
+  const int pieces = C / kPad;
+  const bool wide = hs % kPad == 0 && (pieces == 2 || pieces == 4 || pieces == 8);
   const auto& anc = anc_[cur_];
   const int NB = N_ * B_;
   auto X = g->x.leftCols(n);
@@ -402,28 +523,31 @@ void TtPlanner::Feed(Group* g, int n, int n_head) {
       const Col& c = g->cols[j];
       const auto kn = g->qkv.col(j).segment(C, C), vn = g->qkv.col(j).segment(2 * C, C);
       if (c.write == 1) {
-        pre_k_[l].row(int64_t{c.env} * PM_ + c.pos) = kn.transpose();
-        pre_v_[l].col(int64_t{c.env} * PM_ + c.pos) = vn;
+        pre_k_[l].row(int64_t{c.env} * PS_ + c.pos) = kn.transpose();
+        pre_v_[l].col(int64_t{c.env} * PS_ + c.pos) = vn;
       } else if (c.write == 2) {
-        chk_k_[c.level][l].row(int64_t{c.cand} * KC + c.chk_len - 1) = kn.transpose();
+        chk_k_[c.level][l].block(c.chk_len - 1, int64_t{c.cand} * C, 1, C) = kn.transpose();
         chk_v_[c.level][l].col(int64_t{c.cand} * KC + c.chk_len - 1) = vn;
       }
     }
     // attention over each column's visible prefix, its ancestors' chunks and its own chunk
     // (runs of consecutive key slots). Up to kJoint columns sharing env and prefix length read
-    // the prefix's keys and values once.
+    // the prefix's keys and values once. The scores column a column uses sets their alignment,
+    // and so the rounding of its softmax: candidate c of an env always uses column c % kJoint
+    // (a set never spans a multiple of kJoint), so plans do not depend on how the candidates
+    // are grouped; prefix columns (each of its own prefix length) use column 0.
     for (int a = 0; a < n;) {
       int b = a + 1;
       while (b < n && b - a < kJoint && g->cols[b].env == g->cols[a].env &&
-             g->cols[b].pre_len == g->cols[a].pre_len)
+             g->cols[b].pre_len == g->cols[a].pre_len && g->cols[b].cand % BE_ % kJoint != 0)
         ++b;
       const int nc = b - a, pl = g->cols[a].pre_len;
-      const int64_t pslot = int64_t{g->cols[a].env} * PM_;
+      const int64_t pslot = int64_t{g->cols[a].env} * PS_;
       const Mat<float>& Kp = pre_k_[l];
       const Mat<float>& Vp = pre_v_[l];
       // each column's chunk runs: (keys, values, first slot, length)
       struct Run {
-        const Mat<float>* k;
+        const float* k;  // key i's dimension d at k[d * KC + i]
         const Mat<float>* v;
         int64_t slot;
         int len;
@@ -434,12 +558,14 @@ void TtPlanner::Feed(Group* g, int n, int n_head) {
         const Col& c = g->cols[a + jj];
         nr[jj] = 0;
         ns[jj] = pl;
-        for (int lv = 0; lv < c.levels; ++lv)
-          runs[jj][nr[jj]++] = {&chk_k_[lv][l], &chk_v_[lv][l],
-                                int64_t{anc[size_t(lv) * NB + c.beam]} * KC, KC};
+        for (int lv = 0; lv < c.levels; ++lv) {
+          const int64_t cand = anc[size_t(lv) * NB + c.beam];
+          runs[jj][nr[jj]++] = {chk_k_[lv][l].data() + cand * C * KC, &chk_v_[lv][l], cand * KC,
+                                KC};
+        }
         if (c.level >= 0 && c.chk_len > 0)
-          runs[jj][nr[jj]++] = {&chk_k_[c.level][l], &chk_v_[c.level][l], int64_t{c.cand} * KC,
-                                c.chk_len};
+          runs[jj][nr[jj]++] = {chk_k_[c.level][l].data() + int64_t{c.cand} * C * KC,
+                                &chk_v_[c.level][l], int64_t{c.cand} * KC, c.chk_len};
         for (int r = 0; r < nr[jj]; ++r) ns[jj] += runs[jj][r].len;
       }
       for (int hh = 0; hh < NH; ++hh) {
@@ -447,7 +573,7 @@ void TtPlanner::Feed(Group* g, int n, int n_head) {
         float* sc[kJoint];  // (ns) scores, then probabilities
         for (int jj = 0; jj < nc; ++jj) {
           q[jj] = g->qkv.col(a + jj).data() + hh * hs;
-          sc[jj] = g->scores.col(jj).data();
+          sc[jj] = g->scores[hh].col(g->cols[a + jj].cand % BE_ % kJoint).data();
         }
         // prefix scores s[i] = k_i . q, 16 keys at a time as sums of key-column pieces (the key
         // matrices have kPad spare rows, so the last piece may read past the run)
@@ -457,19 +583,14 @@ void TtPlanner::Feed(Group* g, int n, int n_head) {
         for (int jj = 0; jj < nc; ++jj)
           for (int r = 0, o = pl; r < nr[jj]; o += runs[jj][r++].len) {
             const Run& run = runs[jj][r];
-            const int64_t ld = run.k->outerStride();
-            const float* k0 = run.k->data() + int64_t{hh} * hs * ld + run.slot;
-            for (int i0 = 0; i0 < run.len; i0 += kPad) {
-              Vec16 acc[4] = {Vec16::Zero(), Vec16::Zero(), Vec16::Zero(), Vec16::Zero()};
-              const float* kp = k0 + i0;
-              int d = 0;
-              for (; d + 4 <= hs; d += 4)
-                for (int u = 0; u < 4; ++u) acc[u] += q[jj][d + u] * CMap16(kp + (d + u) * ld);
-              for (; d < hs; ++d) acc[0] += q[jj][d] * CMap16(kp + d * ld);
-              acc[0] = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-              const int m = std::min(kPad, run.len - i0);
-              std::copy(acc[0].data(), acc[0].data() + m, sc[jj] + o + i0);
-            }
+            const int64_t ld = KC;
+            const float* k0 = run.k + int64_t{hh} * hs * ld;
+            int i0 = 0;
+            for (; i0 + kPad < run.len; i0 += 2 * kPad)
+              ChunkPiecePair(k0 + i0, ld, hs, q[jj], sc[jj] + o + i0,
+                             std::min(kPad, run.len - i0 - kPad));
+            for (; i0 < run.len; i0 += kPad)
+              ChunkPiece(k0 + i0, ld, hs, q[jj], sc[jj] + o + i0, std::min(kPad, run.len - i0));
           }
         // softmax (prefix value positions get -1e30 before the max and exactly 0 after exp)
         for (int jj = 0; jj < nc; ++jj) {
@@ -481,6 +602,7 @@ void TtPlanner::Feed(Group* g, int n, int n_head) {
           sa.head(pl) *= key_vis_.head(pl).array();
           sa *= 1.0f / sa.sum();
         }
+        if (wide) continue;  // values of every head at once, below
         // y = sum_i p_i v_i, 16 channels at a time (the value matrices have a spare column)
         for (int d0 = 0; d0 < hs; d0 += kPad) {
           Vec16 acc[kJoint], acc2[kJoint];
@@ -507,6 +629,60 @@ void TtPlanner::Feed(Group* g, int n, int n_head) {
             const int m = std::min(kPad, hs - d0);
             std::copy(acc[jj].data(), acc[jj].data() + m, g->y.col(a + jj).data() + hh * hs + d0);
           }
+        }
+      }
+      if (wide) {
+        // y = sum_i p_i v_i for all heads: the prefix per 16-channel piece (columns jointly),
+        // then each column's chunks over all pieces at once (the same sums, in the same order,
+        // as the per-head path)
+        const int P = C / kPad, per = hs / kPad;
+        Vec16 acc[kJoint][kMaxPieces];
+        for (int p = 0; p < P;) {
+          const int hh = p / per, d0 = (p % per) * kPad;
+          const float* sc[kJoint];
+          Vec16 a0[kJoint], a1[kJoint];
+          for (int jj = 0; jj < nc; ++jj) {
+            sc[jj] = g->scores[hh].col(g->cols[a + jj].cand % BE_ % kJoint).data();
+            a0[jj].setZero();
+            a1[jj].setZero();
+          }
+          const float* v0 = Vp.data() + pslot * Vp.outerStride() + hh * hs + d0;
+          if (p % per + 1 < per) {  // two pieces of the same head
+            WithCount(
+                nc, [&](auto NC) { PrefixValuesPair<NC()>(v0, Vp.outerStride(), pl, sc, a0, a1); });
+            for (int jj = 0; jj < nc; ++jj) {
+              acc[jj][p] = a0[jj];
+              acc[jj][p + 1] = a1[jj];
+            }
+            p += 2;
+          } else {
+            WithCount(nc, [&](auto NC) { PrefixValues<NC()>(v0, Vp.outerStride(), pl, sc, a0); });
+            for (int jj = 0; jj < nc; ++jj) acc[jj][p] = a0[jj];
+            ++p;
+          }
+        }
+        for (int jj = 0; jj < nc; ++jj) {
+          const float* prob[kMaxPieces];
+          for (int p = 0; p < P; ++p)
+            prob[p] = g->scores[p / per].col(g->cols[a + jj].cand % BE_ % kJoint).data();
+          const float* v[kMaxRuns];
+          int len[kMaxRuns], off[kMaxRuns];
+          for (int r = 0, o = pl; r < nr[jj]; o += runs[jj][r++].len) {
+            const Run& run = runs[jj][r];
+            v[r] = run.v->data() + run.slot * run.v->outerStride();
+            len[r] = run.len;
+            off[r] = o;
+          }
+          const int64_t ld = C;
+          if (P == 8)
+            ChunkValuesAll<8>(v, len, off, nr[jj], ld, prob, acc[jj]);
+          else if (P == 4)
+            ChunkValuesAll<4>(v, len, off, nr[jj], ld, prob, acc[jj]);
+          else
+            ChunkValuesAll<2>(v, len, off, nr[jj], ld, prob, acc[jj]);
+          float* y = g->y.col(a + jj).data();
+          for (int p = 0; p < P; ++p)
+            std::copy(acc[jj][p].data(), acc[jj][p].data() + kPad, y + p * kPad);
         }
       }
       a = b;

@@ -21,10 +21,10 @@
 // Key/value cache: the prefix keys/values are computed once per env and shared by its beams;
 // each candidate stores only the keys/values of its own D + 1 tokens (value tokens are never
 // attended to, so theirs are not kept), and reaches its ancestors' tokens through a table of
-// candidate indices per step, so selecting beams copies no keys. Candidates are split into a
-// fixed number of contiguous column ranges that threads take in turn; sampling draws come from a
-// counter-based stream per (env, plan, step, candidate, token), so plans do not depend on the
-// thread count.
+// candidate indices per step, so selecting beams copies no keys. Candidates (even one env's) are
+// split into contiguous column ranges that threads take in turn; every column's arithmetic is the
+// same in any range, and sampling draws come from a counter-based stream per (env, plan, step,
+// candidate, token), so plans do not depend on the thread count or the ranges.
 #pragma once
 
 #include <memory>
@@ -48,8 +48,9 @@ struct TtPlannerOptions {
   double discount = 0.99;
   uint64_t seed = 0;
   int threads = 1;  // threads running the groups
-  // Column groups, fixed so plans do not depend on threads; 0: one per 64 candidates (of all
-  // envs), 1 to 4 (small GEMMs lose more than a second thread gains).
+  // Column groups (contiguous ranges of envs for the prefix and of candidates for the beams)
+  // that threads take in turn; 0: one per 64 candidates, at least one per thread. Plans are
+  // the same for any grouping.
   int groups = 0;
 };
 
@@ -107,6 +108,7 @@ class TtPlanner : public Planner {
   TtPlannerOptions options_;
   int D_ = 0, M_ = 0, V_ = 0, C_ = 0, L_ = 0, N_ = 0;
   int B_ = 0, E_ = 0, BE_ = 0, H_ = 0, CX_ = 0, PM_ = 0, KC_ = 0;  // PM: prefix max, KC: D + 1
+  int PS_ = 0;  // key/value slots per env's prefix: PM rounded up to 16
 
   // --- per env context ---
   std::vector<int32_t> n_past_;       // (N) transitions in the history
@@ -123,22 +125,23 @@ class TtPlanner : public Planner {
   std::vector<int32_t> pre_len_;  // (N) tokens incl. r_t and V_t
   // keys are stored transposed (a key is a row), so a query's scores over a run of keys are
   // sums of contiguous columns; values as columns, so the output sums contiguous columns
-  std::vector<nn::Mat<float>> pre_k_, pre_v_;  // L of (PM*N x C), (C x PM*N)
+  std::vector<nn::Mat<float>> pre_k_, pre_v_;  // L of (PS*N x C), (C x PS*N)
   Eigen::VectorXf key_bias_, key_vis_;         // (PM) 0 / -1e30 and 1 / 0 (value positions)
   nn::Mat<float> env_logits_;                  // (V x N) first state token after the prefix
   // --- candidates (global index e*BE + c) and beams (e*B + b) ---
-  std::vector<std::vector<nn::Mat<float>>> chk_k_, chk_v_;  // [level][layer] keys (KC*N*BE x C),
-                                                            // values (C x KC*N*BE)
-  nn::Mat<float> cand_logits_;                              // (V x N*BE)
-  std::vector<int32_t> cand_tok_;                           // (M x N*BE)
-  std::vector<double> cand_ret_, cand_score_;               // (N*BE)
-  nn::Mat<float> beam_logits_[2];                           // (V x N*B)
-  std::vector<int32_t> beam_tok_[2];                        // (H*M x N*B)
-  std::vector<int32_t> anc_[2];                             // (H x N*B) candidate per level
-  std::vector<double> beam_ret_[2];                         // (N*B)
-  std::vector<double> beam_score_;                          // (N*B)
-  std::vector<int32_t> order_;                              // (BE) selection workspace
-  int cur_ = 0;                                             // current beam buffer
+  // [level][layer] keys (KC x C*N*BE: candidate c's key slot i, dimension d at row i, column
+  // c*C + d, so one head's keys of a candidate are contiguous), values (C x KC*N*BE)
+  std::vector<std::vector<nn::Mat<float>>> chk_k_, chk_v_;
+  nn::Mat<float> cand_logits_;                 // (V x N*BE)
+  std::vector<int32_t> cand_tok_;              // (M x N*BE)
+  std::vector<double> cand_ret_, cand_score_;  // (N*BE)
+  nn::Mat<float> beam_logits_[2];              // (V x N*B)
+  std::vector<int32_t> beam_tok_[2];           // (H*M x N*B)
+  std::vector<int32_t> anc_[2];                // (H x N*B) candidate per level
+  std::vector<double> beam_ret_[2];            // (N*B)
+  std::vector<double> beam_score_;             // (N*B)
+  std::vector<int32_t> order_;                 // (BE) selection workspace
+  int cur_ = 0;                                // current beam buffer
 
   std::vector<std::unique_ptr<Group>> groups_;
   std::unique_ptr<nn::TaskTeam> team_;

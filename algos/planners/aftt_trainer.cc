@@ -6,9 +6,15 @@
 #include <cmath>
 
 #include "algos/nn/gemm.h"
+#include "algos/nn/serialize.h"
 #include "core/error.h"
 
 namespace afb::planners {
+
+// The version of the training's arithmetic, part of the cache key: raised when the same config
+// trains to other numbers (2: attention in blocks of 64 queries through oneDNN, dropout masks
+// by nn::DropoutMask), so that a planner cached by an older build is not taken for a new one.
+constexpr int kTtTrainArithmetic = 2;
 
 std::string TtPretrainConfig::Describe() const {
   std::string ck;
@@ -16,9 +22,10 @@ std::string TtPretrainConfig::Describe() const {
   return fmt::format(
              "{} | B={} updates={} lr={} betas={},{} wd={} warmup={} final={} clip={} gamma={} "
              "ckpt={} "
-             "valid={} seed={} shards={}",
+             "valid={} seed={} shards={} arith={}",
              model.Describe(), batch_size, updates, lr, beta1, beta2, weight_decay, warmup_fraction,
-             final_lr_ratio, grad_clip, discount, ck, valid_batches, seed, shards) +
+             final_lr_ratio, grad_clip, discount, ck, valid_batches, seed, shards,
+             kTtTrainArithmetic) +
          nn::GemmKeySuffix();
 }
 
@@ -96,12 +103,7 @@ TtTrainer::TtTrainer(const data::ActionFreeView& view, const TtPretrainConfig& c
   adam_ = nn::Adam<float>(ac, net_->params().size());
 
   // 90/10 split by trajectories (all on both sides with under 10), window starts
-  split_ = data::SplitTrainValid(view.num_trajectories(), SeedFor(config_.seed, "aftt-split"));
-  if (split_.train.empty() || split_.valid.empty()) {
-    split_.train.resize(view.num_trajectories());
-    for (int64_t i = 0; i < view.num_trajectories(); ++i) split_.train[i] = i;
-    split_.valid = split_.train;
-  }
+  split_ = AfttSplit(view, config_.seed);
   auto starts = [&](const std::vector<int64_t>& ids, std::vector<int64_t>* out) {
     for (int64_t id : ids) {
       const auto& tr = view.trajectories()[id];
@@ -228,9 +230,42 @@ double TtTrainer::ValidationLoss() {
   return count > 0 ? sum / count : 0.0;
 }
 
+void TtTrainer::SaveState(BinaryWriter* w) const {
+  nn::WriteParams(net_->params(), w);
+  adam_.Save(w);
+  w->PutVector(order_);
+  w->Put<uint64_t>(next_);
+  w->Put(order_rng_.state());
+  SaveRngs(dropout_rng_, w);
+}
+
+void TtTrainer::LoadState(BinaryReader* r) {
+  nn::ReadParams(r, &net_->params());
+  adam_.Load(r);
+  // the epoch's order: empty before the first batch, else a permutation of the windows
+  std::vector<int64_t> order;
+  r->GetVector(&order, train_starts_.size());
+  const auto next = r->Get<uint64_t>();
+  std::vector<bool> seen(train_starts_.size(), false);
+  bool permutation = order.empty() || order.size() == train_starts_.size();
+  for (int64_t i : order) {
+    permutation = permutation && i >= 0 && i < int64_t(seen.size()) && !seen[i];
+    if (permutation) seen[i] = true;
+  }
+  if (!permutation || next > order.size())
+    Fail("{}: the window order in the state is not one over this dataset's {} training windows",
+         r->what(), train_starts_.size());
+  order_ = std::move(order);
+  next_ = size_t(next);
+  order_rng_.set_state(r->Get<Rng::State>());
+  LoadRngs(r, &dropout_rng_);
+}
+
 std::vector<Checkpoint> TtTrainer::Train(const std::function<void(int64_t, double)>& progress) {
-  return TrainWithCheckpoints(*this, net_->params(), config_.checkpoints, config_.updates,
-                              progress);
+  TrainProgress state;
+  TrainWithCheckpoints(*this, net_->params(), config_.checkpoints, config_.updates, progress,
+                       &state);
+  return state.checkpoints;
 }
 
 }  // namespace afb::planners

@@ -27,6 +27,8 @@
 #include "algos/nn/task_team.h"
 #include "algos/planners/afdt_trainer.h"
 #include "algos/planners/aftt_model.h"
+#include "core/binary_io.h"
+#include "core/rng.h"
 #include "datasets/action_free_view.h"
 #include "datasets/window_sampler.h"
 
@@ -52,6 +54,11 @@ struct TtPretrainConfig {
   std::string Describe() const;
 };
 
+// The trajectories an AFTT pretraining of `seed` trains and validates on (90/10).
+inline data::TrainValidSplit AfttSplit(const data::ActionFreeView& view, uint64_t seed) {
+  return data::SplitTrainValidOrAll(view.num_trajectories(), SeedFor(seed, "aftt-split"));
+}
+
 // Faster-TT's GPTScheduler in updates: step s = update + 1; s < W: s / W; after: cosine from 1
 // to final_ratio over the remaining updates (never below final_ratio).
 double WarmupCosineLr(double base_lr, int64_t update, int64_t warmup, int64_t total,
@@ -74,6 +81,13 @@ class TtTrainer {
   double Step();
   double ValidationLoss();
   std::vector<Checkpoint> Train(const std::function<void(int64_t, double)>& progress = {});
+
+  // The whole training state but the schedule's (TrainProgress): weights, Adam's step count and
+  // moments, this epoch's window order, the position in it and its generator, each shard's
+  // dropout stream. LoadState takes what SaveState wrote for the same config and dataset;
+  // anything else is an afb::Error, after which the trainer is in an unknown state.
+  void SaveState(BinaryWriter* w) const;
+  void LoadState(BinaryReader* r);
 
   int64_t step() const { return adam_.step(); }
   const TtPretrainConfig& config() const { return config_; }

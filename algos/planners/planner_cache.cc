@@ -81,18 +81,21 @@ std::unique_ptr<Planner> MakePlanner(const PlannerFile& f, int index,
 
 PlannerFile PretrainToCache(const TaskSpec& task, const std::string& kind,
                             const data::ActionFreeView& view, PretrainConfig config,
-                            const std::function<void(int64_t, double)>& progress,
-                            std::string* path) {
+                            const std::function<void(int64_t, double)>& progress, std::string* path,
+                            const PretrainStateOptions& state) {
   config.model.state_dim = view.obs_dim();
-  AfdtTrainer trainer(view, config);
+  const uint64_t key = PlannerKey(view.content_hash(), config);
+  const std::string out = PlannerCachePath(task.name, kind, key);
+  const PretrainStateId id{PretrainStatePath(out), key, config.Describe(), task.name, kind};
   PlannerFile f;
-  f.checkpoints = trainer.Train(progress);
+  const auto trainer =
+      TrainKeepingState<AfdtTrainer>(view, config, id, state, progress, &f.checkpoints);
   f.task = task.name;
   f.kind = kind;
   f.train_config = config.Describe();
   f.dataset_hash = view.content_hash();
   AfdtPayload p;
-  p.model = trainer.config().model;
+  p.model = trainer->config().model;
   p.stats.state_mean.assign(view.state_mean().begin(), view.state_mean().end());
   p.stats.state_std.assign(view.state_std().begin(), view.state_std().end());
   p.stats.delta_mean.assign(view.delta_mean().begin(), view.delta_mean().end());
@@ -100,9 +103,8 @@ PlannerFile PretrainToCache(const TaskSpec& task, const std::string& kind,
   p.stats.rtg_target = task.rtg_target;
   p.stats.rtg_scale = task.rtg_scale;
   f.payload = std::move(p);
-  const std::string out =
-      PlannerCachePath(task.name, kind, PlannerKey(view.content_hash(), config));
   SavePlannerFile(out, f);
+  RemovePretrainState(id.path);
   if (path) *path = out;
   return f;
 }
@@ -118,23 +120,25 @@ uint64_t TtPlannerKey(uint64_t dataset_hash, const TtPretrainConfig& config) {
 PlannerFile TtPretrainToCache(const TaskSpec& task, const data::ActionFreeView& view,
                               TtPretrainConfig config,
                               const std::function<void(int64_t, double)>& progress,
-                              std::string* path) {
+                              std::string* path, const PretrainStateOptions& state) {
   config.model.state_dim = view.obs_dim();
-  TtTrainer trainer(view, config);
+  const uint64_t key = TtPlannerKey(view.content_hash(), config);
+  const std::string out = PlannerCachePath(task.name, "tt", key);
+  const PretrainStateId id{PretrainStatePath(out), key, config.Describe(), task.name, "tt"};
   PlannerFile f;
-  f.checkpoints = trainer.Train(progress);
+  const auto trainer =
+      TrainKeepingState<TtTrainer>(view, config, id, state, progress, &f.checkpoints);
   f.task = task.name;
   f.kind = "tt";
   f.train_config = config.Describe();
   f.dataset_hash = view.content_hash();
   TtPayload p;
-  p.model = trainer.config().model;
-  p.disc = trainer.discretizer();
+  p.model = trainer->config().model;
+  p.disc = trainer->discretizer();
   p.state_std.assign(view.state_std().begin(), view.state_std().end());
   f.payload = std::move(p);
-  const std::string out =
-      PlannerCachePath(task.name, f.kind, TtPlannerKey(view.content_hash(), config));
   SavePlannerFile(out, f);
+  RemovePretrainState(id.path);
   if (path) *path = out;
   return f;
 }

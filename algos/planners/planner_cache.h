@@ -7,6 +7,8 @@
 // bins, the state std) and every checkpoint (update count, train and validation loss, weights),
 // in the one planner file format of every kind (planner_file.h). key = hash(dataset content
 // hash, training config), so a new dataset or a changed config never reuses a stale planner.
+// While a pretraining runs, <planner file>.state holds its training state, from which a stopped
+// pretraining resumes (pretrain_state.h).
 #pragma once
 
 #include <cstdint>
@@ -20,6 +22,8 @@
 #include "algos/planners/aftt_planner.h"
 #include "algos/planners/aftt_trainer.h"
 #include "algos/planners/planner_file.h"
+#include "algos/planners/pretrain_state.h"
+#include "datasets/action_free_view.h"
 #include "datasets/tasks.h"
 
 namespace afb::planners {
@@ -46,22 +50,24 @@ int SelectCheckpoint(const PlannerFile& file, int64_t update = 0);
 
 // Trains an AFDT planner for (task, kind: afdt | imi, as config.model.use_rtg) on `view` with
 // `config` (state_dim taken from the view) and writes it to PlannerCachePath(task, kind,
-// PlannerKey(view hash, config)); returns the file.
+// PlannerKey(view hash, config)); returns the file. The training state is kept beside it and a
+// stopped pretraining resumes (pretrain_state.h; a stop signal is afb::Interrupted).
 // progress(update, loss) after every update.
 PlannerFile PretrainToCache(const TaskSpec& task, const std::string& kind,
                             const data::ActionFreeView& view, PretrainConfig config,
                             const std::function<void(int64_t, double)>& progress = {},
-                            std::string* path = nullptr);
+                            std::string* path = nullptr, const PretrainStateOptions& state = {});
 
 // Faster-TT's model (4 layers x 4 heads x 128, 100 bins, 10 transitions) and schedule (AdamW
 // 6e-4, warmup + cosine) at afbench's CPU batch and length (aftt_trainer.h).
 TtPretrainConfig DefaultTtPretrainConfig(const TaskSpec& task);
 uint64_t TtPlannerKey(uint64_t dataset_hash, const TtPretrainConfig& config);
-// Trains an AFTT planner on `view` and writes it to PlannerCachePath(task, "tt", key).
+// Trains an AFTT planner on `view` and writes it to PlannerCachePath(task, "tt", key), keeping
+// and resuming its training state as PretrainToCache does.
 PlannerFile TtPretrainToCache(const TaskSpec& task, const data::ActionFreeView& view,
                               TtPretrainConfig config,
                               const std::function<void(int64_t, double)>& progress = {},
-                              std::string* path = nullptr);
+                              std::string* path = nullptr, const PretrainStateOptions& state = {});
 
 struct PlannerLoadOptions {
   int64_t updates = 0;     // training length the planner was made with (0: the default 50k)
@@ -93,6 +99,14 @@ struct PlannerProvenance {
 // given, is filled in.
 std::unique_ptr<Planner> LoadCachedPlanner(const TaskSpec& task, const std::string& kind,
                                            const PlannerLoadOptions& options = {},
+                                           PlannerProvenance* provenance = nullptr);
+// The same for a planner trained on `view`, read from `data_path`, which need not be the task's
+// file: `dataset_flag` true puts `--dataset <data_path>` into the pretrain command the error
+// names.
+std::unique_ptr<Planner> LoadCachedPlanner(const TaskSpec& task, const std::string& kind,
+                                           const data::ActionFreeView& view,
+                                           const std::string& data_path, bool dataset_flag,
+                                           const PlannerLoadOptions& options,
                                            PlannerProvenance* provenance = nullptr);
 
 }  // namespace afb::planners

@@ -145,7 +145,7 @@ PlannerKind AfdtKind(const std::string& kind, bool use_rtg) {
                                const PretrainRequest& r, const PretrainProgress& progress,
                                std::string* path) {
     return PretrainToCache(task, kind, view, AfdtConfigFor(task, use_rtg, view.obs_dim(), r),
-                           progress, path)
+                           progress, path, r.state)
         .checkpoints;
   };
   k.write = WriteAfdt;
@@ -156,6 +156,9 @@ PlannerKind AfdtKind(const std::string& kind, bool use_rtg) {
     auto net = std::make_shared<AfdtNet<float>>(p.model);
     CopyWeights(f, index, net.get());
     return std::make_unique<AfdtPlanner>(std::move(net), p.stats, o.planner);
+  };
+  k.held_out = [](const data::ActionFreeView& view, uint64_t seed) {
+    return AfdtSplit(view, seed).valid;
   };
   return k;
 }
@@ -234,7 +237,8 @@ PlannerKind TtKind() {
   };
   k.pretrain = [](const TaskSpec& task, const data::ActionFreeView& view, const PretrainRequest& r,
                   const PretrainProgress& progress, std::string* path) {
-    return TtPretrainToCache(task, view, TtConfigFor(task, view.obs_dim(), r), progress, path)
+    return TtPretrainToCache(task, view, TtConfigFor(task, view.obs_dim(), r), progress, path,
+                             r.state)
         .checkpoints;
   };
   k.write = WriteTt;
@@ -249,6 +253,9 @@ PlannerKind TtKind() {
     auto net = std::make_shared<TtNet<float>>(p.model);
     CopyWeights(f, index, net.get());
     return std::make_unique<TtPlanner>(std::move(net), p.disc, p.state_std, o);
+  };
+  k.held_out = [](const data::ActionFreeView& view, uint64_t seed) {
+    return AfttSplit(view, seed).valid;
   };
   return k;
 }
@@ -277,15 +284,27 @@ std::string CachedPlannerPath(const TaskSpec& task, const PlannerKind& kind,
 std::unique_ptr<Planner> LoadCachedPlanner(const TaskSpec& task, const std::string& kind_name,
                                            const PlannerLoadOptions& options,
                                            PlannerProvenance* provenance) {
-  const PlannerKind& kind = FindPlannerKind(kind_name);
   const std::string data_path = data::FindDatasetFile(task.name, task.d4rl_file);
   const data::ActionFreeView view =
       data::ReadActionFreeView(data_path, envs::MakeEnvSpec(task.env).obs_dim);
-  const PretrainRequest request{.updates = options.updates, .seed = options.seed};
-  const std::string train_config = kind.train_config(task, view.obs_dim(), request);
-  const uint64_t key = PlannerKey(view.content_hash(), train_config);
+  return LoadCachedPlanner(task, kind_name, view, data_path, /*dataset_flag=*/false, options,
+                           provenance);
+}
+
+std::unique_ptr<Planner> LoadCachedPlanner(const TaskSpec& task, const std::string& kind_name,
+                                           const data::ActionFreeView& view,
+                                           const std::string& data_path, bool dataset_flag,
+                                           const PlannerLoadOptions& options,
+                                           PlannerProvenance* provenance) {
+  const PlannerKind& kind = FindPlannerKind(kind_name);
+  PretrainRequest request;
+  request.updates = options.updates;
+  request.seed = options.seed;
+  const uint64_t key =
+      PlannerKey(view.content_hash(), kind.train_config(task, view.obs_dim(), request));
   const std::string path = PlannerCachePath(task.name, kind.name, key);
   std::string extra;
+  if (dataset_flag) extra += " --dataset " + data_path;
   if (options.updates > 0) extra += fmt::format(" --updates {}", options.updates);
   if (options.seed != 0) extra += fmt::format(" --seed {}", options.seed);
   if (!std::ifstream(path).good())

@@ -22,6 +22,9 @@ struct PretrainRequest {
   int64_t updates = 0;  // 0: the kind's default (the paper's 50k)
   uint64_t seed = 0;
   int threads = 1;  // results do not depend on it
+  // The training state kept while training and resumed from (pretrain_state.h); not part of
+  // the key.
+  PretrainStateOptions state;
 };
 
 using PretrainProgress = std::function<void(int64_t update, double loss)>;
@@ -32,7 +35,9 @@ struct PlannerKind {
   // Describe() of the training config a request gives on a dataset of state_dim: with the
   // dataset's content hash, it keys the cache (PlannerKey).
   std::function<std::string(const TaskSpec&, int state_dim, const PretrainRequest&)> train_config;
-  // Trains on `view`, writes the cache file (its path to *path), returns the checkpoints.
+  // Trains on `view` (resuming a stopped pretraining of the same key from its state file),
+  // writes the cache file (its path to *path), returns the checkpoints. A stop signal ends it
+  // with afb::Interrupted once the state is written.
   std::function<std::vector<Checkpoint>(const TaskSpec&, const data::ActionFreeView&,
                                         const PretrainRequest&, const PretrainProgress&,
                                         std::string* path)>
@@ -45,6 +50,8 @@ struct PlannerKind {
   // A planner with the weights of checkpoint `index` of a file of this kind (MakePlanner).
   std::function<std::unique_ptr<Planner>(const PlannerFile&, int index, const PlannerLoadOptions&)>
       make;
+  // The trajectories of `view` a pretraining of `seed` held out for its validation loss.
+  std::function<std::vector<int64_t>(const data::ActionFreeView&, uint64_t seed)> held_out;
 };
 
 const std::vector<PlannerKind>& PlannerKinds();

@@ -15,28 +15,39 @@ void TtSearch::Validate() const {
     const int v = f.get(*this);
     if (key == "context_transitions") {
       if (v < -1)
-        Fail("{} must be 0 or more, or -1 for as many as the planner's window allows (got {})",
-             f.flag, v);
+        Fail(
+            "{} {} is out of range: 0 or more, or -1 for as many past transitions as the "
+            "planner's window allows ({})",
+            f.name, v, f.flag);
+    } else if (key == "replan_every") {
+      if (v < 1 || v > horizon)
+        Fail(
+            "{} {} is out of range: 1 to the horizon, {}, since between searches the goals are "
+            "the last plan's states and a plan holds horizon of them ({})",
+            f.name, v, horizon, f.flag);
     } else if (v < 1) {
-      Fail("{} must be 1 or more (got {})", f.flag, v);
+      Fail("{} {} is out of range: 1 or more ({})", f.name, v, f.flag);
     }
   }
-  if (replan_every > horizon)
-    Fail(
-        "--tt-replan-every ({}) must be at most --tt-horizon ({}): between searches the goals "
-        "are the last plan's states, and a plan holds horizon of them",
-        replan_every, horizon);
 }
 
 void TtSearch::CheckFits(int window, const std::string& model) const {
   if (context_transitions < 0 && horizon + 1 > window)
-    Fail("{} holds {} transitions: horizon {} + 1 does not fit (--tt-horizon at most {})", model,
-         window, horizon, window - 1);
+    Fail("horizon {} does not fit {}'s window of {} transitions (horizon + 1): 1 to {} ({})",
+         horizon, model, window, window - 1, "--tt-horizon");
   if (context_transitions >= 0 && context_transitions + horizon + 1 > window)
     Fail(
-        "{} holds {} transitions: context {} + horizon {} + 1 = {} do not fit (--tt-context + "
-        "--tt-horizon + 1 at most {}; --tt-context -1 takes what the window allows)",
-        model, window, context_transitions, horizon, context_transitions + horizon + 1, window);
+        "context {} + horizon {} + 1 = {} transitions do not fit {}'s window of {}: context + "
+        "horizon at most {}, or context -1 for what the window allows (--tt-context, "
+        "--tt-horizon)",
+        context_transitions, horizon, context_transitions + horizon + 1, model, window, window - 1);
+}
+
+void TtSearch::CheckModel(int window, int bins, const std::string& model) const {
+  CheckFits(window, model);
+  if (top_k_state > bins)
+    Fail("top-k {} is out of range: 1 to {}'s {} bins per token (--tt-top-k)", top_k_state, model,
+         bins);
 }
 
 std::string TtSearch::Describe() const {
@@ -57,7 +68,8 @@ int GetWeightBits(const TtSearch& s) {
 }
 
 void SetWeightBits(TtSearch& s, int bits) {
-  if (bits != 32 && bits != 16) Fail("--tt-weight-bits must be 32 or 16 (got {})", bits);
+  if (bits != 32 && bits != 16)
+    Fail("weight bits {} is out of range: 32 (fp32) or 16 (fp16) (--tt-weight-bits)", bits);
   s.weights = bits == 16 ? nn::WeightFormat::kFp16 : nn::WeightFormat::kFp32;
 }
 

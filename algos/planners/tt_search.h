@@ -39,13 +39,17 @@ struct TtSearch {
   nn::WeightFormat weights = nn::WeightFormat::kFp32;
 
   bool operator==(const TtSearch&) const = default;
-  // Throws afb::Error naming the flag: every value 1 or more (context: 0 or more, or -1),
-  // replan_every at most horizon (a plan holds horizon states to follow).
+  // Throws afb::Error, one line "<what>: <valid range> (<flag>)": every value 1 or more
+  // (context: 0 or more, or -1), replan_every at most horizon (a plan holds horizon states to
+  // follow).
   void Validate() const;
-  // Throws afb::Error naming the flags when the prefix and the plan do not fit a model window of
-  // `window` transitions; `model` names the model in the message ("the hopper-medium tt
-  // planner's model").
+  // Throws afb::Error naming the flags and the valid range when the prefix and the plan do not
+  // fit a model window of `window` transitions; `model` names the model in the message ("the
+  // hopper-medium tt planner's model").
   void CheckFits(int window, const std::string& model) const;
+  // CheckFits, and top_k_state at most the model's `bins` per token: what `train`, `run` and
+  // `sweep` check when they parse the flags, against the model they would pretrain.
+  void CheckModel(int window, int bins, const std::string& model) const;
   // "beam 4 x 1, horizon 2, context 2, replan every 2, top-k 10" (context "max" for -1), then
   // ", fp16 weights" (", bf16 weights") when the weights are not fp32.
   std::string Describe() const;
@@ -55,6 +59,7 @@ struct TtSearch {
 // the whole number the file and the flag hold (weight_bits: 32 = fp32, 16 = fp16).
 struct TtSearchField {
   const char* key;
+  const char* name;  // in messages: "beam width"
   const char* flag;
   const char* help;
   int (*get)(const TtSearch&);  // an internal error for bf16 weights, which have no number
@@ -77,22 +82,22 @@ void SetWeightBits(TtSearch& s, int bits);
 }  // namespace tt_fields
 
 inline constexpr std::array<TtSearchField, 7> kTtSearchFields = {{
-    {"beam_width", "--tt-beam", "beams kept per imagined step",
+    {"beam_width", "beam width", "--tt-beam", "beams kept per imagined step",
      tt_fields::Get<&TtSearch::beam_width>, tt_fields::Set<&TtSearch::beam_width>},
-    {"expansion", "--tt-expansion", "candidates per beam and step",
+    {"expansion", "expansion", "--tt-expansion", "candidates per beam and step",
      tt_fields::Get<&TtSearch::expansion>, tt_fields::Set<&TtSearch::expansion>},
-    {"horizon", "--tt-horizon", "imagined transitions per search",
+    {"horizon", "horizon", "--tt-horizon", "imagined transitions per search",
      tt_fields::Get<&TtSearch::horizon>, tt_fields::Set<&TtSearch::horizon>},
-    {"context_transitions", "--tt-context",
+    {"context_transitions", "context", "--tt-context",
      "past transitions in the prefix (-1: as many as the model's window allows)",
      tt_fields::Get<&TtSearch::context_transitions>,
      tt_fields::Set<&TtSearch::context_transitions>},
-    {"replan_every", "--tt-replan-every",
+    {"replan_every", "replan every", "--tt-replan-every",
      "search every k-th env step, following the last plan in between (at most the horizon)",
      tt_fields::Get<&TtSearch::replan_every>, tt_fields::Set<&TtSearch::replan_every>},
-    {"top_k_state", "--tt-top-k", "state tokens sampled from the k most likely bins",
+    {"top_k_state", "top-k", "--tt-top-k", "state tokens sampled from the k most likely bins",
      tt_fields::Get<&TtSearch::top_k_state>, tt_fields::Set<&TtSearch::top_k_state>},
-    {"weight_bits", "--tt-weight-bits",
+    {"weight_bits", "weight bits", "--tt-weight-bits",
      "planner weights in the products: 32 (fp32) or 16 (rounded to fp16, faster)",
      tt_fields::GetWeightBits, tt_fields::SetWeightBits},
 }};

@@ -6,44 +6,25 @@
 //                                       already sliding), mode 1 = incremental (exact KV
 //                                       cache), 0 = recompute the window, 2 = approximate
 //                                       sliding cache (opt-in); us_per_env counter
+//   BM_Planner_StateSave/kind           one save of a 50k-update pretraining's training state
+//                                       just before its end (five checkpoints held), kind 0 =
+//                                       the locomotion AFDT, 1 = the default AFTT; MB counter
 // Compare with suite/bench/afdt_torch.py (the same model in PyTorch), run right after.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
+#include <filesystem>
 #include <memory>
 
 #include "algos/planners/afdt_planner.h"
 #include "algos/planners/afdt_trainer.h"
+#include "algos/planners/aftt_trainer.h"
+#include "algos/planners/pretrain_state.h"
 #include "core/malloc_config.h"
+#include "suite/bench/random_walk_view.h"
 
 namespace afb::planners {
 namespace {
-
-constexpr int kStateDim = 17;
-
-// 200 trajectories x 200 steps of a random walk in 17 dims.
-const data::ActionFreeView& BenchView() {
-  static const data::ActionFreeView view = [] {
-    data::OfflineDataset d;
-    d.obs_dim = kStateDim;
-    d.act_dim = 1;
-    Rng rng(1);
-    for (int j = 0; j < 200; ++j) {
-      std::vector<float> s(kStateDim, 0.f);
-      for (int t = 0; t < 200; ++t) {
-        for (float& x : s) x += 0.1f * float(rng.Normal());
-        d.observations.insert(d.observations.end(), s.begin(), s.end());
-        d.actions.push_back(0);
-        d.rewards.push_back(float(rng.Uniform()));
-        d.terminals.push_back(0);
-        d.timeouts.push_back(t == 199);
-      }
-    }
-    d.size = int64_t(d.rewards.size());
-    return data::ActionFreeView(std::move(d));
-  }();
-  return view;
-}
 
 void BM_Planner_TrainStep(benchmark::State& state) {
   PretrainConfig p;
@@ -51,7 +32,7 @@ void BM_Planner_TrainStep(benchmark::State& state) {
   p.rtg_scale = 1000;
   p.threads = int(state.range(0));
   p.shards = 2;
-  AfdtTrainer trainer(BenchView(), p);
+  AfdtTrainer trainer(RandomWalkView(), p);
   for (int i = 0; i < 3; ++i) trainer.Step();  // warm up: touch every buffer
   for (auto _ : state) benchmark::DoNotOptimize(trainer.Step());
   const double flops = 2.0 * double(trainer.MacsPerStep());
@@ -71,15 +52,15 @@ BENCHMARK(BM_Planner_TrainStep)
 void BM_Planner_Plan(benchmark::State& state) {
   const int N = int(state.range(0));
   AfdtConfig c;
-  c.state_dim = kStateDim;
+  c.state_dim = kBenchStateDim;
   c.blocks = int(state.range(1));
   auto net = std::make_shared<AfdtNet<float>>(c);
   net->Init(3);
   PlannerStats s;
-  s.state_mean.assign(kStateDim, 0.f);
-  s.state_std.assign(kStateDim, 1.f);
-  s.delta_mean.assign(kStateDim, 0.f);
-  s.delta_std.assign(kStateDim, 0.1f);
+  s.state_mean.assign(kBenchStateDim, 0.f);
+  s.state_std.assign(kBenchStateDim, 1.f);
+  s.delta_mean.assign(kBenchStateDim, 0.f);
+  s.delta_std.assign(kBenchStateDim, 0.1f);
   s.rtg_target = 3600;
   s.rtg_scale = 1000;
   AfdtPlannerOptions o;
@@ -90,7 +71,7 @@ void BM_Planner_Plan(benchmark::State& state) {
   AfdtPlanner planner(net, s, o);
   planner.Allocate(N);
   Rng rng(5);
-  std::vector<float> obs(size_t(kStateDim) * N), goal(obs.size()), reward(N, 1.f);
+  std::vector<float> obs(size_t(kBenchStateDim) * N), goal(obs.size()), reward(N, 1.f);
   for (float& x : obs) x = float(rng.Normal());
   std::vector<uint8_t> all(N, 1);
   int64_t t = 0;
@@ -114,6 +95,47 @@ BENCHMARK(BM_Planner_Plan)
     ->ArgsProduct({{1}, {3}, {1}, {1, 2}, {2}})  // one env's columns in two parts
     ->Unit(benchmark::kMicrosecond)
     ->UseRealTime();
+
+// The save of a trainer's state with five checkpoints of its weights, into the temp folder.
+template <typename Trainer>
+void SaveStateOf(Trainer& trainer, const std::string& config, benchmark::State& state) {
+  trainer.Step();
+  TrainProgress progress;
+  const auto& ps = trainer.net().params();
+  for (int64_t u : {3000, 5000, 10000, 15000, 30000})
+    progress.checkpoints.push_back(
+        {u, 1.0, 1.0, std::vector<float>(ps.params(), ps.params() + ps.size())});
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "afb_bench_pretrain.afb.state").string();
+  const PretrainStateId id{path, 1, config, "bench", "bench"};
+  for (auto _ : state)
+    SavePretrainState(
+        id, 49999, [&](BinaryWriter* w) { trainer.SaveState(w); }, progress);
+  state.counters["MB"] = double(std::filesystem::file_size(path)) * 1e-6;
+  state.counters["params"] = double(ps.size());
+  std::filesystem::remove(path);
+}
+
+void BM_Planner_StateSave(benchmark::State& state) {
+  if (state.range(0) == 0) {
+    PretrainConfig p;
+    p.model.blocks = 3;
+    p.rtg_scale = 1000;
+    AfdtTrainer trainer(RandomWalkView(), p);
+    SaveStateOf(trainer, p.Describe(), state);
+  } else {
+    TtPretrainConfig p;
+    TtTrainer trainer(RandomWalkView(), p);
+    SaveStateOf(trainer, p.Describe(), state);
+  }
+}
+BENCHMARK(BM_Planner_StateSave)
+    ->Arg(0)
+    ->Arg(1)
+    ->ArgName("kind")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(5);
 
 }  // namespace
 }  // namespace afb::planners

@@ -18,7 +18,7 @@
 #include <string>
 #include <vector>
 
-#include "algos/planners/planner_file.h"
+#include "algos/planners/planner_cache.h"
 #include "algos/planners/planner_kinds.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -181,22 +181,13 @@ void RunTrace(const TraceArgs& a) {
   std::vector<reports::TrajectoryPanel> panels;
   for (size_t f = 0; f < files.size(); ++f) {
     const data::ActionFreeView view = data::ReadActionFreeView(files[f], obs_dim);
-    const planners::PretrainRequest request{.updates = a.updates};
-    const std::string path = planners::CachedPlannerPath(task, kind, view, request);
-    if (!std::filesystem::exists(path))
-      Fail(
-          "no {} planner of {} updates on {} in the cache; `afbench pretrain --task {} --planner "
-          "{}{}{}` makes it (--dataset)",
-          kind.name, a.updates > 0 ? a.updates : 50000, files[f], task.name, kind.name,
-          a.datasets.empty() ? "" : " --dataset " + files[f],
-          a.updates > 0 ? fmt::format(" --updates {}", a.updates) : "");
     planners::PlannerLoadOptions options;
     options.updates = a.updates;
     options.checkpoint = a.checkpoint;
-    const planners::PlannerFile file = planners::LoadPlannerFile(path, kind.name);
-    const int index = planners::SelectCheckpoint(file, a.checkpoint);
-    const int64_t update = file.checkpoints[index].update;
-    const std::unique_ptr<planners::Planner> planner = kind.make(file, index, options);
+    planners::PlannerProvenance provenance;
+    const std::unique_ptr<planners::Planner> planner = planners::LoadCachedPlanner(
+        task, kind.name, view, files[f], !a.datasets.empty(), options, &provenance);
+    const int64_t update = provenance.checkpoint_update;
     const std::string label =
         a.labels.empty() ? std::filesystem::path(files[f]).filename().string() : a.labels[f];
     const auto rows = EpisodeFromStart(view, x0, y0, a.steps + 1);
@@ -261,6 +252,7 @@ void AddPlannerCommand(CLI::App& app) {
       ->capture_default_str();
   trace->add_option("--out", a->out, "Output folder")->required();
   trace->callback([a] { RunTrace(*a); });
+  AddPlannerEvalCommand(cmd);
 }
 
 }  // namespace afb::cli

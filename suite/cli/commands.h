@@ -20,6 +20,8 @@ void AddTrainCommand(CLI::App& app);
 void AddReportCommand(CLI::App& app);
 void AddPretrainCommand(CLI::App& app);
 void AddPlannerCommand(CLI::App& app);
+// `afbench planner eval`, under the planner command.
+void AddPlannerEvalCommand(CLI::App* planner_cmd);
 void AddBehaviorCommand(CLI::App& app);
 void AddBenchCommand(CLI::App& app);
 

@@ -169,3 +169,19 @@ TEST(SplitTrainValidTest, SizesFollowTheReferenceAndSeedsAreDeterministic) {
 
 }  // namespace
 }  // namespace afb::data
+
+namespace afb::data {
+namespace {
+
+TEST(SplitTrainValidTest, OrAllUsesEveryTrajectoryOnBothSidesUnderTen) {
+  const TrainValidSplit few = SplitTrainValidOrAll(5, 3);
+  EXPECT_EQ(few.train, (std::vector<int64_t>{0, 1, 2, 3, 4}));
+  EXPECT_EQ(few.valid, few.train);
+  const TrainValidSplit many = SplitTrainValidOrAll(25, 3), plain = SplitTrainValid(25, 3);
+  EXPECT_EQ(many.train, plain.train);
+  EXPECT_EQ(many.valid, plain.valid);
+  EXPECT_EQ(many.valid.size(), 7u);  // 25 - floor(25 / 10) * 9
+}
+
+}  // namespace
+}  // namespace afb::data

@@ -19,6 +19,7 @@
 #include "core/rng.h"
 #include "datagen/maze2d_recipe.h"
 #include "datasets/offline_dataset.h"
+#include "datasets/random_walk.h"
 #include "datasets/tasks.h"
 #include "envs/env_spec.h"
 #include "reports/metric_sink.h"
@@ -119,23 +120,8 @@ class Cache {
       r.progress = ProgressBar::Mode::kNever;
       return data::MakeMaze2dDataset(r);
     }
-    const int D = envs::MakeEnvSpec(task.env).obs_dim;
-    data::OfflineDataset d;
-    d.obs_dim = D;
-    d.act_dim = 1;
-    Rng rng(11);
-    for (int j = 0; j < 20; ++j) {
-      std::vector<float> s(D, 0.f);
-      for (int t = 0; t < 50; ++t) {
-        for (int k = 0; k < D; ++k) s[k] += 0.1f * float(rng.Normal());
-        d.observations.insert(d.observations.end(), s.begin(), s.end());
-        d.actions.push_back(0.f);
-        d.rewards.push_back(float(rng.Uniform(0, 3)));
-        d.terminals.push_back(0);
-        d.timeouts.push_back(t == 49);
-      }
-    }
-    d.size = int64_t(d.rewards.size());
+    data::OfflineDataset d = data::RandomWalkDataset(envs::MakeEnvSpec(task.env).obs_dim, 20, 50,
+                                                     /*seed=*/11, /*reward_max=*/3.0);
     d.metadata[data::kMetaRecipe] = std::string("guided_test random walk");
     d.metadata[data::kMetaSeed] = int64_t{11};
     return d;

@@ -149,13 +149,13 @@ TEST(TtSearchTest, BadSettingsAreOneClearLine) {
     const char* expect;
   };
   const std::vector<Case> cases = {
-      {&TtSearch::beam_width, 0, "--tt-beam must be 1 or more (got 0)"},
-      {&TtSearch::expansion, -1, "--tt-expansion must be 1 or more (got -1)"},
-      {&TtSearch::horizon, 0, "--tt-horizon must be 1 or more (got 0)"},
-      {&TtSearch::context_transitions, -2, "--tt-context must be 0 or more, or -1"},
-      {&TtSearch::replan_every, 0, "--tt-replan-every must be 1 or more (got 0)"},
-      {&TtSearch::top_k_state, 0, "--tt-top-k must be 1 or more (got 0)"},
-      {&TtSearch::replan_every, 3, "--tt-replan-every (3) must be at most --tt-horizon (2)"},
+      {&TtSearch::beam_width, 0, "beam width 0 is out of range: 1 or more (--tt-beam)"},
+      {&TtSearch::expansion, -1, "expansion -1 is out of range: 1 or more (--tt-expansion)"},
+      {&TtSearch::horizon, 0, "horizon 0 is out of range: 1 or more (--tt-horizon)"},
+      {&TtSearch::context_transitions, -2, "context -2 is out of range: 0 or more, or -1"},
+      {&TtSearch::replan_every, 0, "replan every 0 is out of range: 1 to the horizon, 2"},
+      {&TtSearch::top_k_state, 0, "top-k 0 is out of range: 1 or more (--tt-top-k)"},
+      {&TtSearch::replan_every, 3, "replan every 3 is out of range: 1 to the horizon, 2"},
   };
   for (const Case& k : cases) {
     OnlineConfig c = good;
@@ -167,11 +167,14 @@ TEST(TtSearchTest, BadSettingsAreOneClearLine) {
   c.tt_search.context_transitions = 3;
   c.tt_search.horizon = 3;
   ExpectRejected(c,
-                 "AF-Guide[TT]: the maze2d-umaze tt planner's model holds 6 transitions: context 3 "
-                 "+ horizon 3 + 1 = 7 do not fit (--tt-context + --tt-horizon + 1 at most 6");
+                 "AF-Guide[TT]: context 3 + horizon 3 + 1 = 7 transitions do not fit the "
+                 "maze2d-umaze tt planner's model's window of 6: context + horizon at most 5, or "
+                 "context -1 for what the window allows (--tt-context, --tt-horizon)");
   c.tt_search.context_transitions = -1;
   c.tt_search.horizon = 6;
-  ExpectRejected(c, "horizon 6 + 1 does not fit (--tt-horizon at most 5)");
+  ExpectRejected(c,
+                 "horizon 6 does not fit the maze2d-umaze tt planner's model's window of 6 "
+                 "transitions (horizon + 1): 1 to 5 (--tt-horizon)");
   c.tt_search.horizon = 5;  // what the window allows: no past transitions
   c.tt_search.replan_every = 1;
   EXPECT_EQ(RunOnline(c).env_steps, 200);

@@ -3,8 +3,10 @@
 #include "algos/planners/afdt_model.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
+#include <string>
 
 #include "algos/nn/serialize.h"
 #include "tests/algos/nn/grad_check.h"
@@ -121,8 +123,9 @@ TEST(AfdtModelTest, ParamsRoundTripThroughAFile) {
   AfdtNet<float> a(c), b(c);
   a.Init(1);
   b.Init(2);
-  const std::string path =
-      (std::filesystem::temp_directory_path() / "afdt_model_test.afbp").string();
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("afdt_model_test_" + std::to_string(::getpid()) + ".afbp"))
+                               .string();
   nn::SaveParams(path, c.Describe(), a.params());
   nn::LoadParams(path, c.Describe(), &b.params());
   for (int64_t i = 0; i < a.params().size(); ++i)

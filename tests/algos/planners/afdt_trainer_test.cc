@@ -4,11 +4,13 @@
 #include "algos/planners/afdt_trainer.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <limits>
+#include <string>
 
 #include "algos/planners/planner_cache.h"
 #include "core/atomic_file.h"
@@ -179,8 +181,9 @@ TEST(AfdtTrainerTest, CheckpointsAndSameNumbersAtAnyThreadCount) {
   f.dataset_hash = view.content_hash();
   f.payload = AfdtPayload{.model = one.config().model, .stats = StatsOf(view, 5, 10)};
   f.checkpoints = ck;
-  const std::string path =
-      (std::filesystem::temp_directory_path() / "afdt_trainer_test.afb").string();
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("afdt_trainer_test_" + std::to_string(::getpid()) + ".afb"))
+                               .string();
   SavePlannerFile(path, f);
   const PlannerFile g = LoadPlannerFile(path, "afdt");
   EXPECT_EQ(g.task, "toy");
@@ -252,7 +255,8 @@ namespace {
 // PretrainToCache, then LoadCachedPlanner finds it by (dataset hash, config); another seed
 // is a clear error naming the command that makes it.
 TEST(PlannerCacheTest, PretrainThenLoadCachedPlanner) {
-  const auto dir = std::filesystem::temp_directory_path() / "afb-planner-factory-test";
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("afb_planner_factory_test_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   setenv("AFBENCH_DATA", (dir / "data").c_str(), 1);
   setenv("AFBENCH_CACHE", (dir / "cache").c_str(), 1);

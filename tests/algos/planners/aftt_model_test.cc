@@ -96,6 +96,41 @@ TEST(TtModelTest, WholeModelGradientMatchesFiniteDifferences) {
                     &net.params(), 1e-6);
 }
 
+// The same over a window longer than an attention query block (143 positions: 3 blocks), with
+// dropout, so every blocked product of the forward and backward is checked.
+TEST(TtModelTest, GradientMatchesFiniteDifferencesAcrossQueryBlocks) {
+  TtConfig cfg = Tiny(0.1);
+  cfg.context_len = 36;  // 144 positions
+  const int T = cfg.seq_len() - 1, V = cfg.bins;
+  ASSERT_GT(T, 2 * TtNet<double>::kQueryBlock);
+  TtNet<double> net(cfg);
+  net.Init(5);
+  Rng init(9);
+  for (int64_t i = 0; i < net.params().size(); ++i) net.params().params()[i] += 0.3 * init.Normal();
+  Rng rng(6);
+  std::vector<int32_t> tokens(T), targets(T);
+  for (int i = 0; i < T; ++i) {
+    tokens[i] = int32_t(rng.UniformInt(V));
+    targets[i] = i % 5 == 2 ? -1 : int32_t(rng.UniformInt(V));
+  }
+  TtCache<double> cache;
+  net.AllocateCache(&cache, 1, T);
+  auto loss = [&] {
+    Rng drop(12);
+    net.Forward(net.params(), tokens.data(), /*training=*/true, drop, &cache);
+    return nn::SoftmaxCrossEntropyLoss<double>(cache.logits, targets.data(),
+                                               nn::NoInputGrad<double>());
+  };
+  loss();
+  MatD dlogits = MatD::Zero(V, T);
+  nn::SoftmaxCrossEntropyLoss<double>(cache.logits, targets.data(), dlogits);
+  net.params().ZeroGrad();
+  net.Backward(net.params(), dlogits, &cache, &net.params());
+  std::vector<double> analytic(net.params().grads(), net.params().grads() + net.params().size());
+  ExpectGradMatches("aftt blocks", net.params().params(), net.params().size(), analytic.data(),
+                    loss, &net.params(), 1e-6);
+}
+
 // Position p's logits depend on tokens 0..p only, and never on an earlier value token.
 TEST(TtModelTest, AttentionIsCausalAndHidesValueTokens) {
   const TtConfig cfg = Tiny(0.0);

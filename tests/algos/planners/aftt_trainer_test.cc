@@ -4,10 +4,12 @@
 #include "algos/planners/aftt_trainer.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <string>
 
 #include "algos/planners/planner_cache.h"
 #include "algos/planners/planner_kinds.h"
@@ -126,7 +128,8 @@ TEST(TtTrainerTest, SameNumbersAtAnyThreadCount) {
 }
 
 TEST(TtTrainerTest, PlannerFileRoundTripAndKinds) {
-  const auto dir = std::filesystem::temp_directory_path() / "afb_aftt_cache_test";
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("afb_aftt_cache_test_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   setenv("AFBENCH_CACHE", dir.c_str(), 1);
   const data::ActionFreeView view = RotationView();
@@ -161,7 +164,8 @@ TEST(TtTrainerTest, PlannerFileRoundTripAndKinds) {
 // TtPretrainToCache with the default model, LoadCachedPlanner(task, "tt") plans with it;
 // another seed is an error naming the command.
 TEST(TtTrainerTest, PretrainThenLoadCachedPlanner) {
-  const auto dir = std::filesystem::temp_directory_path() / "afb-aftt-factory-test";
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("afb_aftt_factory_test_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   setenv("AFBENCH_DATA", (dir / "data").c_str(), 1);
   setenv("AFBENCH_CACHE", (dir / "cache").c_str(), 1);
