@@ -11,6 +11,7 @@
 #include "core/rng.h"
 #include "reports/plots.h"
 #include "reports/report_common.h"
+#include "reports/shared_runs.h"
 
 namespace afb::reports {
 namespace {
@@ -85,8 +86,14 @@ AcrossTasksView AcrossTasksOf(const ReportData& d, const ReportOptions& o) {
   std::map<std::string, MethodAcrossTasks> by_method;
   std::vector<double> all;
   for (const std::string& task : v.tasks) {
-    for (const RunInfo* r : RunsOf(d, task)) v.runs.push_back(r);
+    for (const RunInfo* r : RunsOf(d, task))
+      if (r->shared_from.empty()) v.runs.push_back(r);
     for (const MethodSummary& m : Summaries(RowsOf(d, task), kReportEvalScore, o.last_k, 0)) {
+      // Shared runs count under their own task alone.
+      if (const std::string from = SharedFrom(d, task, m.method); !from.empty()) {
+        v.left_out.push_back(fmt::format("{} on {} (the runs of {})", m.method, task, from));
+        continue;
+      }
       MethodAcrossTasks& e = by_method[m.method];
       e.method = m.method;
       e.tasks.push_back(task);
@@ -138,6 +145,15 @@ std::string AcrossTasksMarkdown(const AcrossTasksView& v, const ReportOptions& o
       "with replacement from that task alone, as many as it has; seed {} and the method's name), "
       "the 2.5th and 97.5th percentiles of each statistic over the resamples\n",
       v.samples, kAcrossTasksSeed);
+  if (!v.left_out.empty()) {
+    std::string left_out;
+    for (const std::string& c : v.left_out) left_out += (left_out.empty() ? "" : "; ") + c;
+    md += fmt::format(
+        "- each run counts once: {} does not read the dataset, so its runs of one task are shown "
+        "beside the other datasets of their env, but pooled here under their own task alone, not "
+        "again as {}\n",
+        kSharedMethod, left_out);
+  }
   if (!same_tasks)
     md +=
         "- the methods did not all run on the same tasks: each row pools its own tasks' runs, so "

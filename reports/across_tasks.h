@@ -5,7 +5,8 @@
 // each task's runs with replacement from that task alone, so tasks keep their run counts.
 //
 // A run's score is its final score of summary.md (the mean of its last `last_k` evaluations of
-// eval/normalized_score); diverged runs are not among the runs (LoadRunFolders).
+// eval/normalized_score); diverged runs are not among the runs (LoadRunFolders), and a run shown
+// beside other datasets of its env (reports/shared_runs.h) counts under its own task alone.
 #pragma once
 
 #include <cstdint>
@@ -36,6 +37,9 @@ struct AcrossTasksView {
   std::vector<double> taus;                // the profile's thresholds, ascending
   std::vector<MethodAcrossTasks> methods;  // paper order
   int samples = 0;                         // bootstrap resamples per method
+  // Runs shown beside a task they were not run on (reports/shared_runs.h), left out of the pool:
+  // "SAC on halfcheetah-medium-replay (the runs of halfcheetah-medium)".
+  std::vector<std::string> left_out;
   bool Shown() const { return tasks.size() >= 2; }
 };
 // The view of `data` (methods empty unless Shown()). The runs are scored with

@@ -3,7 +3,6 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -156,27 +155,60 @@ PooledEstimates StratifiedEstimates(const std::vector<std::vector<double>>& stra
   return out;
 }
 
-double TQuantile975(double df) {
-  // (df, quantile) from the t distribution's tables
-  static constexpr std::array<std::pair<double, double>, 33> kTable = {{
-      {1, 12.7062}, {2, 4.3027},  {3, 3.1824},   {4, 2.7764},  {5, 2.5706},  {6, 2.4469},
-      {7, 2.3646},  {8, 2.3060},  {9, 2.2622},   {10, 2.2281}, {11, 2.2010}, {12, 2.1788},
-      {13, 2.1604}, {14, 2.1448}, {15, 2.1314},  {16, 2.1199}, {17, 2.1098}, {18, 2.1009},
-      {19, 2.0930}, {20, 2.0860}, {21, 2.0796},  {22, 2.0739}, {23, 2.0687}, {24, 2.0639},
-      {25, 2.0595}, {26, 2.0555}, {27, 2.0518},  {28, 2.0484}, {29, 2.0452}, {30, 2.0423},
-      {40, 2.0211}, {60, 2.0003}, {120, 1.9799},
-  }};
-  AFB_CHECK(df > 0, "t quantile: df {} must be positive", df);
-  if (df <= 1) return kTable[0].second;  // Welch's df is at least min(n_a, n_b) - 1 >= 1
-  for (size_t k = 1; k < kTable.size(); ++k)
-    if (df <= kTable[k].first) {
-      const auto [d0, q0] = kTable[k - 1];
-      const auto [d1, q1] = kTable[k];
-      const double w = (1 / d0 - 1 / df) / (1 / d0 - 1 / d1);  // linear in 1/df
-      return q0 + w * (q1 - q0);
+namespace {
+
+// The continued fraction of the regularized incomplete beta function I_x(a, b), evaluated by the
+// modified Lentz method; converges fast for x < (a + 1) / (a + b + 2).
+double BetaContinuedFraction(double a, double b, double x) {
+  constexpr double kTiny = 1e-300, kEps = 1e-15;
+  auto floor_tiny = [](double v) { return std::abs(v) < kTiny ? kTiny : v; };
+  double c = 1, d = 1 / floor_tiny(1 - (a + b) * x / (a + 1));
+  double h = d;
+  for (int m = 1; m <= 300; ++m) {
+    // the even and then the odd term of the fraction
+    for (const double coef : {m * (b - m) * x / ((a + 2 * m - 1) * (a + 2 * m)),
+                              -(a + m) * (a + b + m) * x / ((a + 2 * m) * (a + 2 * m + 1))}) {
+      d = 1 / floor_tiny(1 + coef * d);
+      c = floor_tiny(1 + coef / c);
+      h *= d * c;
     }
-  const double w = 1 - 120.0 / df;  // from 120 towards infinity, linear in 1/df
-  return kTable.back().second + w * (1.959964 - kTable.back().second);
+    if (std::abs(d * c - 1) < kEps) break;
+  }
+  return h;
+}
+
+// The regularized incomplete beta function I_x(a, b) for a, b > 0 and x in [0, 1].
+double RegularizedBeta(double a, double b, double x) {
+  if (x <= 0) return 0;
+  if (x >= 1) return 1;
+  const double front = std::exp(std::lgamma(a + b) - std::lgamma(a) - std::lgamma(b) +
+                                a * std::log(x) + b * std::log1p(-x));
+  if (x < (a + 1) / (a + b + 2)) return front * BetaContinuedFraction(a, b, x) / a;
+  // otherwise by the symmetry I_x(a, b) = 1 - I_{1-x}(b, a)
+  return 1 - front * BetaContinuedFraction(b, a, 1 - x) / b;
+}
+
+}  // namespace
+
+double StudentTCdf(double t, double df) {
+  AFB_CHECK(df > 0, "t distribution: df {} must be positive", df);
+  const double tail = 0.5 * RegularizedBeta(df / 2, 0.5, df / (df + t * t));  // P(T > |t|)
+  return t >= 0 ? 1 - tail : tail;
+}
+
+double TQuantile975(double df) {
+  AFB_CHECK(df > 0, "t quantile: df {} must be positive", df);
+  // Bracket the root of StudentTCdf(q) = 0.975 above the normal quantile, then bisect.
+  double lo = 1.959963984540054, hi = 2 * lo;
+  while (StudentTCdf(hi, df) < 0.975) {
+    lo = hi;
+    hi *= 2;
+  }
+  for (int i = 0; i < 200 && hi - lo > 1e-12 * hi; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (StudentTCdf(mid, df) < 0.975 ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
 }
 
 DifferenceInterval WelchDifference(const std::vector<double>& a, const std::vector<double>& b) {
@@ -200,6 +232,20 @@ DifferenceInterval WelchDifference(const std::vector<double>& a, const std::vect
   out.df =
       (va + vb) * (va + vb) / (va * va / double(a.size() - 1) + vb * vb / double(b.size() - 1));
   const double half = TQuantile975(out.df) * se;
+  out.lo = out.diff - half;
+  out.hi = out.diff + half;
+  return out;
+}
+
+DifferenceInterval MeanInterval(const std::vector<double>& a) {
+  DifferenceInterval out;
+  out.diff = Mean(a);
+  if (a.size() < 2) {
+    out.lo = out.hi = out.df = NAN;
+    return out;
+  }
+  out.df = double(a.size() - 1);
+  const double half = TQuantile975(out.df) * Std(a) / std::sqrt(double(a.size()));
   out.lo = out.diff - half;
   out.hi = out.diff + half;
   return out;

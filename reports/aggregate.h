@@ -23,6 +23,7 @@ struct CurvePoint {
 struct Curve {
   std::string task, method;
   std::vector<CurvePoint> points;  // sorted by env_step
+  std::string legend_note{};       // a line under the method in the plot's legend, or empty
 };
 
 // One curve per (task, method) for `metric`, in order of first appearance.
@@ -104,9 +105,14 @@ struct DifferenceInterval {
   double df = 0;  // Welch-Satterthwaite degrees of freedom
 };
 DifferenceInterval WelchDifference(const std::vector<double>& a, const std::vector<double>& b);
+// The mean of `a` with its 95% Student t interval (n - 1 degrees of freedom), in the same shape:
+// diff is the mean; lo and hi are NaN for fewer than 2 values.
+DifferenceInterval MeanInterval(const std::vector<double>& a);
 
-// Student's t 0.975 quantile for df > 0 degrees of freedom: exact at whole df 1 to 30, 40, 60
-// and 120, linear in 1/df between them and towards the normal 1.95996 beyond.
+// The Student t distribution with df > 0 degrees of freedom (fractional df allowed, as Welch's
+// are): its CDF at t, from the regularized incomplete beta function, and its 0.975 quantile,
+// the root of StudentTCdf(q, df) = 0.975 by bisection (within 1e-8 of scipy's t.ppf, relative).
+double StudentTCdf(double t, double df);
 double TQuantile975(double df);
 
 // One per-seed quantity summarised across seeds.

@@ -616,7 +616,8 @@ class Renderer {
         "tt_bench (state dim 17: 19 tokens per transition, GPT 4 layers × 4 heads × 128). "
         "Training has no peer here (GFLOP/s against the fp32 peak). Planning: beam search per "
         "env step, reference = `BM_Afdt_Plan` (the AFDT planner, 3 blocks, exact KV cache) at "
-        "the same N and threads in the same process; ratio = AFTT time / AFDT time. {}",
+        "the same N and threads in the same process; ratio = AFTT time / AFDT time; GFLOP/s "
+        "counts every fed token's products, heads and attention over the keys it reads. {}",
         RawLink("tt")));
     Line();
     std::vector<Row> rows;
@@ -638,9 +639,14 @@ class Renderer {
       if (c.family != "BM_Tt_Plan" || !Wanted(c.threads())) continue;
       Row r;
       const int context = c.arg("context");
-      r.label = fmt::format("AFTT plan, beam {} × {}, horizon {}, search every {}, past {}, N = {}",
-                            c.arg("beam"), c.arg("expand"), c.arg("horizon"), c.arg("replan"),
-                            context < 0 ? std::string("all") : std::to_string(context), c.arg("N"));
+      const int weights = c.arg("weights", 0);
+      r.label =
+          fmt::format("AFTT plan, beam {} × {}, horizon {}, search every {}, past {}, N = {}{}",
+                      c.arg("beam"), c.arg("expand"), c.arg("horizon"), c.arg("replan"),
+                      context < 0 ? std::string("all") : std::to_string(context), c.arg("N"),
+                      weights == 1   ? ", bf16 weights"
+                      : weights == 2 ? ", fp16 weights"
+                                     : "");
       r.threads = c.threads();
       const double us = c.counter("us_per_env");
       r.value = Seconds(us * 1e-6) + "/env";
@@ -649,6 +655,8 @@ class Renderer {
       const double ref = afdt ? afdt->counter("us_per_env") : kNaN;
       r.reference = afdt ? Seconds(ref * 1e-6) + "/env" : "—";
       r.ratio = Ratio(us / ref);
+      r.gflops = Gflops(c.counter("GFLOP/s"));
+      r.pct = Pct(c.counter("GFLOP/s"), c.threads());
       rows.push_back(r);
     }
     Table({"benchmark", "threads", "afbench", "spread", "AFDT plan (same N)", "AFTT / AFDT",

@@ -100,12 +100,18 @@ std::string BandAndLine(const std::string& band, const std::string& line, const 
                      line, color);
 }
 
-// Entry `i` of the legend: a colour swatch and the method's name.
-std::string LegendEntry(size_t i, const std::string& method, const char* color) {
-  const double ly = kT + 16 * i;
-  return fmt::format("<rect x=\"{}\" y=\"{}\" width=\"12\" height=\"3\" fill=\"{}\"/>\n",
-                     kW - kR + 10, ly, color) +
-         fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", kW - kR + 26, ly + 5, method);
+// A legend entry at line `line` (16 px a line): a colour swatch and the method's name, and a
+// `note` under it in small grey type when there is one (the entry then takes two lines).
+std::string LegendEntry(size_t line, const std::string& method, const char* color,
+                        const std::string& note = "") {
+  const double ly = kT + 16 * line;
+  std::string s = fmt::format("<rect x=\"{}\" y=\"{}\" width=\"12\" height=\"3\" fill=\"{}\"/>\n",
+                              kW - kR + 10, ly, color) +
+                  fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", kW - kR + 26, ly + 5, method);
+  if (!note.empty())
+    s += fmt::format("<text x=\"{}\" y=\"{}\" font-size=\"9\" fill=\"#555\">{}</text>\n",
+                     kW - kR + 10, ly + 19, note);
+  return s;
 }
 
 }  // namespace
@@ -146,6 +152,7 @@ std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
   }
   s += AxisLabels("env steps", y_label);
   // Bands, lines, legend.
+  size_t legend_line = 0;
   for (size_t i = 0; i < curves.size(); ++i) {
     const Curve& c = curves[i];
     const char* color = MethodColor(c.method);
@@ -156,7 +163,8 @@ std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
       band += fmt::format("{:.1f},{:.1f} ", area.X(it->env_step), area.Y(it->mean - it->std));
     for (const CurvePoint& p : c.points)
       line += fmt::format("{:.1f},{:.1f} ", area.X(p.env_step), area.Y(p.mean));
-    s += BandAndLine(band, line, color) + LegendEntry(i, c.method, color);
+    s += BandAndLine(band, line, color) + LegendEntry(legend_line, c.method, color, c.legend_note);
+    legend_line += c.legend_note.empty() ? 1 : 2;
   }
   s += "</svg>\n";
   return s;
@@ -255,7 +263,7 @@ std::string TrajectoriesSvg(const std::string& env, const std::string& title,
     std::map<int, std::vector<const TrajectoryPoint*>> episodes;
     for (const TrajectoryPoint& t : panel.points) episodes[t.episode].push_back(&t);
     s += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" fill=\"{}\">{}{}</text>\n", ox, oy - 8, color,
-                     panel.method,
+                     panel.method + panel.note,
                      panel.seed >= 0
                          ? fmt::format(" (seed {}, {} episodes)", panel.seed, episodes.size())
                          : std::string());

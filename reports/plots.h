@@ -10,7 +10,8 @@
 
 namespace afb::reports {
 
-// SVG plot of curves (mean line, ±std band), one colour per method.
+// SVG plot of curves (mean line, ±std band), one colour per method; the legend names the method
+// and the curve's note under it.
 std::string CurvesSvg(const std::vector<Curve>& curves, std::string_view title,
                       std::string_view y_label);
 
@@ -31,6 +32,7 @@ struct TrajectoryPanel {
   std::string method;
   int seed = 0;  // -1: a path that is not a seed's (the panel is labelled by method alone)
   std::vector<TrajectoryPoint> points;
+  std::string note{};  // after the method in the panel's title (" shared"), or empty
 };
 // The maze of `env` ("maze2d-umaze", "antmaze-medium", ...) once per panel, with each panel's
 // paths (episode 0 drawn bold) and episode 0's planner targets as dots, and `caption` under

@@ -11,6 +11,7 @@
 #include "reports/claims.h"
 #include "reports/plots.h"
 #include "reports/report_common.h"
+#include "reports/shared_runs.h"
 #include "reports/summary.h"
 #include "reports/timing.h"
 
@@ -35,6 +36,9 @@ std::vector<std::string> WriteReport(const ReportData& d, const ReportOptions& o
     std::stable_sort(curves.begin(), curves.end(), [](const Curve& a, const Curve& b) {
       return MethodRank(a.method) < MethodRank(b.method);
     });
+    for (Curve& c : curves)
+      if (const std::string from = SharedFrom(d, task, c.method); !from.empty())
+        c.legend_note = "shared: " + from;
     write(fmt::format("curves-{}.svg", task),
           CurvesSvg(curves, fmt::format("{} ({})", task, ShortProtocol(RunsOf(d, task))),
                     MetricUnit(metric)));
@@ -45,7 +49,8 @@ std::vector<std::string> WriteReport(const ReportData& d, const ReportOptions& o
       for (const RunInfo* r : RunsOf(d, task, method)) {
         if (!r->has_trajectories) continue;
         env = r->env;
-        panels.push_back({method, r->seed, ReadTrajectories(r->dir + "/trajectories.csv")});
+        panels.push_back({method, r->seed, ReadTrajectories(r->dir + "/trajectories.csv"),
+                          r->shared_from.empty() ? "" : " shared"});
         break;
       }
     if (!panels.empty() && !env.empty())

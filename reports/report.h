@@ -10,14 +10,16 @@
 //   performance-profile.csv    per method and threshold tau, the fraction of runs above tau
 //   performance-profile.svg    those profiles with their 95% bands
 //
-// The parts: run_folders (reading the folders), summary, timing, claims (the Markdown files),
-// across_tasks (the across-task view), plots (the SVG files), report_common (what the Markdown
-// files share); this file's WriteReport writes them all.
+// The parts: run_folders (reading the folders), shared_runs (SAC's runs beside every dataset of
+// their env), summary, timing, claims (the Markdown files), across_tasks (the across-task view),
+// plots (the SVG files), report_common (what the Markdown files share); this file's WriteReport
+// writes them all.
 #pragma once
 
 #include <string>
 #include <vector>
 
+#include "reports/plots.h"  // the plots too, for commands that draw one (afbench planner trace)
 #include "reports/run_folders.h"
 
 namespace afb::reports {

@@ -13,13 +13,6 @@
 namespace afb::reports {
 namespace {
 
-// "2.0M", "150k", "900".
-std::string Steps(double n) {
-  if (n >= 1e6) return fmt::format("{:g}M", n / 1e6);
-  if (n >= 1e3) return fmt::format("{:g}k", n / 1e3);
-  return fmt::format("{:g}", n);
-}
-
 std::string Join(const std::set<std::string>& values, const char* empty) {
   std::string s;
   for (const auto& v : values) s += (s.empty() ? "" : "/") + v;
@@ -27,6 +20,12 @@ std::string Join(const std::set<std::string>& values, const char* empty) {
 }
 
 }  // namespace
+
+std::string Steps(double n) {
+  if (n >= 1e6) return fmt::format("{:g}M", n / 1e6);
+  if (n >= 1e3) return fmt::format("{:g}k", n / 1e3);
+  return fmt::format("{:g}", n);
+}
 
 std::string SeedList(std::vector<int> seeds) {
   std::sort(seeds.begin(), seeds.end());

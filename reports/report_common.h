@@ -16,6 +16,8 @@ std::string Header(const ReportOptions& options, const std::string& what);
 std::string Protocol(const std::vector<const RunInfo*>& runs);
 // "preset quick · seeds 0-2 · 100k env steps": the curve plots' subtitle.
 std::string ShortProtocol(const std::vector<const RunInfo*>& runs);
+// A step count as the tables write it: "1M", "1.25M", "150k", "900".
+std::string Steps(double n);
 // "0-3" for consecutive seeds, else "0, 2, 5".
 std::string SeedList(std::vector<int> seeds);
 

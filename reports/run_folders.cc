@@ -8,11 +8,13 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
+#include <string_view>
 #include <tuple>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "reports/aggregate.h"
+#include "reports/shared_runs.h"
 
 namespace afb::reports {
 namespace {
@@ -77,6 +79,7 @@ ReportData LoadRunFolders(const std::vector<std::string>& run_dirs) {
     run.total_steps = num("total_steps");
     run.eval_every = num("eval_every");
     run.eval_episodes = static_cast<int>(num("eval_episodes"));
+    run.train_every = static_cast<int>(num("train_every"));
     if (!rows.empty()) {
       run.task = rows.front().task;
       run.method = rows.front().method;
@@ -95,13 +98,7 @@ ReportData LoadRunFolders(const std::vector<std::string>& run_dirs) {
         last_sps_step = r.env_step;
       }
     }
-    if (fs::exists(dir + "/checkpoint/LATEST")) {
-      try {
-        run.finished = run.total_steps > 0 &&
-                       std::stoll(ReadFile(dir + "/checkpoint/LATEST")) >= run.total_steps;
-      } catch (const std::exception&) {
-      }
-    }
+    run.finished = RunFolderFinished(dir, run.total_steps);
     if (fs::exists(dir + "/pretrain.json")) {
       const auto p = nlohmann::json::parse(ReadFile(dir + "/pretrain.json"), nullptr, false);
       if (!p.is_discarded()) {
@@ -118,6 +115,7 @@ ReportData LoadRunFolders(const std::vector<std::string>& run_dirs) {
     d.rows.insert(d.rows.end(), rows.begin(), rows.end());
     d.runs.push_back(std::move(run));
   }
+  ShareSacRuns(d);
   std::sort(d.runs.begin(), d.runs.end(), [](const RunInfo& a, const RunInfo& b) {
     return std::tuple(a.task, MethodRank(a.method), a.method, a.seed) <
            std::tuple(b.task, MethodRank(b.method), b.method, b.seed);

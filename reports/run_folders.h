@@ -2,7 +2,8 @@
 //
 // A run folder is a folder with a progress.csv (MetricSink rows). Besides the rows the report
 // reads, when present: config.json (preset, budget, commit: the protocol line of each table),
-// checkpoint/LATEST (finished or not), pretrain.json (written by `afbench run`: which planner the
+// checkpoint/LATEST or, in a committed folder without checkpoints, events.log's "finish step=N"
+// line (finished or not), pretrain.json (written by `afbench run`: which planner the
 // run used and how long its pretraining took), trajectories.csv (maze tasks: evaluation paths
 // and planner targets) and failed.json (the run diverged: listed, never scored).
 #pragma once
@@ -22,6 +23,9 @@ inline constexpr const char* kReportEvalSuccess = "eval/success_rate";
 inline constexpr const char* kReportStepsPerSecond = "time/env_steps_per_s";
 inline constexpr const char* kReportUpdateMs = "time/update_ms";
 inline constexpr const char* kReportPlannerUs = "time/planner_us";
+inline constexpr const char* kReportPlannerWaitUs = "time/planner_wait_us";
+inline constexpr const char* kReportEnvUs = "time/env_us";
+inline constexpr const char* kReportEvalS = "time/eval_s";
 
 // What a report knows about one run folder.
 struct RunInfo {
@@ -31,14 +35,18 @@ struct RunInfo {
   std::string preset, commit;  // "" when config.json does not say
   int64_t total_steps = 0, eval_every = 0;
   int eval_episodes = 0;
+  int train_every = 0;     // env steps per gradient step; 0 when config.json does not say
   int64_t steps_done = 0;  // last env_step with a row
-  bool finished = false;   // checkpoint/LATEST reached total_steps
+  bool finished = false;   // checkpoint/LATEST or events.log's finish line reached total_steps
   double wall_s = 0;       // sum over evaluation intervals of steps / (env steps/s)
   // From pretrain.json (guided runs of `afbench run`).
   std::string planner;
   int64_t planner_updates = 0;
   double pretrain_s = -1;  // < 0: not recorded
   bool has_trajectories = false;
+  // A SAC run shown beside another dataset of its env (reports/shared_runs.h): the task whose
+  // folder it is; "" for the folder's own run.
+  std::string shared_from;
 };
 
 // Folders holding a progress.csv at or below each root, sorted; a missing root is an error.
@@ -51,8 +59,9 @@ struct ReportData {
   // scored, listed instead ("<dir>: diverged at env step N (quantity)").
   std::vector<std::string> diverged;
 };
-// The runs sorted by task, method (paper order) and seed; the same (task, method, seed) in two
-// folders is an error.
+// The runs sorted by task, method (paper order) and seed, with SAC's runs shown beside the other
+// datasets of their env (ShareSacRuns, reports/shared_runs.h); the same (task, method, seed) in
+// two folders is an error.
 ReportData LoadRunFolders(const std::vector<std::string>& run_dirs);
 
 // One row of trajectories.csv: method,episode,step,x,y,goal_x,goal_y (goal = the planner's

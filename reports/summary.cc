@@ -8,7 +8,9 @@
 
 #include "reports/across_tasks.h"
 #include "reports/aggregate.h"
+#include "reports/budget_note.h"
 #include "reports/report_common.h"
+#include "reports/shared_runs.h"
 
 namespace afb::reports {
 namespace {
@@ -34,6 +36,7 @@ std::string Iqm(const SeedStat& s) {
 
 std::string SummaryMarkdown(const ReportData& d, const ReportOptions& o) {
   std::string md = Header(o, "summary");
+  for (const std::string& note : BudgetNotes(d, o)) md += "\n**Budget.** " + note + "\n\n";
   md += fmt::format(
       "- final = mean of each seed's last {} evaluations; best = each seed's best evaluation; "
       "AUC = area under the learning curve divided by its step span (the time-averaged score); "
@@ -74,12 +77,15 @@ std::string SummaryMarkdown(const ReportData& d, const ReportOptions& o) {
         succ =
             s ? fmt::format(" {:.2f} ± {:.2f} |", s->final_value.mean, s->final_value.std) : " — |";
       }
-      md +=
-          fmt::format("| {} | {} ({}) | {} | {} | {} | {} | {} | {} | {} |{}\n", m.method,
-                      m.seeds.size(), SeedList(m.seeds), m.env_step, Stat(m.final_value),
-                      Iqm(m.final_value), Stat(m.best), Iqm(m.best), Stat(m.auc), Iqm(m.auc), succ);
+      const bool shared = !SharedFrom(d, task, m.method).empty();
+      md += fmt::format("| {}{} | {} ({}) | {} | {} | {} | {} | {} | {} | {} |{}\n", m.method,
+                        shared ? " (shared)" : "", m.seeds.size(), SeedList(m.seeds), m.env_step,
+                        Stat(m.final_value), Iqm(m.final_value), Stat(m.best), Iqm(m.best),
+                        Stat(m.auc), Iqm(m.auc), succ);
     }
     md += "\n";
+    const std::string shared_note = SharedNote(d, task);
+    if (!shared_note.empty()) md += shared_note + "\n";
 
     // The paper's ablation views, where both sides ran.
     const MethodSummary* guide = FindSummary(sums, "AF-Guide");
@@ -88,9 +94,10 @@ std::string SummaryMarkdown(const ReportData& d, const ReportOptions& o) {
       const MethodSummary* other = FindSummary(sums, a.other);
       if (guide == nullptr || other == nullptr) continue;
       ablation += fmt::format(
-          "| AF-Guide vs {} | {} | {:.1f} vs {:.1f} ({:+.1f}) | {:.1f} vs {:.1f} ({:+.1f}) | "
+          "| AF-Guide vs {}{} | {} | {:.1f} vs {:.1f} ({:+.1f}) | {:.1f} vs {:.1f} ({:+.1f}) | "
           "{:.1f} vs {:.1f} ({:+.1f}) |\n",
-          a.other, a.differs, guide->final_value.mean, other->final_value.mean,
+          a.other, SharedFrom(d, task, a.other).empty() ? "" : " (shared)", a.differs,
+          guide->final_value.mean, other->final_value.mean,
           guide->final_value.mean - other->final_value.mean, guide->final_value.iqm,
           other->final_value.iqm, guide->final_value.iqm - other->final_value.iqm, guide->auc.mean,
           other->auc.mean, guide->auc.mean - other->auc.mean);
@@ -113,19 +120,22 @@ std::string SummaryMarkdown(const ReportData& d, const ReportOptions& o) {
   // Across tasks: the final normalized score's IQM, mean, median and profile (scored tasks only).
   md += AcrossTasksMarkdown(AcrossTasksOf(d, o), o);
 
-  // Every run folder, so a partial set is visible as such.
+  // Every run folder once (not the copies shown beside other datasets), so a partial set is
+  // visible as such.
   md += "## Run folders\n\n" + Protocol([&] {
           std::vector<const RunInfo*> v;
-          for (const RunInfo& r : d.runs) v.push_back(&r);
+          for (const RunInfo& r : d.runs)
+            if (r.shared_from.empty()) v.push_back(&r);
           return v;
         }()) +
         "\n";
   md += "| task | method | seed | env steps | budget | finished | folder |\n";
   md += "|---|---|---|---|---|---|---|\n";
   for (const RunInfo& r : d.runs)
-    md += fmt::format("| {} | {} | {} | {} | {} | {} | `{}` |\n", r.task, r.method, r.seed,
-                      r.steps_done, r.total_steps > 0 ? std::to_string(r.total_steps) : "?",
-                      r.finished ? "yes" : "no", r.dir);
+    if (r.shared_from.empty())
+      md += fmt::format("| {} | {} | {} | {} | {} | {} | `{}` |\n", r.task, r.method, r.seed,
+                        r.steps_done, r.total_steps > 0 ? std::to_string(r.total_steps) : "?",
+                        r.finished ? "yes" : "no", r.dir);
   return md;
 }
 

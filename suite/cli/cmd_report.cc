@@ -1,7 +1,8 @@
 // afbench report DIR...: summary.md, timing.md, claims.md, curves-<task>.svg, (maze tasks)
 // trajectories-<task>.svg and (two or more scored tasks) the across-task CSVs and
 // performance-profile.svg from any set of run folders (reports/report.h lists what is written,
-// reports/run_folders.h what is read).
+// reports/run_folders.h what is read, reports/shared_runs.h how SAC's runs serve every dataset of
+// their env).
 #include <fmt/format.h>
 
 #include <memory>
@@ -40,7 +41,9 @@ void RunReport(const ReportArgs& a) {
   }
   const reports::ReportData data = reports::LoadRunFolders(folders);
   const std::vector<std::string> written = reports::WriteReport(data, o);
-  fmt::print("report of {} run folders written to {}/: ", data.runs.size(), o.out_dir);
+  size_t folders_read = 0;  // not counting SAC's runs shown beside other datasets of their env
+  for (const reports::RunInfo& r : data.runs) folders_read += r.shared_from.empty();
+  fmt::print("report of {} run folders written to {}/: ", folders_read, o.out_dir);
   for (size_t i = 0; i < written.size(); ++i)
     fmt::print("{}{}", i ? ", " : "", written[i].substr(o.out_dir.size() + 1));
   fmt::print("\n");
@@ -59,7 +62,7 @@ void AddReportCommand(CLI::App& app) {
   cmd->add_option("--title", a->title, "Report title")->capture_default_str();
   cmd->add_option("--last-k", a->last_k, "Evaluations averaged for the final score")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(1, 1000));
   cmd->add_option("--command", a->command, "The command line that made the runs (recorded)");
   cmd->callback([a] { RunReport(*a); });
 }

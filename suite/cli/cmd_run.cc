@@ -29,6 +29,7 @@
 #include "core/provenance.h"
 #include "datasets/tasks.h"
 #include "reports/aggregate.h"
+#include "reports/budget_note.h"
 #include "reports/report.h"
 #include "suite/cli/commands.h"
 #include "suite/presets.h"
@@ -102,10 +103,11 @@ void RunCommand(const RunArgs& a, const std::vector<std::string>& raw_argv) {
   if (a.resume && a.force) Fail("--resume and --force contradict each other; pass one");
   const ProgressBar::Mode mode = runner::ParseProgressMode(a.progress);
   a.tt.CheckUsed(methods);
-  const TtSearch tt_search = a.tt.Resolve(preset.tt_search);
   const bool runs_tt = std::any_of(methods.begin(), methods.end(), [](const online::MethodSpec* m) {
     return m->planner == online::PlannerKind::kTrajectory;
   });
+  const TtSearch tt_search =
+      runs_tt ? a.tt.ResolveFor(preset.tt_search, task) : a.tt.Resolve(preset.tt_search);
   const int64_t steps = a.steps > 0 ? a.steps : PresetSteps(preset, task);
   const int64_t eval_every = std::min(preset.eval_every, steps);
   const int cores = std::max(1, static_cast<int>(::sysconf(_SC_NPROCESSORS_ONLN)));
@@ -219,6 +221,8 @@ void RunCommand(const RunArgs& a, const std::vector<std::string>& raw_argv) {
             fmt::print("  {:<14} {:>7.1f} ± {:<6.1f} (best {:.1f}, AUC {:.1f}; {} seeds)\n",
                        s.method, s.final_value.mean, s.final_value.std, s.best.mean, s.auc.mean,
                        s.seeds.size());
+      for (const std::string& note : reports::BudgetNotes(data, o))
+        fmt::print("\nbudget: {}\n\n", note);
       fmt::print(
           "report: {}/summary.md, timing.md, curves-{}.svg{}\n", o.out_dir, task.name,
           task.family == "locomotion" ? "" : fmt::format(", trajectories-{}.svg", task.name));

@@ -189,7 +189,9 @@ void AddTrainCommand(CLI::App& app) {
     if (a->tt.Any() && m.planner != online::PlannerKind::kTrajectory)
       Fail("{} sets AF-Guide[TT]'s beam search; method {} has none (--method af-guide-tt)",
            a->tt.First(), m.report_name);
-    c.tt_search = a->tt.Resolve(c.preset.empty() ? TtSearch{} : FindPreset(c.preset).tt_search);
+    const TtSearch base = c.preset.empty() ? TtSearch{} : FindPreset(c.preset).tt_search;
+    c.tt_search = m.planner == online::PlannerKind::kTrajectory ? a->tt.ResolveFor(base, c.task)
+                                                                : a->tt.Resolve(base);
     if (c.commit.empty()) c.commit = SourceCommit();
     Report(c, online::RunOnline(c));
   });

@@ -1,3 +1,8 @@
 afb_add_test(NAME reports_test SOURCES metric_sink_test.cc aggregate_test.cc report_test.cc
              across_tasks_test.cc bench_table_test.cc
+             claims_test.cc shared_runs_test.cc
              LIBS afb_reports)
+# reads the committed study runs the onsets were measured on
+afb_add_test(NAME budget_note_test SOURCES budget_note_test.cc LIBS afb_reports)
+target_compile_definitions(budget_note_test PRIVATE AFB_REPO_DIR="${PROJECT_SOURCE_DIR}")
+afb_add_test(NAME timing_test SOURCES timing_test.cc LIBS afb_reports)

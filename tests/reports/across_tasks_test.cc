@@ -10,25 +10,14 @@
 #include "core/atomic_file.h"
 #include "reports/metric_sink.h"
 #include "reports/report.h"
+#include "tests/reports/run_fixture.h"
 
 namespace afb::reports {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string TempDir(const std::string& name) {
-  fs::path p =
-      fs::temp_directory_path() / ("afb_across_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p.string();
-}
-
-size_t Count(const std::string& text, const std::string& what) {
-  size_t n = 0;
-  for (size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
-  return n;
-}
+using testing::Count;
+using testing::FreshDir;
 
 // A finished run folder whose last evaluation scored `final_score` (`metric` at steps 1000 and
 // 2000; the first evaluation scores 0).
@@ -76,7 +65,7 @@ TEST(AcrossTasksTest, ThresholdsRunFromBelowTheLowestScoreToTheHighest) {
 // scipy.stats.trim_mean and numpy), its CSV files and the profile plot; a diverged run is not
 // among the runs.
 TEST(AcrossTasksTest, TwoScoredTasksGiveTheAcrossTaskSection) {
-  const std::string root = TempDir("two");
+  const std::string root = FreshDir("across_two");
   const double medium[] = {0, 5, 60, 100}, umaze[] = {10, 20, 30, 46};
   for (int seed = 0; seed < 4; ++seed) {
     MakeRun(fmt::format("{}/m/sac/seed-{}", root, seed), "maze2d-medium", "SAC", seed,
@@ -148,7 +137,7 @@ TEST(AcrossTasksTest, TwoScoredTasksGiveTheAcrossTaskSection) {
 // One scored task, or a second task without a normalized score: no across-task section and none
 // of its files.
 TEST(AcrossTasksTest, ASingleScoredTaskHasNoAcrossTaskSection) {
-  const std::string root = TempDir("one");
+  const std::string root = FreshDir("across_one");
   for (int seed = 0; seed < 3; ++seed) {
     MakeRun(fmt::format("{}/u/sac/seed-{}", root, seed), "maze2d-umaze", "SAC", seed, 10 * seed);
     MakeRun(fmt::format("{}/r/sac/seed-{}", root, seed), "reacher", "SAC", seed, -5.0 * seed,

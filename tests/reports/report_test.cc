@@ -9,28 +9,16 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "reports/aggregate.h"
-#include "reports/claims.h"
 #include "reports/metric_sink.h"
 #include "reports/plots.h"
+#include "tests/reports/run_fixture.h"
 
 namespace afb::reports {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string TempDir(const std::string& name) {
-  fs::path p =
-      fs::temp_directory_path() / ("afb_report_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p.string();
-}
-
-size_t Count(const std::string& text, const std::string& what) {
-  size_t n = 0;
-  for (size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
-  return n;
-}
+using testing::Count;
+using testing::FreshDir;
 
 TEST(ReportTest, NormalizedAucIsTheTrapezoidTimeAverage) {
   EXPECT_DOUBLE_EQ(NormalizedAuc({{0, 0.0}, {10, 10.0}}), 5.0);
@@ -111,7 +99,7 @@ void MakeRun(const std::string& dir, const std::string& method, int seed, int64_
 // A run folder marked failed (it diverged) is listed as diverged, never scored: its rows before
 // the divergence would otherwise show as its best.
 TEST(ReportTest, DivergedRunIsListedNotScored) {
-  const std::string root = TempDir("diverged");
+  const std::string root = FreshDir("report_diverged");
   MakeRun(root + "/sac/seed-0", "SAC", 0, 3000, 3000, 1.0);
   MakeRun(root + "/af-guide/seed-0", "AF-Guide", 0, 2000, 3000, 50.0);
   WriteFileAtomic(root + "/af-guide/seed-0/failed.json",
@@ -135,8 +123,30 @@ TEST(ReportTest, DivergedRunIsListedNotScored) {
   fs::remove_all(root);
 }
 
+// A committed run folder keeps config.json, progress.csv and events.log but no checkpoint: its
+// events.log's last "finish step=N" line says whether it finished.
+TEST(ReportTest, CommittedRunFolderFinishedByItsEventsLog) {
+  const std::string root = FreshDir("report_committed");
+  MakeRun(root + "/sac/seed-0", "SAC", 0, 3000, 3000, 1.0);
+  MakeRun(root + "/sac/seed-1", "SAC", 1, 3000, 3000, 1.0);
+  MakeRun(root + "/sac/seed-2", "SAC", 2, 2000, 3000, 1.0);
+  for (int seed = 0; seed < 3; ++seed)
+    fs::remove_all(fmt::format("{}/sac/seed-{}/checkpoint", root, seed));
+  WriteFileAtomic(root + "/sac/seed-0/events.log",
+                  "start step=0\ncheckpoint step=3000\nfinish step=3000 wall_s=12.0\n");
+  // stopped and resumed short of the budget: an earlier, shorter finish does not count
+  WriteFileAtomic(root + "/sac/seed-2/events.log",
+                  "start step=0\nfinish step=1000 wall_s=4.0\nresume step=1000\n");
+  const ReportData data = LoadRunFolders(FindRunFolders({root}));
+  ASSERT_EQ(data.runs.size(), 3u);
+  EXPECT_TRUE(data.runs[0].finished);
+  EXPECT_FALSE(data.runs[1].finished);  // no events.log, no checkpoint
+  EXPECT_FALSE(data.runs[2].finished);
+  fs::remove_all(root);
+}
+
 TEST(ReportTest, ReportFromAPartialSetOfRunFolders) {
-  const std::string root = TempDir("partial");
+  const std::string root = FreshDir("report_partial");
   MakeRun(root + "/sac/seed-0", "SAC", 0, 3000, 3000, 1.0);
   MakeRun(root + "/sac/seed-1", "SAC", 1, 3000, 3000, 1.0);
   MakeRun(root + "/af-guide/seed-0", "AF-Guide", 0, 2000, 3000, 5.0);  // unfinished
@@ -189,8 +199,8 @@ TEST(ReportTest, ReportFromAPartialSetOfRunFolders) {
   fs::remove_all(root);
 }
 
-// The Welch interval against values worked by hand, with exact t quantiles (the t density
-// integrated numerically) as the reference.
+// The Welch interval and the t quantile against scipy.stats (1.10): ttest_ind(equal_var=False)'s
+// df and t.ppf(0.975, df).
 TEST(ReportTest, WelchDifferenceMatchesTheTInterval) {
   // equal variances 1, n 3 and 3: se = sqrt(2/3), df = 4, t = 2.7764
   const DifferenceInterval a = WelchDifference({4, 5, 6}, {1, 2, 3});
@@ -203,126 +213,36 @@ TEST(ReportTest, WelchDifferenceMatchesTheTInterval) {
   const DifferenceInterval b = WelchDifference({10, 12, 17, 13, 9}, {1, 2, 3, 4});
   EXPECT_NEAR(b.diff, 9.7, 1e-12);
   EXPECT_NEAR(b.df, 5.5607, 1e-4);
-  EXPECT_NEAR(b.lo, 5.8705, 0.005);
-  EXPECT_NEAR(b.hi, 13.5295, 0.005);
-  // quantiles: exact at table points, monotone between, the normal's far out
-  EXPECT_NEAR(TQuantile975(4), 2.7764, 1e-4);
-  EXPECT_NEAR(TQuantile975(30), 2.0423, 1e-4);
-  EXPECT_NEAR(TQuantile975(4.5), 2.6589, 0.005);  // between table points
-  EXPECT_NEAR(TQuantile975(1e9), 1.95996, 1e-4);
+  EXPECT_NEAR(b.lo, 5.870520374433476, 1e-7);  // scipy 1.10: t.ppf(0.975, df) = 2.494541214530
+  EXPECT_NEAR(b.hi, 13.529479625566523, 1e-7);
+  // two seeds against three: df 1.5426, where a table of whole df is 15% off
+  const DifferenceInterval c = WelchDifference({3.1, 2.2}, {0.5, 0.9, 0.1});
+  EXPECT_NEAR(c.df, 1.5426125669018123, 1e-9);
+  EXPECT_NEAR(c.lo, -0.7782380192477945, 1e-7);
+  EXPECT_NEAR(c.hi, 5.078238019247795, 1e-7);
+  // quantiles and the CDF against scipy.stats.t, at whole and fractional df
+  for (const auto& [df, q] : std::vector<std::pair<double, double>>{{1, 12.706204736432095},
+                                                                    {1.3, 7.500529335167913},
+                                                                    {4, 2.7764451051977987},
+                                                                    {4.5, 2.6589123472044034},
+                                                                    {30, 2.0422724563012373},
+                                                                    {1e9, 1.959963986912325}})
+    EXPECT_NEAR(TQuantile975(df), q, 1e-8 * q) << "df " << df;
+  EXPECT_NEAR(StudentTCdf(-1.3, 2.5), 0.15024339463535397, 1e-12);
+  EXPECT_NEAR(StudentTCdf(1.3, 2.5), 1 - 0.15024339463535397, 1e-12);
+  EXPECT_DOUBLE_EQ(StudentTCdf(0, 3), 0.5);
   // identical values: a zero-width interval; one value or none: no interval
   const DifferenceInterval same = WelchDifference({2, 2, 2}, {2, 2, 2});
   EXPECT_EQ(same.lo, 0.0);
   EXPECT_EQ(same.hi, 0.0);
   EXPECT_TRUE(std::isnan(WelchDifference({1}, {1, 2}).lo));
   EXPECT_TRUE(std::isnan(WelchDifference({}, {1}).diff));
-}
-
-// Claims: a "better" claim is supported only when the interval clears zero, and claims on tasks
-// without runs say they were not tested.
-TEST(ReportTest, ClaimsAreCheckedPerTaskWithIntervals) {
-  const std::string root = TempDir("claims");
-  for (int seed = 0; seed < 3; ++seed) {
-    MakeRun(fmt::format("{}/sac/seed-{}", root, seed), "SAC", seed, 3000, 3000, 1.0);
-    MakeRun(fmt::format("{}/af-guide/seed-{}", root, seed), "AF-Guide", seed, 3000, 3000, 5.0);
-  }
-  const ReportData data = LoadRunFolders(FindRunFolders({root}));
-  ReportOptions o;
-  o.last_k = 1;
-  const std::string md = ClaimsMarkdown(data, o);
-  // Claim 1 covers maze2d-*: AF-Guide's AUC (10 + seed) beats SAC's (2 + seed) on every seed.
-  const size_t c1 = md.find("## Claim 1:");
-  const size_t c2 = md.find("## Claim 2:");
-  ASSERT_NE(c1, std::string::npos) << md;
-  ASSERT_NE(c2, std::string::npos) << md;
-  const std::string claim1 = md.substr(c1, c2 - c1);
-  EXPECT_NE(claim1.find("| maze2d-umaze | AUC of score | 11.0 ± 1.0 (3) | 3.0 ± 1.0 (3) | +8.0"),
-            std::string::npos)
-      << claim1;
-  EXPECT_NE(claim1.find("**supported**"), std::string::npos) << claim1;
-  EXPECT_NE(claim1.find("1 of 1 task(s) support it"), std::string::npos) << claim1;
-  // Antmaze and the ablations did not run.
-  EXPECT_NE(md.substr(c2).find("Not tested here"), std::string::npos) << md;
-  EXPECT_EQ(Count(md, "Not tested here"), 7u) << md;
-  // One seed of a method is never enough for a verdict.
-  const ReportData one = LoadRunFolders({root + "/sac/seed-0", root + "/af-guide/seed-0"});
-  EXPECT_NE(ClaimsMarkdown(one, o).find("needs 2 or more seeds"), std::string::npos);
-  fs::remove_all(root);
-}
-
-// The section of claim `k` in a claims.md.
-std::string ClaimSection(const std::string& md, int k) {
-  const size_t a = md.find(fmt::format("## Claim {}:", k));
-  const size_t b = md.find(fmt::format("## Claim {}:", k + 1));
-  return a == std::string::npos ? "" : md.substr(a, b == std::string::npos ? b : b - a);
-}
-
-// The other verdicts: a "better" claim whose interval lies below 0 is contradicted, one whose
-// interval straddles 0 is not resolved at n seeds (with the sign of the mean difference); a
-// "similar" claim is supported only when the whole interval lies within 10% of the second
-// method's mean, and contradicted when it excludes 0 outside that margin.
-TEST(ReportTest, ClaimsAreContradictedOrUnresolvedOrSupportedByTheInterval) {
-  const std::string root = TempDir("claims2");
-  for (int seed = 0; seed < 3; ++seed) {
-    // maze2d-umaze (claim 1, AUC): SAC clearly ahead of AF-Guide
-    MakeRun(fmt::format("{}/u/sac/seed-{}", root, seed), "SAC", seed, 3000, 3000, 5.0);
-    MakeRun(fmt::format("{}/u/af-guide/seed-{}", root, seed), "AF-Guide", seed, 3000, 3000, 1.0);
-    // maze2d-medium (claims 1 and 4): AF-Guide barely ahead of SAC within the seed spread
-    // (score = slope * step / 1000 + seed); AF-Guide[SAC] the same as SAC
-    const std::string med = "maze2d-medium";
-    MakeRun(fmt::format("{}/m/sac/seed-{}", root, seed), "SAC", seed, 3000, 3000, 1.0, med);
-    MakeRun(fmt::format("{}/m/af-guide/seed-{}", root, seed), "AF-Guide", 2 - seed, 3000, 3000,
-            1.05, med);
-    MakeRun(fmt::format("{}/m/af-guide-sac/seed-{}", root, seed), "AF-Guide[SAC]", seed, 3000, 3000,
-            1.0, med);
-    // maze2d-large (claim 1): the same scores for both, e.g. neither ever reaches the goal
-    for (const char* m : {"sac", "af-guide"})
-      MakeRun(fmt::format("{}/l/{}/seed-{}", root, m, seed),
-              m == std::string("sac") ? "SAC" : "AF-Guide", seed, 3000, 3000, 0.0, "maze2d-large");
-  }
-  ReportOptions o;
-  o.last_k = 1;
-  const std::string md = ClaimsMarkdown(LoadRunFolders(FindRunFolders({root})), o);
-  const std::string claim1 = ClaimSection(md, 1);
-  EXPECT_NE(claim1.find("| maze2d-umaze | AUC of score | 3.0 ± 1.0 (3) | 11.0 ± 1.0 (3) | -8.0"),
-            std::string::npos)
-      << claim1;
-  EXPECT_NE(claim1.find("**contradicted**"), std::string::npos) << claim1;
-  EXPECT_NE(claim1.find("*not resolved at 3 + 3 seeds* (mean difference in the claimed direction)"),
-            std::string::npos)
-      << claim1;
-  EXPECT_NE(claim1.find("*not resolved at 3 + 3 seeds* (no difference)"), std::string::npos)
-      << claim1;
-  EXPECT_NE(claim1.find("0 of 3 task(s) support it, 1 contradicted, 2 not resolved."),
-            std::string::npos)
-      << claim1;
-  const std::string claim4 = ClaimSection(md, 4);
-  EXPECT_NE(claim4.find("| maze2d-medium | final score |"), std::string::npos) << claim4;
-  // the same scores seed by seed, but a seed spread of 1 against a margin of 0.4: the unpaired
-  // interval [-2.3, +2.3] cannot show them similar
-  EXPECT_NE(claim4.find("+0.0 [-2.3, +2.3] | *not resolved at 3 + 3 seeds*"), std::string::npos)
-      << claim4;
-  EXPECT_EQ(md.find("consistent"), std::string::npos) << md;
-  // with scores ten times larger the same spread fits the 10% margin: supported
-  for (int seed = 0; seed < 3; ++seed)
-    for (const char* m : {"sac", "af-guide-sac"})
-      MakeRun(fmt::format("{}/m/{}/seed-{}", root, m, seed),
-              m == std::string("sac") ? "SAC" : "AF-Guide[SAC]", seed, 3000, 3000, 10.0,
-              "maze2d-medium");
-  const std::string claim4b =
-      ClaimSection(ClaimsMarkdown(LoadRunFolders(FindRunFolders({root})), o), 4);
-  EXPECT_NE(claim4b.find("**supported** (within ±3.1)"), std::string::npos) << claim4b;
-  EXPECT_NE(claim4b.find("1 of 1 task(s) support it"), std::string::npos) << claim4b;
-
-  // AF-Guide[SAC] far below SAC on maze2d-medium: "similar" is contradicted, naming the side.
-  for (int seed = 0; seed < 3; ++seed)
-    MakeRun(fmt::format("{}/m/af-guide-sac/seed-{}", root, seed), "AF-Guide[SAC]", seed, 3000, 3000,
-            0.1, "maze2d-medium");
-  const std::string md2 = ClaimsMarkdown(LoadRunFolders(FindRunFolders({root})), o);
-  EXPECT_NE(ClaimSection(md2, 4).find("**contradicted** (AF-Guide[SAC] is worse)"),
-            std::string::npos)
-      << ClaimSection(md2, 4);
-  fs::remove_all(root);
+  // the t interval of one mean: {1, 2, 3}, sd 1, df 2, t = 4.3027
+  const DifferenceInterval m = MeanInterval({1, 2, 3});
+  EXPECT_DOUBLE_EQ(m.diff, 2.0);
+  EXPECT_NEAR(m.hi - m.diff, 2.484137711843753, 1e-8);  // t.ppf(0.975, 2) / sqrt(3)
+  EXPECT_NEAR(m.diff - m.lo, 2.484137711843753, 1e-8);
+  EXPECT_TRUE(std::isnan(MeanInterval({5}).lo));
 }
 
 TEST(ReportTest, TrajectoriesSvgDrawsTheMazePathsAndTargets) {
@@ -343,7 +263,7 @@ TEST(ReportTest, TrajectoriesSvgDrawsTheMazePathsAndTargets) {
 
 TEST(ReportTest, BadInputsAreErrors) {
   EXPECT_THROW(FindRunFolders({"/nonexistent/afb/runs"}), Error);
-  const std::string dir = TempDir("bad");
+  const std::string dir = FreshDir("report_bad");
   // The same (task, method, seed) in two folders is ambiguous.
   MakeRun(dir + "/a/sac/seed-0", "SAC", 0, 2000, 2000, 1.0);
   MakeRun(dir + "/b/sac/seed-0", "SAC", 0, 1000, 2000, 1.0);
