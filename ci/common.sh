@@ -63,3 +63,12 @@ afb_test() {
   cd "$AFB_ROOT" || return 1
   ctest --preset "$preset" --parallel "$(nproc)" "$@"
 }
+
+# The checks with label "long" (AF-Guide[TT] end to end with the default-size AFTT model and the
+# paper's beam search, `run --methods all`): about a minute and a half on 2 cores.
+afb_test_long() {
+  local preset="${1:-release}"
+  shift || true
+  cd "$AFB_ROOT" || return 1
+  ctest --test-dir "build/$preset" --output-on-failure -L long --parallel "$(nproc)" "$@"
+}

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The test command: installs dependencies, checks the formatting (ci/format.sh) and the README's
-# headline table (ci/headline.py --check), builds, runs clang-tidy (ci/tidy.sh) and the default
-# tests (label "long" excluded), then the Slurm smoke sweep on a one-machine cluster
-# (ci/slurm_smoke.sh; AFB_SKIP_SLURM=1 skips it).
+# headline table (ci/headline.py --check), builds, runs clang-tidy (ci/tidy.sh), the default
+# tests (label "long" excluded), then the long tests (AFB_SKIP_LONG=1 skips them), then the Slurm
+# smoke sweep on a one-machine cluster (ci/slurm_smoke.sh; AFB_SKIP_SLURM=1 skips it).
 # Usage: ci/test.sh [release|debug|asan] [extra ctest args]
 set -euo pipefail
 source "$(dirname "$0")/common.sh"
@@ -14,6 +14,11 @@ afb_install_deps
 afb_build "$preset"
 "$AFB_ROOT/ci/tidy.sh" "$preset"
 afb_test "$preset" "$@"
+if [ "${AFB_SKIP_LONG:-0}" != 1 ]; then
+  long_start=$SECONDS
+  afb_test_long "$preset"
+  afb_log "long tests took $((SECONDS - long_start)) s"
+fi
 if [ "${AFB_SKIP_SLURM:-0}" != 1 ]; then
   slurm_start=$SECONDS
   "$AFB_ROOT/ci/slurm_smoke.sh" "$AFB_ROOT/build/$preset/suite/afbench"

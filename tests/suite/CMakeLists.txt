@@ -1,4 +1,5 @@
-afb_add_test(NAME suite_test SOURCES tasks_test.cc cli_test.cc LIBS afb_suite afb_reports)
+afb_add_test(NAME suite_test SOURCES tasks_test.cc cli_test.cc LIBS afb_suite afb_reports
+             nlohmann_json::nlohmann_json)
 add_dependencies(suite_test afbench)
 target_compile_definitions(suite_test PRIVATE AFB_BINARY="$<TARGET_FILE:afbench>")
 afb_add_test(NAME run_test SOURCES run_test.cc LIBS afb_suite afb_reports)

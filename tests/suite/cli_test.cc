@@ -6,15 +6,20 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include "core/atomic_file.h"
+#include "core/file_lock.h"
 #include "reports/metric_sink.h"
 #include "tests/run_command.h"
 
@@ -24,6 +29,14 @@ using Result = afb::testing_util::CommandResult;
 
 Result RunCli(const std::string& args) {
   return afb::testing_util::RunCommand(std::string(AFB_BINARY) + " " + args);
+}
+
+// The environment that gives a command its own data folder and cache under `root`
+// ("env AFBENCH_DATA=... ", to put before the binary).
+std::string PrivateDataEnv(const std::filesystem::path& root) {
+  const std::string data = (root / "data").string();
+  return "env AFBENCH_DATA=" + data + " D4RL_DATASET_DIR=" + data +
+         " AFBENCH_CACHE=" + (root / "cache").string() + " ";
 }
 
 TEST(CliTest, HelpListsSubcommands) {
@@ -57,6 +70,23 @@ TEST(CliTest, WrongFlagIsAnErrorNotACrash) {
   EXPECT_NE(r.code, 0) << r.out;
   EXPECT_LT(r.code, 128) << r.out;
   EXPECT_NE(r.out.find("no-such-flag"), std::string::npos) << r.out;
+}
+
+// `afbench report`'s bad input: each one line naming the folder or the flag, exit code 1.
+TEST(CliTest, ReportBadInputIsOneLineNamingIt) {
+  const std::string empty = ::testing::TempDir() + "afb_report_empty";
+  std::filesystem::create_directories(empty);
+  for (const auto& [args, what] : std::vector<std::pair<std::string, std::string>>{
+           {"report /no/such/folder", "no such run folder: /no/such/folder"},
+           {"report " + empty, "no run folders (folders with a progress.csv) below " + empty},
+           {"report " + empty + " --last-k 0", "--last-k: Value 0 not in range 1 to 1000"}}) {
+    const Result r = RunCli(args);
+    EXPECT_EQ(r.code, 1) << args << "\n" << r.out;
+    EXPECT_EQ(r.out.rfind("afbench: error: ", 0), 0u) << args << "\n" << r.out;
+    EXPECT_NE(r.out.find(what), std::string::npos) << args << "\n" << r.out;
+    EXPECT_EQ(r.out.find('\n'), r.out.size() - 1) << "expected exactly one line:\n" << r.out;
+  }
+  std::filesystem::remove_all(empty);
 }
 
 // Runs `env_prefix afbench train <common> --run-dir clean` to the end, then the same into
@@ -174,9 +204,7 @@ TEST(CliTest, SigkilledGuidedRunResumesToIdenticalMetrics) {
   const fs::path root =
       fs::temp_directory_path() / ("afb_cli_kill_guided_" + std::to_string(::getpid()));
   fs::remove_all(root);
-  const std::string env = "env AFBENCH_DATA=" + (root / "data").string() +
-                          " D4RL_DATASET_DIR=" + (root / "data").string() +
-                          " AFBENCH_CACHE=" + (root / "cache").string() + " ";
+  const std::string env = PrivateDataEnv(root);
   const std::string bin = env + std::string(AFB_BINARY);
   Result r = afb::testing_util::RunCommand(
       bin + " dataset make --task maze2d-umaze --size 3000 --num-envs 4");
@@ -190,6 +218,54 @@ TEST(CliTest, SigkilledGuidedRunResumesToIdenticalMetrics) {
       " --eval-every 250 --checkpoint-every 250 --eval-episodes 2 --batch-size 32"
       " --progress never --run-dir ");
   EXPECT_TRUE(fs::exists(root / "killed" / "trajectories.csv"));
+  fs::remove_all(root);
+}
+
+// Two pretrainings of one planner do not train it twice at once: the second waits for the
+// first's lock (held here by the test, as if by another afbench), then finds the planner cached.
+TEST(CliTest, PretrainOfAPlannerInTrainingWaitsForItThenUsesIt) {
+  namespace fs = std::filesystem;
+  const fs::path root =
+      fs::temp_directory_path() / ("afb_cli_pretrain_lock_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  const std::string bin = PrivateDataEnv(root) + std::string(AFB_BINARY);
+  Result r = afb::testing_util::RunCommand(
+      bin + " dataset make --task maze2d-umaze --size 3000 --num-envs 4");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string pretrain =
+      bin + " pretrain --task maze2d-umaze --planner afdt --updates 6 --progress never";
+  r = afb::testing_util::RunCommand(pretrain);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string kWritten = "planner written to ";
+  const size_t at = r.out.find(kWritten);
+  ASSERT_NE(at, std::string::npos) << r.out;
+  const std::string planner =
+      r.out.substr(at + kWritten.size(), r.out.find('\n', at) - at - kWritten.size());
+  ASSERT_TRUE(fs::exists(planner)) << planner;
+
+  auto lock = std::make_unique<afb::FileLock>(planner + ".lock", afb::FileLock::Mode::kTry);
+  ASSERT_TRUE(lock->held());
+  const std::string out = (root / "second.txt").string();
+  const std::string background =
+      "(" + pretrain + " > " + out + " 2>&1; echo exit $? >> " + out + ") &";
+  ASSERT_EQ(std::system(background.c_str()), 0);
+  auto read = [&] {
+    std::ifstream in(out);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  };
+  const std::string waiting =
+      "waiting for another afbench process (pid " + std::to_string(::getpid()) + ")";
+  for (int i = 0; i < 300 && read().find(waiting) == std::string::npos; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_NE(read().find(waiting), std::string::npos) << read();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_EQ(read().find("exit"), std::string::npos) << read();  // still waiting
+  lock.reset();
+  for (int i = 0; i < 300 && read().find("exit") == std::string::npos; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const std::string second = read();
+  EXPECT_NE(second.find("exit 0"), std::string::npos) << second;
+  EXPECT_NE(second.find("afdt planner already cached"), std::string::npos) << second;
   fs::remove_all(root);
 }
 
@@ -237,10 +313,26 @@ TEST(CliTest, TrainRejectsBadArguments) {
 // The --tt-* flags: one line naming the flag, exit 1, before anything is loaded or written.
 TEST(CliTest, TrainRejectsBadTtSearchFlags) {
   const std::vector<std::pair<std::string, std::string>> cases = {
-      {"--method af-guide-tt --tt-beam 0", "--tt-beam must be 1 or more (got 0)"},
-      {"--method af-guide-tt --tt-context -3", "--tt-context must be 0 or more, or -1"},
+      {"--method af-guide-tt --tt-beam 0",
+       "afbench: error: beam width 0 is out of range: 1 or more (--tt-beam)"},
+      {"--method af-guide-tt --tt-context -3",
+       "context -3 is out of range: 0 or more, or -1 for as many past transitions as the "
+       "planner's window allows (--tt-context)"},
       {"--method af-guide-tt --preset smoke --tt-horizon 1",
-       "--tt-replan-every (2) must be at most --tt-horizon (1)"},
+       "replan every 2 is out of range: 1 to the horizon, 1, since"},
+      // the model train would pretrain (10 transitions, 100 bins): known at parse time
+      {"--method af-guide-tt --tt-horizon 10 --tt-replan-every 1",
+       "afbench: error: horizon 10 does not fit the maze2d-umaze tt planner's model's window of "
+       "10 transitions (horizon + 1): 1 to 9 (--tt-horizon)"},
+      {"--method af-guide-tt --tt-context 5 --tt-horizon 5",
+       "context 5 + horizon 5 + 1 = 11 transitions do not fit the maze2d-umaze tt planner's "
+       "model's window of 10: context + horizon at most 9, or context -1 for what the window "
+       "allows (--tt-context, --tt-horizon)"},
+      {"--method af-guide-tt --tt-top-k 101",
+       "afbench: error: top-k 101 is out of range: 1 to the maze2d-umaze tt planner's model's "
+       "100 bins per token (--tt-top-k)"},
+      {"--method af-guide-tt --tt-weight-bits 8",
+       "weight bits 8 is out of range: 32 (fp32) or 16 (fp16) (--tt-weight-bits)"},
       {"--method af-guide --tt-top-k 5",
        "--tt-top-k sets AF-Guide[TT]'s beam search; method AF-Guide has none"},
   };
@@ -302,28 +394,47 @@ TEST(CliTest, NonsenseFlagsAreOneLineNamingTheFlag) {
 }  // namespace
 
 // planner trace: a planner's targets along a dataset episode and a random walk from the start.
-TEST(CliTest, PlannerTraceWritesPathsTargetsAndMeanDistances) {
+// The planner commands' scratch: data and cache folders under `root` with a small
+// maze2d-umaze dataset; `bin` runs afbench on them. `command` (a planner command that needs the
+// 6-update afdt planner) first fails in one line naming the pretrain command that makes it,
+// which is then run.
+struct PlannerScratch {
+  std::filesystem::path root;
+  std::string bin;
+};
+void MakePlannerScratch(const std::string& name, const std::string& command,
+                        PlannerScratch* scratch) {
   namespace fs = std::filesystem;
-  const fs::path root = fs::temp_directory_path() / ("afb_cli_trace_" + std::to_string(::getpid()));
-  fs::remove_all(root);
-  const std::string bin = "env AFBENCH_DATA=" + (root / "data").string() +
-                          " D4RL_DATASET_DIR=" + (root / "data").string() +
-                          " AFBENCH_CACHE=" + (root / "cache").string() + " " +
-                          std::string(AFB_BINARY);
-  const std::string trace = bin + " planner trace --task maze2d-umaze --updates 6 --steps 40";
+  scratch->root =
+      fs::temp_directory_path() / ("afb_cli_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(scratch->root);
+  scratch->bin = PrivateDataEnv(scratch->root) + std::string(AFB_BINARY);
   Result r = afb::testing_util::RunCommand(
-      bin + " dataset make --task maze2d-umaze --size 3000 --num-envs 4");
+      scratch->bin + " dataset make --task maze2d-umaze --size 3000 --num-envs 4");
   ASSERT_EQ(r.code, 0) << r.out;
-  // no planner yet: one line naming the command that makes it
-  r = afb::testing_util::RunCommand(trace + " --out " + (root / "t").string());
+  r = afb::testing_util::RunCommand(scratch->bin + command);
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_TRUE(afb::testing_util::OneLine(r.out)) << r.out;
   EXPECT_NE(r.out.find("afbench pretrain --task maze2d-umaze --planner afdt --updates 6"),
             std::string::npos)
       << r.out;
   r = afb::testing_util::RunCommand(
-      bin + " pretrain --task maze2d-umaze --planner afdt --updates 6 --progress never");
+      scratch->bin + " pretrain --task maze2d-umaze --planner afdt --updates 6 --progress never");
   ASSERT_EQ(r.code, 0) << r.out;
+}
+
+TEST(CliTest, PlannerTraceWritesPathsTargetsAndMeanDistances) {
+  namespace fs = std::filesystem;
+  PlannerScratch scratch;
+  const std::string trace_args = " planner trace --task maze2d-umaze --updates 6 --steps 40";
+  const fs::path refused =
+      fs::temp_directory_path() / ("afb_cli_trace_refused_" + std::to_string(::getpid()));
+  ASSERT_NO_FATAL_FAILURE(
+      MakePlannerScratch("trace", trace_args + " --out " + refused.string(), &scratch));
+  EXPECT_FALSE(fs::exists(refused));
+  const fs::path& root = scratch.root;
+  const std::string trace = scratch.bin + trace_args;
+  Result r;
   r = afb::testing_util::RunCommand(trace + " --label small --out " + (root / "t").string());
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("small: dataset (afdt checkpoint"), std::string::npos) << r.out;
@@ -347,7 +458,7 @@ TEST(CliTest, PlannerTraceWritesPathsTargetsAndMeanDistances) {
   EXPECT_NE(text.find("dots: targets s̃(t+1)"), std::string::npos);
   EXPECT_EQ(text.find("(seed "), std::string::npos);
   // a task without a maze, and labels that do not match the datasets
-  r = afb::testing_util::RunCommand(bin + " planner trace --task hopper-medium --out " +
+  r = afb::testing_util::RunCommand(scratch.bin + " planner trace --task hopper-medium --out " +
                                     (root / "u").string());
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_TRUE(afb::testing_util::OneLine(r.out)) << r.out;
@@ -356,5 +467,55 @@ TEST(CliTest, PlannerTraceWritesPathsTargetsAndMeanDistances) {
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("(--label)"), std::string::npos) << r.out;
   EXPECT_FALSE(fs::exists(root / "u"));
+  fs::remove_all(root);
+}
+
+TEST(CliTest, PlannerEvalScoresTheHeldOutTrajectories) {
+  namespace fs = std::filesystem;
+  PlannerScratch scratch;
+  const std::string eval_args = " planner eval --task maze2d-umaze --updates 6";
+  ASSERT_NO_FATAL_FAILURE(MakePlannerScratch("peval", eval_args, &scratch));
+  const fs::path& root = scratch.root;
+  const std::string eval = scratch.bin + eval_args;
+  Result r;
+  const fs::path out = root / "e" / "eval.json";
+  r = afb::testing_util::RunCommand(eval + " --max-steps 30 --envs 3 --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("afdt checkpoint 6 on maze2d-umaze:"), std::string::npos) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(afb::ReadFile(out.string()));
+  EXPECT_EQ(j["planner"], "afdt");
+  EXPECT_EQ(j["checkpoint_update"], 6);
+  const int n = j["trajectories"].get<int>();
+  ASSERT_GE(n, 1);
+  EXPECT_EQ(j["held_out_trajectories"].get<int>(), n);
+  EXPECT_EQ(j["per_trajectory"].size(), static_cast<size_t>(n));
+  int64_t steps = 0;
+  for (const auto& t : j["per_trajectory"]) {
+    EXPECT_LE(t["steps"].get<int64_t>(), 30);
+    steps += t["steps"].get<int64_t>();
+  }
+  EXPECT_EQ(j["planned_steps"].get<int64_t>(), steps);
+  EXPECT_GT(j["error_all"].get<double>(), 0.0);
+  // the same numbers one trajectory at a time
+  r = afb::testing_util::RunCommand(eval + " --max-steps 30 --envs 1 --out " +
+                                    (root / "e" / "one.json").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const nlohmann::json one =
+      nlohmann::json::parse(afb::ReadFile((root / "e" / "one.json").string()));
+  int planned = 0;  // a single-step trajectory has nothing to plan: null
+  for (int k = 0; k < n; ++k) {
+    const auto &a = one["per_trajectory"][k]["mean_error"],
+               &b = j["per_trajectory"][k]["mean_error"];
+    ASSERT_EQ(a.is_null(), b.is_null()) << k;
+    if (a.is_null()) continue;
+    ++planned;
+    EXPECT_NEAR(a.get<double>(), b.get<double>(), 1e-4) << k;
+  }
+  EXPECT_GE(planned, 1);
+  // search flags on a planner without a search
+  r = afb::testing_util::RunCommand(eval + " --tt-beam 4");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(afb::testing_util::OneLine(r.out)) << r.out;
+  EXPECT_NE(r.out.find("--tt-beam sets the tt planner's search"), std::string::npos) << r.out;
   fs::remove_all(root);
 }

@@ -40,9 +40,16 @@ TEST(RunCommandTest, BadFlagsAreOneLineAndNonZero) {
       {"run --task maze2d-umaze --resume --force", "contradict"},
       {"run --task maze2d-umaze --progress sometimes", "--progress"},
       {"run --task maze2d-umaze --methods af-guide-tt --tt-beam 0",
-       "--tt-beam must be 1 or more (got 0)"},
+       "beam width 0 is out of range: 1 or more (--tt-beam)"},
       {"run --task maze2d-umaze --methods all --tt-replan-every 3",
-       "--tt-replan-every (3) must be at most --tt-horizon (2)"},
+       "replan every 3 is out of range: 1 to the horizon, 2, since"},
+      {"run --task maze2d-umaze --methods af-guide-tt --tt-top-k 500",
+       "top-k 500 is out of range: 1 to the maze2d-umaze tt planner's model's 100 bins per token "
+       "(--tt-top-k)"},
+      {"run --task maze2d-umaze --methods af-guide-tt --tt-horizon 12 --tt-replan-every 1",
+       "context 2 + horizon 12 + 1 = 15 transitions do not fit the maze2d-umaze tt planner's "
+       "model's window of 10: context + horizon at most 9, or context -1 for what the window "
+       "allows (--tt-context, --tt-horizon)"},
       {"run --task maze2d-umaze --tt-horizon 3", "af-guide-tt is not among the methods"},
   };
   for (const auto& [args, expect] : cases) {

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Stages for commit what a study keeps of each finished cell: config.json, progress.csv,
-# events.log and, on maze tasks, trajectories.csv (never checkpoints), plus each sweep's
-# sweep.json. A cell is finished when its state file says done.
+# events.log, on maze tasks trajectories.csv, and for guided runs pretrain.json (never
+# checkpoints), plus each sweep's sweep.json and its planners' pretraining records. A cell is
+# finished when its state file says done.
 # Usage: reports/results/paper-budget/collect.sh   (then git commit)
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
@@ -9,12 +10,15 @@ cd "$here"
 for sweep in */sweep.json; do
   s="$(dirname "$sweep")"
   git add "$s/sweep.json"
+  for p in "$s"/*/pretrain-[a-z]*.json; do   # each planner's pretraining record (updates, wall time, command)
+    [ -f "$p" ] && git add -f "$p"
+  done
   for st in "$s"/state/cell-*.json; do
     [ -f "$st" ] || continue
     grep -q '"state": *"done"' "$st" || continue
     i="${st##*/cell-}"; i="${i%.json}"
     dir="$(/usr/bin/python3 -c 'import json,sys; m=json.load(open(sys.argv[1])); print(m["cells"][int(sys.argv[2])]["dir"])' "$sweep" "$i")"
-    for f in config.json progress.csv events.log trajectories.csv; do
+    for f in config.json progress.csv events.log trajectories.csv pretrain.json; do
       [ -f "$s/$dir/$f" ] && git add -f "$s/$dir/$f"
     done
   done

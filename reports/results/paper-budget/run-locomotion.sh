@@ -17,12 +17,14 @@
 # every dataset of their env in the report. SAC cells run first (they need no planner), then
 # each folder's pretraining (on --pretrain-threads) and its remaining cells.
 # Resumable: run it again after any stop; finished cells are kept, checkpointed ones resume
-# (pretraining has no checkpoints: a stop during it restarts that planner; cached once made).
+# (a stopped pretraining resumes from the state it saved, with a binary that saves one, from
+# commit af182d6 on; with an older one, such as ce4dfaf, a stop restarts that planner).
 # SIGTERM to this script's sweep stops its cells at a checkpoint (exit 3, "interrupted").
 # Usage: reports/results/paper-budget/run-locomotion.sh AFBENCH_BINARY [JOBS [PRETRAIN_THREADS]]
 #   AFBENCH_BINARY: a pinned copy, runs/bin/afbench-<commit>; JOBS cells at a time on one thread
 #   each (default 2); PRETRAIN_THREADS for each planner (default JOBS)
 set -euo pipefail
+{ # read whole before it runs: editing this file cannot disturb a running study
 here="$(cd "$(dirname "$0")" && pwd)"
 afb="${1:-${AFB:-}}"
 [ -n "$afb" ] || { echo "usage: $0 AFBENCH_BINARY [JOBS [PRETRAIN_THREADS]]" >&2; exit 2; }
@@ -82,3 +84,5 @@ for row in "${rows[@]}"; do  # the planners, then the guided cells
   # shellcheck disable=SC2086
   [ -z "$guided" ] || sweep $row --jobs "$jobs" --threads 1 --cells "$guided"
 done
+exit
+}
