@@ -26,10 +26,14 @@
 #include <thread>
 
 #include "algos/planners/planner_cache.h"
+#include "algos/planners/planner_kinds.h"
+#include "algos/planners/pretrain_state.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/stop_signals.h"
+#include "datasets/action_free_view.h"
 #include "datasets/cache.h"
+#include "envs/env_spec.h"
 #include "reports/aggregate.h"
 #include "reports/metric_sink.h"
 #include "reports/report.h"
@@ -587,14 +591,20 @@ std::string PretrainRecord::ToJson() const {
   return j.dump(2) + "\n";
 }
 
+namespace {
+constexpr uint64_t kPretrainSeed = 0;  // every planner a run or sweep pretrains
+}  // namespace
+
 PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, const Preset& preset,
                                int threads, const std::string& progress,
                                const std::string& task_dir, const std::string& self) {
-  const std::vector<std::string> argv = {
-      self,         "pretrain", "--task",    task.name,
-      "--planner",  kind,       "--updates", std::to_string(preset.planner_updates),
-      "--seed",     "0",        "--threads", std::to_string(threads),
-      "--progress", progress};
+  const std::vector<std::string> argv = {self,         "pretrain",
+                                         "--task",     task.name,
+                                         "--planner",  kind,
+                                         "--updates",  std::to_string(preset.planner_updates),
+                                         "--seed",     std::to_string(kPretrainSeed),
+                                         "--threads",  std::to_string(threads),
+                                         "--progress", progress};
   fmt::print("planner {}: {} (cached by dataset and config)\n", kind, CommandLine(argv));
   std::fflush(stdout);
   std::string error, output;
@@ -624,6 +634,23 @@ PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, co
     throw Interrupted(fmt::format("stopped by signal {} once the {} planner for {} was pretrained",
                                   stop, kind, task.name));
   return rec;
+}
+
+std::string PretrainProgressNote(const TaskSpec& task, const std::string& kind,
+                                 const Preset& preset) {
+  try {
+    const planners::PlannerKind& k = planners::FindPlannerKind(kind);
+    const data::ActionFreeView view = data::ReadActionFreeView(
+        data::FindDatasetFile(task.name, task.d4rl_file), envs::MakeEnvSpec(task.env).obs_dim);
+    const planners::PretrainRequest request{.updates = preset.planner_updates,
+                                            .seed = kPretrainSeed};
+    const std::optional<int64_t> update = planners::SavedPretrainUpdate(
+        planners::PretrainStatePath(planners::CachedPlannerPath(task, k, view, request)));
+    if (!update) return "";
+    return fmt::format("state saved at update {} of {}", *update, preset.planner_updates);
+  } catch (const Error&) {
+    return "";  // no dataset yet, or one that cannot be read: nothing to say
+  }
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -184,6 +184,11 @@ struct PretrainRecord {
 PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, const Preset& preset,
                                int threads, const std::string& progress,
                                const std::string& task_dir, const std::string& self);
+// How far that pretraining has come, read from the training state it keeps beside the planner
+// file while it trains: "state saved at update N of M", or "" when there is no readable state
+// (or no dataset yet). Reads the task's dataset to find the planner's cache key.
+std::string PretrainProgressNote(const TaskSpec& task, const std::string& kind,
+                                 const Preset& preset);
 
 // ---------------------------------------------------------------------------------------------
 // Many cells: a pool of children with a progress display

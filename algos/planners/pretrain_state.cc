@@ -98,6 +98,22 @@ StateLoad LoadPretrainState(const PretrainStateId& id, int64_t updates, int64_t 
   }
 }
 
+std::optional<int64_t> SavedPretrainUpdate(const std::string& path) {
+  if (!std::filesystem::exists(path)) return std::nullopt;
+  try {
+    const std::string payload =
+        LoadBinaryFile(path, kMagic, kPretrainStateVersion, "pretraining state");
+    BinaryReader r(payload, path);
+    r.Get<uint64_t>();  // the cache key
+    r.GetString();      // the training config
+    const auto update = r.Get<int64_t>();
+    if (update < 0) return std::nullopt;
+    return update;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
 void RemovePretrainState(const std::string& path) {
   std::error_code ec;
   std::filesystem::remove(path, ec);

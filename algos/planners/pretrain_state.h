@@ -22,6 +22,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -69,6 +70,10 @@ enum class StateLoad {
 StateLoad LoadPretrainState(const PretrainStateId& id, int64_t updates, int64_t param_count,
                             const std::function<int64_t(BinaryReader*)>& load_trainer,
                             TrainProgress* progress);
+
+// The update a state file was saved at; nullopt when there is none or it cannot be read. For
+// status displays: it does not check whose pretraining the file holds.
+std::optional<int64_t> SavedPretrainUpdate(const std::string& path);
 
 // Removes a state file afbench wrote (no error when there is none).
 void RemovePretrainState(const std::string& path);

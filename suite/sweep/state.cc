@@ -11,7 +11,9 @@
 #include "algos/online/methods.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "datasets/tasks.h"
 #include "reports/metric_sink.h"
+#include "suite/presets.h"
 #include "suite/runner.h"
 
 namespace afb::sweep {
@@ -194,10 +196,16 @@ CellStatus StatusOf(const Manifest& m, const std::string& dir, int i, Queue& que
   return s;
 }
 
-CellStatus PretrainStatusOf(const std::string& dir, int j, Queue& queue) {
+CellStatus PretrainStatusOf(const Manifest& m, const std::string& dir, int j, Queue& queue) {
   const json st = ReadState(StatePath(dir, "pretrain", j));
   CellStatus s = StatusFromState(st, dir, "pretrain", j, queue);
   if (s.state == "done" && st.contains("updated")) s.note = "at " + st.value("updated", "");
+  if (s.state == "running" || s.state == "interrupted") {  // how far, from its training state
+    const PretrainJob& job = m.pretrain[static_cast<size_t>(j)];
+    const std::string at =
+        runner::PretrainProgressNote(FindTask(job.task), job.planner, FindPreset(m.preset));
+    if (!at.empty()) s.note = at + "; " + s.note;
+  }
   return s;
 }
 
@@ -211,7 +219,7 @@ void PrintStatusTable(const Manifest& m, const std::string& dir,
                "note");
     for (size_t j = 0; j < m.pretrain.size(); ++j) {
       const PretrainJob& p = m.pretrain[j];
-      CellStatus s = PretrainStatusOf(dir, static_cast<int>(j), queue);
+      CellStatus s = PretrainStatusOf(m, dir, static_cast<int>(j), queue);
       ++jobs[s.state];
       fmt::print("  {:>4}  {:<22} {:<14} {:<11}  {}\n", j, p.task, p.planner, s.state, s.note);
     }

@@ -51,8 +51,9 @@ struct CellStatus {
 CellStatus StatusOf(const Manifest& m, const std::string& dir, int i, Queue& queue);
 
 // Pretraining job j's status from its state file (and the queue): done | running | interrupted |
-// failed | pending.
-CellStatus PretrainStatusOf(const std::string& dir, int j, Queue& queue);
+// failed | pending; a running or interrupted one's note starts with the update its training
+// state was saved at.
+CellStatus PretrainStatusOf(const Manifest& m, const std::string& dir, int j, Queue& queue);
 
 // `afbench sweep status`: one line per pretraining job and their count, then one line per cell
 // and the count of each state (also in `counts`, cells only).

@@ -1,6 +1,7 @@
 // `afbench sweep` as a user runs it: the local backend end to end (report over both cells,
 // --cells, status, resubmit, finished cells kept), the Slurm scripts of a --dry-run (no sbatch
 // needed), and bad input (one error line, non-zero exit, nothing finished lost).
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -425,7 +426,11 @@ TEST(SweepTest, StoppedPretrainingIsInterruptedAndResumes) {
   // status lists the pretraining job beside the cells
   r = box.Cli("sweep status " + dir);
   EXPECT_EQ(r.code, 0) << r.out;
-  EXPECT_TRUE(Has(r.out, "maze2d-umaze           afdt           interrupted  pretraining the afdt"))
+  // with the update its kept training state is at
+  EXPECT_TRUE(
+      Has(r.out, fmt::format("maze2d-umaze           afdt           interrupted  state saved "
+                             "at update {} of 200; pretraining the afdt",
+                             at)))
       << r.out;
   EXPECT_TRUE(
       Has(r.out, "1 pretraining job(s): 0 done, 0 running, 1 interrupted, 0 failed, 0 pending"))
