@@ -10,6 +10,7 @@
 #pragma once
 
 #include <Eigen/QR>
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -154,17 +155,27 @@ void GeluBackward(CMatRef<T> x, CMatRef<T> dy, MatRef<T> dx) {
 
 // ---------------------------------------------------------------------------------------------
 // Dropout masks: mask[0..n) = 0 with probability p, else `keep`. Each 64 random bits make two
-// decisions (a 32-bit draw below round-down(p * 2^32) drops, so p is met to within 2^-32).
+// decisions (a 32-bit draw below round-down(p * 2^32) drops, so p is met to within 2^-32): the low
+// half decides entry 2i, the high half entry 2i + 1. The draws go through a small buffer so that
+// the comparisons vectorise; the generator's own chain is then the only serial part.
 template <typename T>
 void DropoutMask(Rng& rng, double p, T keep, T* mask, int64_t n) {
-  const uint64_t threshold = static_cast<uint64_t>(std::ldexp(p, 32));
+  const auto threshold = static_cast<uint32_t>(static_cast<uint64_t>(std::ldexp(p, 32)));
+  constexpr int64_t kPairs = 256;  // draws per buffer
+  alignas(64) uint32_t bits[2 * kPairs];
   int64_t i = 0;
-  for (; i + 1 < n; i += 2) {
-    const uint64_t r = rng.Next();
-    mask[i] = (r & 0xffffffffu) < threshold ? T(0) : keep;
-    mask[i + 1] = (r >> 32) < threshold ? T(0) : keep;
+  while (i + 1 < n) {
+    const int64_t pairs = std::min(kPairs, (n - i) / 2);
+    for (int64_t k = 0; k < pairs; ++k) {
+      const uint64_t r = rng.Next();
+      bits[2 * k] = static_cast<uint32_t>(r);
+      bits[2 * k + 1] = static_cast<uint32_t>(r >> 32);
+    }
+    T* out = mask + i;
+    for (int64_t k = 0; k < 2 * pairs; ++k) out[k] = bits[k] < threshold ? T(0) : keep;
+    i += 2 * pairs;
   }
-  if (i < n) mask[i] = (rng.Next() & 0xffffffffu) < threshold ? T(0) : keep;
+  if (i < n) mask[i] = static_cast<uint32_t>(rng.Next()) < threshold ? T(0) : keep;
 }
 
 // Dropout (inverted): y = x * mask, mask = 1/(1-p) with probability 1-p, else 0. Identity in

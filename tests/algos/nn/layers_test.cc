@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -344,8 +345,26 @@ TEST(DropoutTest, MaskRateAndStream) {
     dropped += m == 0.0f;
   }
   EXPECT_NEAR(double(dropped) / double(mask.size()), 0.1, 0.003);  // ~3 sigma
-  for (size_t i = 0; i < (mask.size() + 1) / 2; ++i) twin.Next();
+  // entry 2i is decided by the low 32 bits of draw i, entry 2i + 1 by its high 32 bits
+  const auto threshold = static_cast<uint64_t>(std::ldexp(0.1, 32));
+  for (size_t i = 0; i < mask.size(); i += 2) {
+    const uint64_t r = twin.Next();
+    ASSERT_EQ(mask[i] == 0.0f, (r & 0xffffffffu) < threshold) << i;
+    if (i + 1 < mask.size()) ASSERT_EQ(mask[i + 1] == 0.0f, (r >> 32) < threshold) << i + 1;
+  }
   EXPECT_EQ(rng.Next(), twin.Next());
+  // every length ends on the same draw count and the same decisions as one long mask
+  for (int64_t n : {1, 2, 3, 511, 512, 513, 1025}) {
+    Rng a(9), b(9);
+    std::vector<float> m(static_cast<size_t>(n));
+    DropoutMask<float>(a, 0.5, 2.0f, m.data(), n);
+    for (int64_t k = 0; k < (n + 1) / 2; ++k) b.Next();
+    EXPECT_EQ(a.Next(), b.Next()) << n;
+    std::vector<float> whole(2048);
+    Rng c(9);
+    DropoutMask<float>(c, 0.5, 2.0f, whole.data(), 2048);
+    for (int64_t k = 0; k + 1 < n; ++k) ASSERT_EQ(m[size_t(k)], whole[size_t(k)]) << n << " " << k;
+  }
   // p = 0 keeps everything
   DropoutMask<float>(rng, 0.0, 1.0f, mask.data(), 1000);
   for (int i = 0; i < 1000; ++i) ASSERT_EQ(mask[i], 1.0f);
