@@ -622,11 +622,15 @@ PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, co
   PretrainRecord rec{kind, preset.planner_updates, watch.Seconds(), CommandLine(argv)};
   const std::string record_path = fmt::format("{}/pretrain-{}.json", task_dir, kind);
   if (output.find("already cached") != std::string::npos) {
-    rec.wall_s = -1;  // keep the time of the run that trained it, if it wrote here
+    // keep the record of the run that trained it, if it wrote here: its time and its command
+    rec.wall_s = -1;
     if (fs::exists(record_path)) {
       const auto j = nlohmann::json::parse(ReadFile(record_path), nullptr, false);
-      if (!j.is_discarded() && j.value("updates", int64_t{0}) == rec.updates)
+      if (!j.is_discarded() && j.value("planner", "") == kind &&
+          j.value("updates", int64_t{0}) == rec.updates) {
         rec.wall_s = j.value("wall_s", -1.0);
+        if (rec.wall_s >= 0) rec.command = j.value("command", rec.command);
+      }
     }
   }
   WriteFileAtomic(record_path, rec.ToJson());

@@ -151,6 +151,16 @@ TEST(SweepTest, LocalBackendPretrainsOncePerTaskAndPlannerKind) {
   EXPECT_EQ(nlohmann::json::parse(afb::ReadFile(dir + "/state/pretrain-0.json"))["state"], "done");
   const std::string timing = afb::ReadFile(dir + "/report/timing.md");
   EXPECT_TRUE(Has(timing, "afdt 200 updates")) << timing;
+  // the job again, on other threads, finds the planner cached and keeps the record of the
+  // run that trained it: its command and its time
+  const nlohmann::json trained =
+      nlohmann::json::parse(afb::ReadFile(dir + "/maze2d-umaze/pretrain-afdt.json"));
+  ASSERT_GT(trained["wall_s"].get<double>(), 0) << trained.dump();
+  r = box.Cli("sweep pretrain " + dir + " --index 0 --threads 3");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(Has(r.out, "afdt planner already cached")) << r.out;
+  EXPECT_EQ(nlohmann::json::parse(afb::ReadFile(dir + "/maze2d-umaze/pretrain-afdt.json")),
+            trained);
 }
 
 TEST(SweepTest, SlurmDryRunWritesTheArrayScriptsWithoutSbatch) {
