@@ -105,6 +105,7 @@ ReportData LoadRunFolders(const std::vector<std::string>& run_dirs) {
         run.planner = p.value("planner", "");
         run.planner_updates = p.value("updates", int64_t{0});
         run.pretrain_s = p.value("wall_s", -1.0);
+        run.pretrain_timed_from = p.value("timed_from_update", int64_t{0});
       }
     }
     run.has_trajectories = fs::exists(dir + "/trajectories.csv");

@@ -43,6 +43,7 @@ struct RunInfo {
   std::string planner;
   int64_t planner_updates = 0;
   double pretrain_s = -1;  // < 0: not recorded
+  int64_t pretrain_timed_from = 0;  // > 0: pretrain_s times a resumed pretraining from there
   bool has_trajectories = false;
   // A SAC run shown beside another dataset of its env (reports/shared_runs.h): the task whose
   // folder it is; "" for the folder's own run.

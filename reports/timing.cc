@@ -154,7 +154,11 @@ std::string TimingMarkdown(const ReportData& d, const ReportOptions& o) {
         if (!r->planner.empty())
           pretrain = fmt::format(
               "{} {} updates, {}", r->planner, r->planner_updates,
-              r->pretrain_s >= 0 ? Duration(r->pretrain_s) : std::string("time not recorded"));
+              r->pretrain_s < 0 ? std::string("time not recorded")
+              : r->pretrain_timed_from > 0
+                  ? fmt::format("{} for updates {}-{} (it resumed a stopped pretraining)",
+                                Duration(r->pretrain_s), r->pretrain_timed_from, r->planner_updates)
+                  : Duration(r->pretrain_s));
       }
       const auto [lo, hi] = std::minmax_element(walls.begin(), walls.end());
       md += fmt::format("| {} | {} | {} ({}-{}) | {} | {} | {} | {} |\n", method, runs.size(),

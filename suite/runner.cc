@@ -587,22 +587,42 @@ std::string PretrainRecord::ToJson() const {
   j["planner"] = planner;
   j["updates"] = updates;
   j["wall_s"] = wall_s;
+  j["timed_from_update"] = timed_from;
   j["command"] = command;
   return j.dump(2) + "\n";
 }
 
 namespace {
-constexpr uint64_t kPretrainSeed = 0;  // every planner a run or sweep pretrains
+// The pretraining a run or sweep asks of `afbench pretrain` under `preset`: the preset's update
+// count, seed 0. Its command line and the status note's cache key both come from here.
+planners::PretrainRequest RunPretrainRequest(const Preset& preset) {
+  return {.updates = preset.planner_updates, .seed = 0, .threads = 1, .state = {}};
+}
+
+// N from the line "resuming <kind> pretraining of <task> at update N (...)" that `afbench
+// pretrain` prints when it continues a stopped pretraining; 0 when it started from update 0.
+int64_t ResumedAtUpdate(const std::string& output) {
+  const size_t line = output.find("resuming ");
+  if (line == std::string::npos) return 0;
+  const std::string_view key = " at update ";
+  const size_t at = output.find(key, line);
+  if (at == std::string::npos || output.find('\n', line) < at) return 0;
+  int64_t n = 0;
+  for (size_t i = at + key.size(); i < output.size() && output[i] >= '0' && output[i] <= '9'; ++i)
+    n = 10 * n + (output[i] - '0');
+  return n;
+}
 }  // namespace
 
 PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, const Preset& preset,
                                int threads, const std::string& progress,
                                const std::string& task_dir, const std::string& self) {
+  const planners::PretrainRequest request = RunPretrainRequest(preset);
   const std::vector<std::string> argv = {self,         "pretrain",
                                          "--task",     task.name,
                                          "--planner",  kind,
-                                         "--updates",  std::to_string(preset.planner_updates),
-                                         "--seed",     std::to_string(kPretrainSeed),
+                                         "--updates",  std::to_string(request.updates),
+                                         "--seed",     std::to_string(request.seed),
                                          "--threads",  std::to_string(threads),
                                          "--progress", progress};
   fmt::print("planner {}: {} (cached by dataset and config)\n", kind, CommandLine(argv));
@@ -619,7 +639,11 @@ PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, co
   if (code != 0)
     Fail("pretraining the {} planner for {} failed (exit {}; its error is on the line above)", kind,
          task.name, code);
-  PretrainRecord rec{kind, preset.planner_updates, watch.Seconds(), CommandLine(argv)};
+  PretrainRecord rec{.planner = kind,
+                     .updates = request.updates,
+                     .wall_s = watch.Seconds(),
+                     .timed_from = ResumedAtUpdate(output),
+                     .command = CommandLine(argv)};
   const std::string record_path = fmt::format("{}/pretrain-{}.json", task_dir, kind);
   if (output.find("already cached") != std::string::npos) {
     // keep the record of the run that trained it, if it wrote here: its time and its command
@@ -629,6 +653,7 @@ PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, co
       if (!j.is_discarded() && j.value("planner", "") == kind &&
           j.value("updates", int64_t{0}) == rec.updates) {
         rec.wall_s = j.value("wall_s", -1.0);
+        rec.timed_from = j.value("timed_from_update", int64_t{0});
         if (rec.wall_s >= 0) rec.command = j.value("command", rec.command);
       }
     }
@@ -646,12 +671,11 @@ std::string PretrainProgressNote(const TaskSpec& task, const std::string& kind,
     const planners::PlannerKind& k = planners::FindPlannerKind(kind);
     const data::ActionFreeView view = data::ReadActionFreeView(
         data::FindDatasetFile(task.name, task.d4rl_file), envs::MakeEnvSpec(task.env).obs_dim);
-    const planners::PretrainRequest request{.updates = preset.planner_updates,
-                                            .seed = kPretrainSeed};
+    const planners::PretrainRequest request = RunPretrainRequest(preset);
     const std::optional<int64_t> update = planners::SavedPretrainUpdate(
         planners::PretrainStatePath(planners::CachedPlannerPath(task, k, view, request)));
     if (!update) return "";
-    return fmt::format("state saved at update {} of {}", *update, preset.planner_updates);
+    return fmt::format("state saved at update {} of {}", *update, request.updates);
   } catch (const Error&) {
     return "";  // no dataset yet, or one that cannot be read: nothing to say
   }

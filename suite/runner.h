@@ -174,6 +174,9 @@ struct PretrainRecord {
   std::string planner;
   int64_t updates = 0;
   double wall_s = -1;  // -1: found in the cache, not trained by a run into this folder
+  // The update wall_s starts from: 0 for a whole pretraining, N when it resumed a stopped one
+  // at update N (wall_s then times updates N to `updates` only).
+  int64_t timed_from = 0;
   std::string command;
   std::string ToJson() const;
 };

@@ -460,6 +460,13 @@ TEST(SweepTest, StoppedPretrainingIsInterruptedAndResumes) {
   r = box.Cli("sweep status " + dir);
   EXPECT_TRUE(Has(r.out, "1 pretraining job(s): 1 done")) << r.out;
   EXPECT_TRUE(Has(r.out, "1 cells: 1 done")) << r.out;
+  // the record says its time covers the updates after the resume only, and the report too
+  const nlohmann::json rec =
+      nlohmann::json::parse(afb::ReadFile(dir + "/maze2d-umaze/pretrain-afdt.json"));
+  EXPECT_EQ(rec["timed_from_update"], at) << rec.dump(2);
+  const std::string timing = afb::ReadFile(dir + "/report/timing.md");
+  EXPECT_TRUE(Has(timing, fmt::format("for updates {}-200 (it resumed a stopped pretraining)", at)))
+      << timing;
 }
 
 TEST(SweepTest, BadInputIsOneLineAndKeepsFinishedCells) {
