@@ -18,6 +18,7 @@
 #include "algos/planners/planner_kinds.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/provenance.h"
 #include "datasets/action_free_view.h"
 #include "datasets/cache.h"
 #include "datasets/tasks.h"
@@ -88,6 +89,7 @@ void RunEval(const EvalArgs& a) {
 
   nlohmann::json j;
   j["task"] = task.name;
+  j["commit"] = SourceCommit();
   j["dataset"] = file;
   j["dataset_hash"] = fmt::format("{:016x}", view.content_hash());
   j["planner"] = kind.name;

@@ -20,6 +20,7 @@
 
 #include "core/atomic_file.h"
 #include "core/file_lock.h"
+#include "core/provenance.h"
 #include "reports/metric_sink.h"
 #include "tests/run_command.h"
 
@@ -484,6 +485,7 @@ TEST(CliTest, PlannerEvalScoresTheHeldOutTrajectories) {
   EXPECT_NE(r.out.find("afdt checkpoint 6 on maze2d-umaze:"), std::string::npos) << r.out;
   const nlohmann::json j = nlohmann::json::parse(afb::ReadFile(out.string()));
   EXPECT_EQ(j["planner"], "afdt");
+  EXPECT_EQ(j["commit"], afb::SourceCommit());  // what made the numbers
   EXPECT_EQ(j["checkpoint_update"], 6);
   const int n = j["trajectories"].get<int>();
   ASSERT_GE(n, 1);
