@@ -1,18 +1,19 @@
 #!/usr/bin/env bash
 # The paper's locomotion and maze2d results at its budgets (the paper preset: evaluation every
 # 10k env steps over 10 episodes, 50k-update planners with checkpoints at 3k, 5k, 10k, 15k, 30k
-# and 50k), one `afbench sweep` folder per row:
+# and 50k), one `afbench sweep` folder per row, in the order they run: the two headline pairs,
+# then the rows whose planners are made already, then the rest:
 #   folder                           task                      methods                 seeds  steps
 #   halfcheetah-medium               halfcheetah-medium        SAC, AF-Guide           0-4    500k
-#   halfcheetah-medium-af-guide-sac  halfcheetah-medium        AF-Guide[SAC]           0-3    500k
-#   halfcheetah-medium-replay        halfcheetah-medium-replay AF-Guide, AF-Guide[Imi] 0-3    500k
-#   halfcheetah-medium-expert        halfcheetah-medium-expert AF-Guide                0-3    500k
-#   hopper-medium                    hopper-medium             SAC, AF-Guide           0-3    500k
 #   walker2d-medium                  walker2d-medium           SAC, AF-Guide           0-4    1M
+#   halfcheetah-medium-af-guide-sac  halfcheetah-medium        AF-Guide[SAC]           0-3    500k
 #   walker2d-medium-af-guide-sac     walker2d-medium           AF-Guide[SAC]           0-3    1M
-#   walker2d-medium-replay           walker2d-medium-replay    AF-Guide, AF-Guide[Imi] 0-3    1M
+#   hopper-medium                    hopper-medium             SAC, AF-Guide           0-3    500k
 #   maze2d-medium                    maze2d-medium             SAC, AF-Guide, [SAC]    0-3    500k
 #   maze2d-large                     maze2d-large              SAC, AF-Guide, [Imi]    0-3    500k
+#   halfcheetah-medium-replay        halfcheetah-medium-replay AF-Guide, AF-Guide[Imi] 0-3    500k
+#   halfcheetah-medium-expert        halfcheetah-medium-expert AF-Guide                0-3    500k
+#   walker2d-medium-replay           walker2d-medium-replay    AF-Guide, AF-Guide[Imi] 0-3    1M
 # SAC does not read the dataset: the SAC cells of halfcheetah-medium and walker2d-medium serve
 # every dataset of their env in the report. SAC cells run first (they need no planner), then
 # each folder's pretraining (on --pretrain-threads) and its remaining cells.
@@ -36,15 +37,15 @@ cd "$here/../../.."
 # folder, task, methods, seeds, steps
 rows=(
   "halfcheetah-medium halfcheetah-medium sac,af-guide 0-4 500000"
-  "halfcheetah-medium-af-guide-sac halfcheetah-medium af-guide-sac 0-3 500000"
-  "halfcheetah-medium-replay halfcheetah-medium-replay af-guide,af-guide-imi 0-3 500000"
-  "halfcheetah-medium-expert halfcheetah-medium-expert af-guide 0-3 500000"
-  "hopper-medium hopper-medium sac,af-guide 0-3 500000"
   "walker2d-medium walker2d-medium sac,af-guide 0-4 1000000"
+  "halfcheetah-medium-af-guide-sac halfcheetah-medium af-guide-sac 0-3 500000"
   "walker2d-medium-af-guide-sac walker2d-medium af-guide-sac 0-3 1000000"
-  "walker2d-medium-replay walker2d-medium-replay af-guide,af-guide-imi 0-3 1000000"
+  "hopper-medium hopper-medium sac,af-guide 0-3 500000"
   "maze2d-medium maze2d-medium sac,af-guide,af-guide-sac 0-3 500000"
   "maze2d-large maze2d-large sac,af-guide,af-guide-imi 0-3 500000"
+  "halfcheetah-medium-replay halfcheetah-medium-replay af-guide,af-guide-imi 0-3 500000"
+  "halfcheetah-medium-expert halfcheetah-medium-expert af-guide 0-3 500000"
+  "walker2d-medium-replay walker2d-medium-replay af-guide,af-guide-imi 0-3 1000000"
 )
 
 sweep() {  # folder task methods seeds steps [sweep flags...]
