@@ -42,7 +42,7 @@ struct RunInfo {
   // From pretrain.json (guided runs of `afbench run`).
   std::string planner;
   int64_t planner_updates = 0;
-  double pretrain_s = -1;  // < 0: not recorded
+  double pretrain_s = -1;           // < 0: not recorded
   int64_t pretrain_timed_from = 0;  // > 0: pretrain_s times a resumed pretraining from there
   bool has_trajectories = false;
   // A SAC run shown beside another dataset of its env (reports/shared_runs.h): the task whose

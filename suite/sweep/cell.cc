@@ -153,15 +153,18 @@ void RunPretrainJob(const std::string& dir, int index, int threads_flag) {
     runner::PretrainPlanner(task, job.planner, FindPreset(m.preset),
                             DefaultThreads(m, threads_flag), "never", dir + "/" + task.name, self);
   } catch (const Interrupted& e) {
-    // stopped with its training state kept: running the job again resumes it
+    // stopped with its training state kept: running the job again resumes it (and a second
+    // process of this job, waiting for the planner, now resumes it: its "running" stays)
     json stop = StateBase("interrupted");
     stop["why"] = e.what();
-    WriteFileAtomic(state_path, stop.dump(2) + "\n");
+    if (!RunByAnotherLiveProcess(ReadState(state_path), "pretrain"))
+      WriteFileAtomic(state_path, stop.dump(2) + "\n");
     throw;
   } catch (const Error& e) {
     json failed = StateBase("failed");
     failed["error"] = e.what();
-    WriteFileAtomic(state_path, failed.dump(2) + "\n");
+    if (!RunByAnotherLiveProcess(ReadState(state_path), "pretrain"))
+      WriteFileAtomic(state_path, failed.dump(2) + "\n");
     throw;
   }
   WriteFileAtomic(state_path, StateBase("done").dump(2) + "\n");

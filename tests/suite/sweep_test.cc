@@ -3,16 +3,21 @@
 // needed), and bad input (one error line, non-zero exit, nothing finished lost).
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "core/atomic_file.h"
+#include "suite/sweep/state.h"
 #include "tests/run_command.h"
 #include "tests/suite/run_sandbox.h"
 
@@ -467,6 +472,39 @@ TEST(SweepTest, StoppedPretrainingIsInterruptedAndResumes) {
   const std::string timing = afb::ReadFile(dir + "/report/timing.md");
   EXPECT_TRUE(Has(timing, fmt::format("for updates {}-200 (it resumed a stopped pretraining)", at)))
       << timing;
+}
+
+// Two processes of one pretraining job can overlap (the second waits for the first's planner
+// lock): a state file another live job process wrote as "running" is that process's to change.
+TEST(SweepStateTest, RunningStateOfAnotherLiveJobProcessIsItsOwn) {
+  // a live process whose command line holds "sweep pretrain", as a job's does
+  const char* argv[] = {"bash", "-c", "sleep 60; true", "sweep", "pretrain", nullptr};
+  pid_t pid = 0;
+  ASSERT_EQ(::posix_spawnp(&pid, "bash", nullptr, nullptr, const_cast<char* const*>(argv), environ),
+            0);
+  for (int i = 0; i < 500; ++i) {  // until it has exec'd (its command line is bash's)
+    std::ifstream in(fmt::format("/proc/{}/cmdline", pid));
+    const std::string cmdline((std::istreambuf_iterator<char>(in)),
+                              std::istreambuf_iterator<char>());
+    if (cmdline.find("pretrain") != std::string::npos) break;
+    ::usleep(10000);
+  }
+  afb::sweep::json st = afb::sweep::StateBase("running");
+  EXPECT_FALSE(afb::sweep::RunByAnotherLiveProcess(st, "pretrain"));  // our own pid
+  st["pid"] = static_cast<int64_t>(pid);
+  EXPECT_TRUE(afb::sweep::RunByAnotherLiveProcess(st, "pretrain"));
+  EXPECT_FALSE(afb::sweep::RunByAnotherLiveProcess(st, "cell"));  // not a cell's process
+  st["state"] = "interrupted";
+  EXPECT_FALSE(afb::sweep::RunByAnotherLiveProcess(st, "pretrain"));  // nobody runs it
+  st["state"] = "running";
+  st["host"] = "another-host";
+  EXPECT_FALSE(afb::sweep::RunByAnotherLiveProcess(st, "pretrain"));  // cannot tell from here
+  st["host"] = afb::sweep::StateBase("running")["host"];
+  ::kill(pid, SIGKILL);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  EXPECT_FALSE(afb::sweep::RunByAnotherLiveProcess(st, "pretrain"));  // gone
+  EXPECT_FALSE(afb::sweep::RunByAnotherLiveProcess(afb::sweep::json(), "pretrain"));
 }
 
 TEST(SweepTest, BadInputIsOneLineAndKeepsFinishedCells) {
