@@ -119,7 +119,9 @@ template <typename T>
 struct TtBlockCache {
   nn::LayerNormCache<T> ln1, ln2;
   nn::Mat<T> h1, q, k, v, yh, a, amask, x1, h2, fz, fh, m, mmask;  // (C|4C x BT)
-  nn::Mat<T> att, att_mask, att_drop;                              // (T x T*B*NH)
+  // (T x T*B*NH) attention probabilities and their dropped-out copy; the dropout mask is not
+  // kept: where P > 0 it is Pd != 0 (keep) or 0, and where P = 0 it changes nothing
+  nn::Mat<T> att, att_drop;
   // backward workspace
   nn::Mat<T> dx1, dm, dfh, dh2, da, dyh, dq, dk, dv, dh1;
   nn::Mat<T> dp, ds;  // (T x T)
@@ -132,6 +134,7 @@ struct TtCache {
   std::vector<int32_t> ids;  // (B*T) embedding rows (type * V + token)
   nn::Mat<T> bias, vis;      // (T x T) attention mask: 0 / -1e30 and 1 / 0 (key j, query i)
   Eigen::Matrix<T, 1, Eigen::Dynamic> colmax;  // (1 x T) softmax workspace
+  nn::Mat<T> att_mask;                         // (T x T) one (sequence, head)'s dropout mask
   nn::Mat<T> e, emask;        // (C x BT) token + position embedding, its dropout mask
   std::vector<nn::Mat<T>> x;  // L + 1 of (C x BT): block inputs, last block's output
   std::vector<TtBlockCache<T>> blk;
@@ -220,6 +223,7 @@ class TtNet {
     c->bias.resize(TT, TT);
     c->vis.resize(TT, TT);
     c->colmax.resize(TT);
+    c->att_mask.resize(TT, TT);
     for (int i = 0; i < TT; ++i)
       for (int j = 0; j < TT; ++j) {
         const bool on = j <= i && KeyVisible(j, M);
@@ -239,7 +243,7 @@ class TtNet {
             &b.mmask, &b.dx1, &b.dm, &b.dh2, &b.da, &b.dyh, &b.dq,    &b.dk, &b.dv, &b.dh1})
         m->resize(C, BT);
       for (nn::Mat<T>* m : {&b.fz, &b.fh, &b.dfh}) m->resize(4 * C, BT);
-      for (nn::Mat<T>* m : {&b.att, &b.att_mask, &b.att_drop}) m->resize(TT, TT * B * NH);
+      for (nn::Mat<T>* m : {&b.att, &b.att_drop}) m->resize(TT, TT * B * NH);
       b.dp.resize(TT, TT);
       b.ds.resize(TT, TT);
     }
@@ -380,8 +384,8 @@ class TtNet {
         auto Pd = bc.att_drop.middleCols(col, TT);
         if (drop.Active(training)) {
           const T keep = T(1.0 / (1.0 - c_.dropout));
-          auto mask = bc.att_mask.middleCols(col, TT);
-          // the (TT x TT) block is contiguous: one mask draw over it (two entries per draw)
+          nn::Mat<T>& mask = c->att_mask;
+          // one mask draw over the (TT x TT) block (two entries per draw)
           Rng r = rng;
           nn::DropoutMask<T>(r, c_.dropout, keep, mask.data(), int64_t{TT} * TT);
           rng = r;
@@ -452,8 +456,14 @@ class TtNet {
           auto dPb = bc.dp.block(0, k0, k1, n);
           nn::Gemm<T>(bc.v.block(h * hs, b * TT, hs, k1), true, dYh.middleCols(k0, n), false, dPb,
                       false);
-          if (drop.Active(training))
-            dPb.array() *= bc.att_mask.middleCols(col, TT).block(0, k0, k1, n).array();
+          if (drop.Active(training)) {  // the mask again, from Pd (see TtBlockCache)
+            const T keep = T(1.0 / (1.0 - c_.dropout));
+            for (int i = 0; i < n; ++i) {
+              T* d = bc.dp.col(k0 + i).data();
+              const T* pd = Pd.col(k0 + i).data();
+              for (int j = 0; j < k1; ++j) d[j] *= pd[j] != T(0) ? keep : T(0);
+            }
+          }
           // softmax backward per query: dS = P (dP - <P, dP>) * scale (zero where masked)
           for (int i = k0; i < k1; ++i) {
             const auto p = P.col(i).head(k1);
