@@ -6,6 +6,8 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <tuple>
+#include <utility>
 
 #include "core/error.h"
 #include "core/rng.h"
@@ -45,6 +47,56 @@ std::string Joined(const std::vector<T>& items, F text) {
     s += text(x);
   }
   return s;
+}
+
+// The IQM of `strata` pooled, and one IQM per stratified resample.
+std::pair<double, std::vector<double>> IqmAndResamples(
+    const std::vector<std::vector<double>>& strata, int samples, uint64_t seed) {
+  std::vector<double> pooled;
+  for (const auto& s : strata) pooled.insert(pooled.end(), s.begin(), s.end());
+  std::vector<double> boots;
+  boots.reserve(samples);
+  ForEachStratifiedResample(strata, samples, seed, [&](const std::vector<double>& sample) {
+    boots.push_back(InterquartileMean(sample));
+  });
+  return {InterquartileMean(pooled), std::move(boots)};
+}
+
+std::vector<BesideSac> BesideSacOf(const std::vector<MethodAcrossTasks>& methods, int samples) {
+  const auto sac = std::find_if(methods.begin(), methods.end(), [](const MethodAcrossTasks& m) {
+    return m.method == kSharedMethod;
+  });
+  std::vector<BesideSac> out;
+  if (sac == methods.end()) return out;
+  for (const MethodAcrossTasks& m : methods) {
+    if (m.method == sac->method || m.tasks == sac->tasks) continue;  // the main table compares
+    BesideSac b;
+    b.method = m.method;
+    for (size_t i = 0; i < m.tasks.size(); ++i) {
+      const auto j = std::find(sac->tasks.begin(), sac->tasks.end(), m.tasks[i]);
+      if (j == sac->tasks.end()) continue;
+      b.tasks.push_back(m.tasks[i]);
+      b.strata.push_back(m.strata[i]);
+      b.sac_strata.push_back(sac->strata[size_t(j - sac->tasks.begin())]);
+    }
+    if (b.tasks.size() < 2) continue;
+    const std::string key = m.method + " beside " + sac->method;
+    auto [iqm, boots] = IqmAndResamples(b.strata, samples, SeedFor(kAcrossTasksSeed, key));
+    auto [sac_iqm, sac_boots] =
+        IqmAndResamples(b.sac_strata, samples, SeedFor(kAcrossTasksSeed, key + " (SAC)"));
+    std::vector<double> diff(boots.size());
+    for (size_t r = 0; r < boots.size(); ++r) diff[r] = boots[r] - sac_boots[r];
+    b.iqm = {iqm, iqm, iqm};
+    b.sac_iqm = {sac_iqm, sac_iqm, sac_iqm};
+    b.difference = {iqm - sac_iqm, iqm - sac_iqm, iqm - sac_iqm};
+    if (!boots.empty()) {
+      std::tie(b.iqm.lo, b.iqm.hi) = PercentileInterval95(std::move(boots));
+      std::tie(b.sac_iqm.lo, b.sac_iqm.hi) = PercentileInterval95(std::move(sac_boots));
+      std::tie(b.difference.lo, b.difference.hi) = PercentileInterval95(std::move(diff));
+    }
+    out.push_back(std::move(b));
+  }
+  return out;
 }
 
 }  // namespace
@@ -111,6 +163,7 @@ AcrossTasksView AcrossTasksOf(const ReportData& d, const ReportOptions& o) {
   for (MethodAcrossTasks& m : v.methods)
     m.scores =
         StratifiedEstimates(m.strata, v.taus, v.samples, SeedFor(kAcrossTasksSeed, m.method));
+  v.beside_sac = BesideSacOf(v.methods, v.samples);
   return v;
 }
 
@@ -155,9 +208,35 @@ std::string AcrossTasksMarkdown(const AcrossTasksView& v, const ReportOptions& o
         kSharedMethod, left_out);
   }
   if (!same_tasks)
-    md +=
+    md += fmt::format(
         "- the methods did not all run on the same tasks: each row pools its own tasks' runs, so "
-        "rows over different tasks do not compare\n";
+        "rows over different tasks do not compare{}\n",
+        v.beside_sac.empty() ? "" : "; the table below compares on the tasks both ran");
+  if (!v.beside_sac.empty()) {
+    md += fmt::format(
+        "\n### Beside {0} on the tasks both ran\n\n"
+        "| method | tasks | runs ({0}) | IQM [95% CI] | {0} IQM [95% CI] | difference [95% CI] | "
+        "verdict |\n|---|---|---|---|---|---|---|\n",
+        kSharedMethod);
+    for (const BesideSac& b : v.beside_sac) {
+      size_t runs = 0, sac_runs = 0;
+      for (const auto& s : b.strata) runs += s.size();
+      for (const auto& s : b.sac_strata) sac_runs += s.size();
+      const std::string verdict = b.difference.lo > 0   ? fmt::format("ahead of {}", kSharedMethod)
+                                  : b.difference.hi < 0 ? fmt::format("behind {}", kSharedMethod)
+                                                        : "*not resolved* (the interval holds 0)";
+      std::string tasks;
+      for (const std::string& t : b.tasks) tasks += (tasks.empty() ? "" : ", ") + t;
+      md += fmt::format("| {} | {} | {} ({}) | {} | {} | {:+.1f} [{:+.1f}, {:+.1f}] | {} |\n",
+                        b.method, tasks, runs, sac_runs, Interval(b.iqm), Interval(b.sac_iqm),
+                        b.difference.value, b.difference.lo, b.difference.hi, verdict);
+    }
+    md += fmt::format(
+        "\n- each side pools its runs of those tasks only; {} independent stratified resamples "
+        "per side, the difference's interval from their IQMs taken pair by pair; the same "
+        "caution on narrow intervals holds\n",
+        v.samples);
+  }
   md += fmt::format(
       "\n![performance profile across tasks](performance-profile.svg)\n\n"
       "Performance profile: per method, the fraction of its runs (pooled over its tasks) with a "

@@ -31,12 +31,25 @@ struct MethodAcrossTasks {
   PooledEstimates scores;
 };
 
+// One method beside SAC on the tasks both ran with runs of their own (rows over different task
+// sets do not compare): each side's IQM over those tasks, and the difference of the IQMs with
+// its 95% interval over independent stratified resamples of the two sides.
+struct BesideSac {
+  std::string method;
+  std::vector<std::string> tasks;  // both ran them, in name order
+  std::vector<std::vector<double>> strata, sac_strata;
+  Estimate iqm, sac_iqm, difference;  // difference: method - SAC
+};
+
 struct AcrossTasksView {
   std::vector<std::string> tasks;          // the tasks with a normalized score, in name order
   std::vector<const RunInfo*> runs;        // their runs
   std::vector<double> taus;                // the profile's thresholds, ascending
   std::vector<MethodAcrossTasks> methods;  // paper order
-  int samples = 0;                         // bootstrap resamples per method
+  // Each other method beside SAC where they share 2 or more tasks and some method ran a task
+  // the other did not (paper order).
+  std::vector<BesideSac> beside_sac;
+  int samples = 0;  // bootstrap resamples per method
   // Runs shown beside a task they were not run on (reports/shared_runs.h), left out of the pool:
   // "SAC on halfcheetah-medium-replay (the runs of halfcheetah-medium)".
   std::vector<std::string> left_out;

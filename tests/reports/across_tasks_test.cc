@@ -134,6 +134,52 @@ TEST(AcrossTasksTest, TwoScoredTasksGiveTheAcrossTaskSection) {
   fs::remove_all(root);
 }
 
+// Methods on different task sets: each other method beside SAC on the tasks both ran, IQMs over
+// those tasks only and the difference with its interval.
+TEST(AcrossTasksTest, AMethodOnFewerTasksIsComparedBesideSacOnTheTasksBothRan) {
+  const std::string root = FreshDir("across_beside");
+  const double medium[] = {0, 5, 60, 100}, umaze[] = {10, 20, 30, 46}, large[] = {1, 2, 3, 4};
+  for (int seed = 0; seed < 4; ++seed) {
+    MakeRun(fmt::format("{}/m/sac/seed-{}", root, seed), "maze2d-medium", "SAC", seed,
+            medium[seed]);
+    MakeRun(fmt::format("{}/u/sac/seed-{}", root, seed), "maze2d-umaze", "SAC", seed, umaze[seed]);
+    MakeRun(fmt::format("{}/l/sac/seed-{}", root, seed), "maze2d-large", "SAC", seed, large[seed]);
+  }
+  for (int seed = 0; seed < 3; ++seed) {
+    MakeRun(fmt::format("{}/m/af-guide/seed-{}", root, seed), "maze2d-medium", "AF-Guide", seed,
+            50 + seed);
+    MakeRun(fmt::format("{}/u/af-guide/seed-{}", root, seed), "maze2d-umaze", "AF-Guide", seed,
+            70 + seed);
+  }
+  const ReportData data = LoadRunFolders(FindRunFolders({root}));
+  const ReportOptions o = Options(root);
+  const AcrossTasksView v = AcrossTasksOf(data, o);
+  ASSERT_EQ(v.beside_sac.size(), 1u);
+  const BesideSac& b = v.beside_sac[0];
+  EXPECT_EQ(b.method, "AF-Guide");
+  EXPECT_EQ(b.tasks, (std::vector<std::string>{"maze2d-medium", "maze2d-umaze"}));
+  // AF-Guide 50 51 52 70 71 72: IQM (51 + 52 + 70 + 71) / 4; SAC on the same two tasks, without
+  // maze2d-large: 0 5 10 20 30 46 60 100, IQM 26.5 (its row over three tasks differs)
+  EXPECT_DOUBLE_EQ(b.iqm.value, 61.0);
+  EXPECT_DOUBLE_EQ(b.sac_iqm.value, 26.5);
+  EXPECT_DOUBLE_EQ(b.difference.value, 34.5);
+  EXPECT_NE(v.methods[0].scores.iqm.value, 26.5);
+  for (const Estimate& e : {b.iqm, b.sac_iqm, b.difference}) {
+    EXPECT_LE(e.lo, e.value);
+    EXPECT_GE(e.hi, e.value);
+    EXPECT_LT(e.lo, e.hi);
+  }
+  WriteReport(data, o);
+  const std::string md = ReadFile(o.out_dir + "/summary.md");
+  EXPECT_NE(md.find("the table below compares on the tasks both ran"), std::string::npos) << md;
+  EXPECT_NE(md.find("### Beside SAC on the tasks both ran"), std::string::npos) << md;
+  EXPECT_NE(md.find("| AF-Guide | maze2d-medium, maze2d-umaze | 6 (8) | 61.0 ["), std::string::npos)
+      << md;
+  EXPECT_NE(md.find("] | 26.5 ["), std::string::npos) << md;
+  EXPECT_NE(md.find(" | +34.5 ["), std::string::npos) << md;
+  fs::remove_all(root);
+}
+
 // One scored task, or a second task without a normalized score: no across-task section and none
 // of its files.
 TEST(AcrossTasksTest, ASingleScoredTaskHasNoAcrossTaskSection) {
