@@ -16,7 +16,8 @@
 #   walker2d-medium-replay           walker2d-medium-replay    AF-Guide, AF-Guide[Imi] 0-3    1M
 # SAC does not read the dataset: the SAC cells of halfcheetah-medium and walker2d-medium serve
 # every dataset of their env in the report. SAC cells run first (they need no planner), then
-# each folder's pretraining (on --pretrain-threads) and its remaining cells.
+# each folder's pretraining (on PRETRAIN_THREADS) and its remaining cells; while those cells
+# run, the next folder's planners pretrain in the background on the time they leave.
 # Resumable: run it again after any stop; finished cells are kept, checkpointed ones resume
 # (a stopped pretraining resumes from the state it saved, with a binary that saves one, from
 # commit af182d6 on; with an older one, such as ce4dfaf, a stop restarts that planner).
@@ -74,16 +75,55 @@ for row in "${rows[@]}"; do  # SAC: no dataset, no planner
   # shellcheck disable=SC2086
   [ -z "$sac" ] || sweep $row --jobs "$jobs" --threads 1 --cells "$sac"
 done
-for row in "${rows[@]}"; do  # the planners, then the guided cells
+jobs_of() {  # folder: its pretraining jobs' count
+  /usr/bin/python3 -c 'import json,sys; print(len(json.load(open(sys.argv[1]))["pretrain"]))' \
+    "$here/$1/sweep.json"
+}
+# While a folder's cells run, the planners of the folders after it pretrain in the background,
+# one at a time on one thread at the lowest priority: they take the time the cells leave (a
+# folder's last cell alone, uneven cells). Before a folder's own pretraining the background one
+# is stopped (SIGTERM: it keeps its training state) and the foreground one resumes it on
+# PRETRAIN_THREADS; a planner found cached takes a second.
+ahead=""  # the background pretraining's process group (its own session)
+stop_ahead() {
+  [ -n "$ahead" ] || return 0
+  kill -TERM -- "-$ahead" 2>/dev/null || true
+  while kill -0 -- "-$ahead" 2>/dev/null; do sleep 1; done
+  ahead=""
+}
+trap stop_ahead EXIT
+trap 'stop_ahead; exit 3' TERM INT
+start_ahead() {  # index of the current row: the planners of the rows after it
+  local i list=()
+  for ((i = $1 + 1; i < ${#rows[@]}; ++i)); do
+    read -r next _ <<<"${rows[$i]}"
+    local n j
+    n="$(jobs_of "$next")"
+    for ((j = 0; j < n; ++j)); do list+=("$here/$next" "$j"); done
+  done
+  [ ${#list[@]} -gt 0 ] || return 0
+  mkdir -p runs/logs
+  # shellcheck disable=SC2016
+  setsid bash -c 'afb="$1"; shift
+    while [ $# -gt 0 ]; do
+      nice -n 19 "$afb" sweep pretrain "$1" --index "$2" --threads 1 || exit 0
+      shift 2
+    done' _ "$afb" "${list[@]}" >>runs/logs/ahead-locomotion.log 2>&1 &
+  ahead=$!
+}
+for ((r = 0; r < ${#rows[@]}; ++r)); do  # the planners, then the guided cells
+  row="${rows[$r]}"
   read -r folder _ <<<"$row"
-  n="$(/usr/bin/python3 -c 'import json,sys; print(len(json.load(open(sys.argv[1]))["pretrain"]))' \
-    "$here/$folder/sweep.json")"
+  stop_ahead
+  n="$(jobs_of "$folder")"
   for ((j = 0; j < n; ++j)); do
     nice "$afb" sweep pretrain "$here/$folder" --index "$j" --threads "$pretrain_threads"
   done
+  start_ahead "$r"
   guided="$(cells "$folder" guided)"
   # shellcheck disable=SC2086
   [ -z "$guided" ] || sweep $row --jobs "$jobs" --threads 1 --cells "$guided"
 done
+stop_ahead
 exit
 }
