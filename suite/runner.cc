@@ -636,6 +636,11 @@ PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, co
         "pretraining the {} planner for {} stopped{}; its training state is kept and running "
         "this again resumes it",
         kind, task.name, stop != 0 ? fmt::format(" by signal {}", stop) : std::string()));
+  if (code != 0 && stop != 0)  // the child met the stop before its training began
+    throw Interrupted(fmt::format(
+        "pretraining the {} planner for {} stopped by signal {} before its training began; "
+        "running this again starts it",
+        kind, task.name, stop));
   if (code != 0)
     Fail("pretraining the {} planner for {} failed (exit {}; its error is on the line above)", kind,
          task.name, code);

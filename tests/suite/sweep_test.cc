@@ -474,6 +474,53 @@ TEST(SweepTest, StoppedPretrainingIsInterruptedAndResumes) {
       << timing;
 }
 
+// A job stopped while its `afbench pretrain` child waits for another process's planner lock
+// (before any training, so there is no state to keep) is interrupted, not failed.
+TEST(SweepTest, PretrainingStoppedBeforeItsTrainingIsInterrupted) {
+  const Sandbox box("sweep_pretrain_wait_stop");
+  Result r = box.Cli("dataset make --task maze2d-umaze --size 20000 --num-envs 4");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string dir = box.Out() + "/wait";
+  r = box.Cli(
+      "sweep --backend local --tasks maze2d-umaze --methods af-guide --seeds 0 --preset smoke "
+      "--steps 1000 --progress never --dry-run --out " +
+      dir);
+  ASSERT_EQ(r.code, 0) << r.out;
+  // the planner's path, from the error that says it is not cached
+  r = box.Cli("planner eval --task maze2d-umaze --updates 200");
+  ASSERT_NE(r.code, 0) << r.out;
+  const size_t open = r.out.find("in the cache (");
+  ASSERT_NE(open, std::string::npos) << r.out;
+  const size_t from = open + std::string("in the cache (").size();
+  const std::string planner = r.out.substr(from, r.out.find(')', from) - from);
+  // another process holds the planner's lock; the job's child waits for it; the job is stopped
+  const std::string log = (box.root / "pretrain.log").string();
+  const fs::path script = box.root / "wait.sh";
+  WriteExecutable(script, "mkdir -p " + fs::path(planner).parent_path().string() + "\nflock -o " +
+                              planner + ".lock sleep 60 >/dev/null 2>&1 &\nholder=$!\nsleep 0.2\n" +
+                              box.Env() + AFB_BINARY + " sweep pretrain " + dir +
+                              " --index 0 --threads 1 > " + log + " 2>&1 &\n" +
+                              "pid=$!\n"
+                              "for i in $(seq 6000); do\n"
+                              "  grep -q 'waiting for another afbench process' " +
+                              log +
+                              " && break\n"
+                              "  sleep 0.01\n"
+                              "done\n"
+                              "kill -TERM $pid\n"
+                              "wait $pid\n"
+                              "echo \"exit $?\"\n"
+                              "kill $(cat /proc/$holder/task/$holder/children) $holder\n");
+  r = afb::testing_util::RunCommand("sh " + script.string());
+  const std::string job = afb::ReadFile(log);
+  EXPECT_TRUE(Has(job, "waiting for another afbench process")) << job;
+  EXPECT_TRUE(Has(r.out, "exit 3")) << r.out << job;
+  const nlohmann::json st = nlohmann::json::parse(afb::ReadFile(dir + "/state/pretrain-0.json"));
+  EXPECT_EQ(st["state"], "interrupted") << st.dump(2);
+  EXPECT_TRUE(Has(st.value("why", ""), "stopped by signal 15 before its training began"))
+      << st.dump(2);
+}
+
 // Two processes of one pretraining job can overlap (the second waits for the first's planner
 // lock): a state file another live job process wrote as "running" is that process's to change.
 TEST(SweepStateTest, RunningStateOfAnotherLiveJobProcessIsItsOwn) {
