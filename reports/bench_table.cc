@@ -319,12 +319,22 @@ class Renderer {
           "cores)",
           c_.other_cpu_s, 100 * c_.other_cpu_s / (c_.wall_s * std::max(1, c_.cores)), c_.cores);
     Line(load + ".");
-    double before = kNaN;
-    try {
-      before = std::stod(c_.load_before);
-    } catch (const std::exception&) {
+    // Busy: other processes took more than a tenth of the cores during the run, when that was
+    // measured; else (no measurement) a 1-minute load average above a quarter of the cores
+    // before it. The load average decays over minutes, so after other work stops it still
+    // reads high while the machine is idle: the measurement decides when there is one.
+    bool busy = false;
+    if (c_.other_cpu_s >= 0 && c_.wall_s > 0 && c_.cores > 0) {
+      busy = c_.other_cpu_s > 0.1 * c_.wall_s * c_.cores;
+    } else {
+      double before = kNaN;
+      try {
+        before = std::stod(c_.load_before);
+      } catch (const std::exception&) {
+      }
+      busy = std::isfinite(before) && c_.cores > 0 && before > 0.25 * c_.cores;
     }
-    if (std::isfinite(before) && c_.cores > 0 && before > 0.25 * c_.cores)
+    if (busy)
       Line(
           "  **The machine was not idle**: every timing, the 2-thread ones most, is slower and "
           "noisier than on a quiet machine; re-run the command above on one to compare.");

@@ -118,8 +118,17 @@ TEST(BenchTableTest, SkippedPeersAndThreadFilterAreStated) {
 
 TEST(BenchTableTest, LoadedMachineIsFlagged) {
   BenchContext c = Context();
+  c.other_cpu_s = -1;  // not measured: the load average before the run decides
   EXPECT_EQ(RenderBenchTable(c, Inputs()).find("not idle"), std::string::npos);
   c.load_before = "1.60 1.65 2.05";
+  EXPECT_NE(RenderBenchTable(c, Inputs()).find("**The machine was not idle**"), std::string::npos);
+  // measured: other processes' CPU time during the run decides, whatever the load average
+  c.wall_s = 100;
+  c.cores = 2;
+  c.other_cpu_s = 1;  // a high load average left by work that stopped before the run
+  EXPECT_EQ(RenderBenchTable(c, Inputs()).find("not idle"), std::string::npos);
+  c.load_before = "0.10 0.10 0.10";
+  c.other_cpu_s = 40;  // 20% of the cores
   EXPECT_NE(RenderBenchTable(c, Inputs()).find("**The machine was not idle**"), std::string::npos);
 }
 
