@@ -42,6 +42,21 @@ void WriteExecutable(const fs::path& path, const std::string& text) {
   fs::permissions(path, fs::perms::owner_all | fs::perms::group_read | fs::perms::others_read);
 }
 
+// A smoke sweep of AF-Guide on a small maze2d-umaze dataset, written (--dry-run) into
+// <box>/runs/<name>; returns its folder and the sweep command that runs it.
+std::pair<std::string, std::string> SmallGuidedSweep(const Sandbox& box, const std::string& name) {
+  Result r = box.Cli("dataset make --task maze2d-umaze --size 20000 --num-envs 4");
+  EXPECT_EQ(r.code, 0) << r.out;
+  const std::string dir = box.Out() + "/" + name;
+  const std::string sweep =
+      "sweep --backend local --tasks maze2d-umaze --methods af-guide --seeds 0 --preset smoke "
+      "--steps 1000 --progress never --out " +
+      dir;
+  r = box.Cli(sweep + " --dry-run");
+  EXPECT_EQ(r.code, 0) << r.out;
+  return {dir, sweep};
+}
+
 // Two SAC cells (maze2d-umaze needs no dataset for SAC) of 1000 steps.
 constexpr const char* kSweep =
     "sweep --backend local --tasks maze2d-umaze --methods sac --seeds 0-1 --preset smoke "
@@ -388,15 +403,9 @@ TEST(SweepTest, StoppedCellIsInterruptedAndResumes) {
 // running the sweep again resumes the pretraining at the update it stopped and finishes.
 TEST(SweepTest, StoppedPretrainingIsInterruptedAndResumes) {
   const Sandbox box("sweep_pretrain_stop");
-  Result r = box.Cli("dataset make --task maze2d-umaze --size 20000 --num-envs 4");
-  ASSERT_EQ(r.code, 0) << r.out;
-  const std::string dir = box.Out() + "/stop";
-  const std::string sweep =
-      "sweep --backend local --tasks maze2d-umaze --methods af-guide --seeds 0 --preset smoke "
-      "--steps 1000 --progress never --out " +
-      dir;
-  r = box.Cli(sweep + " --dry-run");
-  ASSERT_EQ(r.code, 0) << r.out;
+  const auto [dir, sweep] = SmallGuidedSweep(box, "stop");
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  Result r;
   // the job in the background. Once its `afbench pretrain` child says it trains, the child is
   // frozen (SIGSTOP), the job gets SIGTERM and passes it on, and the child is let go (SIGCONT):
   // it meets the signal after its next update however fast the machine trains.
@@ -478,16 +487,10 @@ TEST(SweepTest, StoppedPretrainingIsInterruptedAndResumes) {
 // (before any training, so there is no state to keep) is interrupted, not failed.
 TEST(SweepTest, PretrainingStoppedBeforeItsTrainingIsInterrupted) {
   const Sandbox box("sweep_pretrain_wait_stop");
-  Result r = box.Cli("dataset make --task maze2d-umaze --size 20000 --num-envs 4");
-  ASSERT_EQ(r.code, 0) << r.out;
-  const std::string dir = box.Out() + "/wait";
-  r = box.Cli(
-      "sweep --backend local --tasks maze2d-umaze --methods af-guide --seeds 0 --preset smoke "
-      "--steps 1000 --progress never --dry-run --out " +
-      dir);
-  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string dir = SmallGuidedSweep(box, "wait").first;
+  ASSERT_FALSE(::testing::Test::HasFailure());
   // the planner's path, from the error that says it is not cached
-  r = box.Cli("planner eval --task maze2d-umaze --updates 200");
+  Result r = box.Cli("planner eval --task maze2d-umaze --updates 200");
   ASSERT_NE(r.code, 0) << r.out;
   const size_t open = r.out.find("in the cache (");
   ASSERT_NE(open, std::string::npos) << r.out;
