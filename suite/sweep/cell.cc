@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 #include <signal.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <csignal>
@@ -33,6 +34,28 @@ int DefaultThreads(const Manifest& m, int threads) {
   if (!slurm.empty() && slurm.find_first_not_of("0123456789") == std::string::npos)
     return std::max(1, std::stoi(slurm));
   return m.backend == "slurm" ? m.slurm.cpus_per_task : Cores();
+}
+
+// The lock of pretraining job `index`, once no other process holds it. A stop (SIGTERM, SIGINT,
+// SIGUSR1) while waiting ends the wait as Interrupted, the job's state untouched.
+FileLock WaitForPretrainJob(const std::string& dir, int index, const PretrainJob& job) {
+  const std::string path = fmt::format("{}/state/pretrain-{}.lock", dir, index);
+  FileLock lock(path, FileLock::Mode::kTry);
+  if (lock.held()) return lock;
+  fmt::print("pretraining job {} ({} {}) is run by another process (pid {}); waiting for it\n",
+             index, job.task, job.planner, lock.holder());
+  std::fflush(stdout);
+  const StopSignals stops;
+  for (;;) {
+    if (StopSignals::Requested())
+      throw Interrupted(fmt::format(
+          "stopped by signal {} while waiting for another process's pretraining job {}; its "
+          "state is that process's",
+          StopSignals::Signal(), index));
+    lock = FileLock(path, FileLock::Mode::kTry);
+    if (lock.held()) return lock;
+    ::usleep(200 * 1000);
+  }
 }
 
 }  // namespace
@@ -141,6 +164,10 @@ void RunPretrainJob(const std::string& dir, int index, int threads_flag) {
   const TaskSpec& task = FindTask(job.task);
   const std::string self = runner::SelfPath();
   const std::string state_path = StatePath(dir, "pretrain", index);
+  // one process per pretraining job at a time, and only it writes the job's state: a second one
+  // waits, writing nothing, then finds the planner made (or resumes the training state a stopped
+  // first one kept)
+  const FileLock job_lock = WaitForPretrainJob(dir, index, job);
   json st = StateBase("running");
   WriteFileAtomic(state_path, st.dump(2) + "\n");
   try {
@@ -157,14 +184,12 @@ void RunPretrainJob(const std::string& dir, int index, int threads_flag) {
     // process of this job, waiting for the planner, now resumes it: its "running" stays)
     json stop = StateBase("interrupted");
     stop["why"] = e.what();
-    if (!RunByAnotherLiveProcess(ReadState(state_path), "pretrain"))
-      WriteFileAtomic(state_path, stop.dump(2) + "\n");
+    WriteFileAtomic(state_path, stop.dump(2) + "\n");
     throw;
   } catch (const Error& e) {
     json failed = StateBase("failed");
     failed["error"] = e.what();
-    if (!RunByAnotherLiveProcess(ReadState(state_path), "pretrain"))
-      WriteFileAtomic(state_path, failed.dump(2) + "\n");
+    WriteFileAtomic(state_path, failed.dump(2) + "\n");
     throw;
   }
   WriteFileAtomic(state_path, StateBase("done").dump(2) + "\n");

@@ -112,13 +112,6 @@ json ReadState(const std::string& path) {
   return j.is_discarded() ? json() : j;
 }
 
-bool RunByAnotherLiveProcess(const json& st, const std::string& kind) {
-  if (!st.is_object() || st.value("state", std::string()) != "running") return false;
-  if (st.value("host", std::string()) != ShortHostname()) return false;
-  const auto pid = st.value("pid", int64_t{0});
-  return pid != static_cast<int64_t>(::getpid()) && UnitProcessAlive(pid, kind);
-}
-
 json StateBase(const std::string& state) {
   json j;
   j["state"] = state;

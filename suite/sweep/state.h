@@ -23,11 +23,6 @@ json ReadState(const std::string& path);
 // The fields every state has: the state, who runs it and where (host, pid, Slurm job id), when.
 json StateBase(const std::string& state);
 
-// Whether state `st` says another live `sweep <kind>` process of this machine runs the unit now
-// (its pid is not ours). Two pretraining jobs of one planner can overlap, the second waiting for
-// the first's planner lock: the one that stops first then leaves the other's "running" alone.
-bool RunByAnotherLiveProcess(const json& st, const std::string& kind);
-
 // Slurm jobs in the queue (pending, running, completing) by squeue's %i: "12" or "12_7" for
 // array task 7 (pending tasks of an array show as one "12_[3-7]" entry). squeue is asked once,
 // and only when a cell has a job id to look up.

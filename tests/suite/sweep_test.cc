@@ -4,20 +4,16 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "core/atomic_file.h"
-#include "suite/sweep/state.h"
 #include "tests/run_command.h"
 #include "tests/suite/run_sandbox.h"
 
@@ -524,37 +520,53 @@ TEST(SweepTest, PretrainingStoppedBeforeItsTrainingIsInterrupted) {
       << st.dump(2);
 }
 
-// Two processes of one pretraining job can overlap (the second waits for the first's planner
-// lock): a state file another live job process wrote as "running" is that process's to change.
-TEST(SweepStateTest, RunningStateOfAnotherLiveJobProcessIsItsOwn) {
-  // a live process whose command line holds "sweep pretrain", as a job's does
-  const char* argv[] = {"bash", "-c", "sleep 60; true", "sweep", "pretrain", nullptr};
-  pid_t pid = 0;
-  ASSERT_EQ(::posix_spawnp(&pid, "bash", nullptr, nullptr, const_cast<char* const*>(argv), environ),
-            0);
-  for (int i = 0; i < 500; ++i) {  // until it has exec'd (its command line is bash's)
-    std::ifstream in(fmt::format("/proc/{}/cmdline", pid));
-    const std::string cmdline((std::istreambuf_iterator<char>(in)),
-                              std::istreambuf_iterator<char>());
-    if (cmdline.find("pretrain") != std::string::npos) break;
-    ::usleep(10000);
-  }
-  afb::sweep::json st = afb::sweep::StateBase("running");
-  EXPECT_FALSE(afb::sweep::RunByAnotherLiveProcess(st, "pretrain"));  // our own pid
-  st["pid"] = static_cast<int64_t>(pid);
-  EXPECT_TRUE(afb::sweep::RunByAnotherLiveProcess(st, "pretrain"));
-  EXPECT_FALSE(afb::sweep::RunByAnotherLiveProcess(st, "cell"));  // not a cell's process
-  st["state"] = "interrupted";
-  EXPECT_FALSE(afb::sweep::RunByAnotherLiveProcess(st, "pretrain"));  // nobody runs it
-  st["state"] = "running";
-  st["host"] = "another-host";
-  EXPECT_FALSE(afb::sweep::RunByAnotherLiveProcess(st, "pretrain"));  // cannot tell from here
-  st["host"] = afb::sweep::StateBase("running")["host"];
-  ::kill(pid, SIGKILL);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  EXPECT_FALSE(afb::sweep::RunByAnotherLiveProcess(st, "pretrain"));  // gone
-  EXPECT_FALSE(afb::sweep::RunByAnotherLiveProcess(afb::sweep::json(), "pretrain"));
+// Two processes of one pretraining job: the second waits for the first's job lock and writes
+// nothing meanwhile, so the state stays the first's; stopped while it waits, it leaves it so too.
+// Once the first is gone, the job runs.
+TEST(SweepTest, SecondProcessOfAPretrainingJobWaitsAndWritesNothing) {
+  const Sandbox box("sweep_pretrain_job_lock");
+  const auto [dir, sweep] = SmallGuidedSweep(box, "lock");
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  // the first process's state, as it would write it
+  fs::create_directories(dir + "/state");
+  const std::string state_path = dir + "/state/pretrain-0.json";
+  const std::string first = "{\"state\": \"running\", \"host\": \"elsewhere\", \"pid\": 1}\n";
+  std::ofstream(state_path) << first;
+  const std::string log = (box.root / "pretrain.log").string();
+  const fs::path script = box.root / "lock.sh";
+  WriteExecutable(script,
+                  "flock -o " + dir + "/state/pretrain-0.lock sleep 60 >/dev/null 2>&1 &\n" +
+                      "holder=$!\nsleep 0.2\n" + box.Env() + AFB_BINARY + " sweep pretrain " + dir +
+                      " --index 0 --threads 1 > " + log + " 2>&1 &\n" +
+                      "pid=$!\n"
+                      "for i in $(seq 6000); do\n"
+                      "  grep -q 'waiting for it' " +
+                      log +
+                      " && break\n"
+                      "  sleep 0.01\n"
+                      "done\n"
+                      "sleep 0.5\n"  // a few rounds of its wait
+                      "kill -TERM $pid\n"
+                      "wait $pid\n"
+                      "echo \"exit $?\"\n"
+                      "kill $(cat /proc/$holder/task/$holder/children) $holder\n");
+  Result r = afb::testing_util::RunCommand("sh " + script.string());
+  const std::string job = afb::ReadFile(log);
+  EXPECT_TRUE(Has(job, "pretraining job 0 (maze2d-umaze afdt) is run by another process (pid "))
+      << job;
+  EXPECT_FALSE(Has(job, "pretraining afdt on")) << job;  // it did not start the training
+  EXPECT_TRUE(Has(job,
+                  "afbench: interrupted: stopped by signal 15 while waiting for another "
+                  "process's pretraining job 0"))
+      << job;
+  EXPECT_TRUE(Has(r.out, "exit 3")) << r.out << job;
+  EXPECT_EQ(afb::ReadFile(state_path), first);
+  // the lock is free now: the job runs and its state is its own
+  r = box.Cli("sweep pretrain " + dir + " --index 0 --threads 1");
+  EXPECT_EQ(r.code, 0) << r.out;
+  const nlohmann::json st = nlohmann::json::parse(afb::ReadFile(state_path));
+  EXPECT_EQ(st["state"], "done") << st.dump(2);
+  EXPECT_NE(st["host"], "elsewhere") << st.dump(2);
 }
 
 TEST(SweepTest, BadInputIsOneLineAndKeepsFinishedCells) {
