@@ -598,20 +598,6 @@ namespace {
 planners::PretrainRequest RunPretrainRequest(const Preset& preset) {
   return {.updates = preset.planner_updates, .seed = 0, .threads = 1, .state = {}};
 }
-
-// N from the line "resuming <kind> pretraining of <task> at update N (...)" that `afbench
-// pretrain` prints when it continues a stopped pretraining; 0 when it started from update 0.
-int64_t ResumedAtUpdate(const std::string& output) {
-  const size_t line = output.find("resuming ");
-  if (line == std::string::npos) return 0;
-  const std::string_view key = " at update ";
-  const size_t at = output.find(key, line);
-  if (at == std::string::npos || output.find('\n', line) < at) return 0;
-  int64_t n = 0;
-  for (size_t i = at + key.size(); i < output.size() && output[i] >= '0' && output[i] <= '9'; ++i)
-    n = 10 * n + (output[i] - '0');
-  return n;
-}
 }  // namespace
 
 PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, const Preset& preset,
@@ -627,10 +613,17 @@ PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, co
                                          "--progress", progress};
   fmt::print("planner {}: {} (cached by dataset and config)\n", kind, CommandLine(argv));
   std::fflush(stdout);
-  std::string error, output;
+  // what the child did (cached or trained, the update it resumed at), in its own words as JSON
+  const std::string call_path = fmt::format("{}/.pretrain-{}-call.json", task_dir, kind);
+  std::vector<std::string> child = argv;
+  child.insert(child.end(), {"--record", call_path});
+  MakeDirs(task_dir);
+  std::error_code ec;
+  fs::remove(call_path, ec);  // one a stopped earlier call left
+  std::string error;
   Stopwatch watch;
   int stop = 0;
-  const int code = RunForwarding(argv, /*capture_stderr=*/false, &error, &output, &stop);
+  const int code = RunForwarding(child, /*capture_stderr=*/false, &error, nullptr, &stop);
   if (code == kExitInterrupted)
     throw Interrupted(fmt::format(
         "pretraining the {} planner for {} stopped{}; its training state is kept and running "
@@ -644,13 +637,19 @@ PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, co
   if (code != 0)
     Fail("pretraining the {} planner for {} failed (exit {}; its error is on the line above)", kind,
          task.name, code);
+  const auto call = nlohmann::json::parse(
+      fs::exists(call_path) ? ReadFile(call_path) : std::string(), nullptr, false);
+  fs::remove(call_path, ec);
+  if (!call.is_object() || !call.contains("cached") || !call.contains("resumed_from_update"))
+    Fail("pretraining the {} planner for {} left no readable record of what it did ({})", kind,
+         task.name, call_path);
   PretrainRecord rec{.planner = kind,
                      .updates = request.updates,
                      .wall_s = watch.Seconds(),
-                     .timed_from = ResumedAtUpdate(output),
+                     .timed_from = call["resumed_from_update"].get<int64_t>(),
                      .command = CommandLine(argv)};
   const std::string record_path = fmt::format("{}/pretrain-{}.json", task_dir, kind);
-  if (output.find("already cached") != std::string::npos) {
+  if (call["cached"].get<bool>()) {
     // keep the record of the run that trained it, if it wrote here: its time and its command
     rec.wall_s = -1;
     if (fs::exists(record_path)) {

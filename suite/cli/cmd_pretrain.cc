@@ -4,14 +4,17 @@
 // file; SIGTERM or SIGINT saves it at the current update and stops (exit 3), and the same command
 // resumes from it to the same planner (algos/planners/pretrain_state.h); --force starts from
 // update 0. A second process asked for the same planner waits for the first (a lock beside the
-// planner file).
+// planner file). --record FILE writes what the call did as JSON, for a parent process to read
+// (suite/runner.cc): whether it found the planner cached, the update it resumed at, its seconds.
 #include <fmt/format.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <nlohmann/json.hpp>
 
 #include "algos/planners/planner_kinds.h"
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/file_lock.h"
 #include "core/progress.h"
@@ -26,7 +29,7 @@ namespace afb::cli {
 namespace {
 
 struct PretrainArgs {
-  std::string task, planner = "afdt", dataset, progress = "auto";
+  std::string task, planner = "afdt", dataset, progress = "auto", record;
   int64_t updates = 50000;
   uint64_t seed = 0;
   int threads = 2;
@@ -55,6 +58,20 @@ void PrintCheckpoints(const std::vector<planners::Checkpoint>& checkpoints, int 
              FormatDuration(seconds), double(updates) / seconds, written);
 }
 
+// The --record file: `resumed_from` is the update this call's training started after (0: from
+// the start; `updates` when it ran none), `seconds` the time of its training.
+void WriteCallRecord(const PretrainArgs& a, const std::string& planner_file, bool cached,
+                     int64_t resumed_from, double seconds) {
+  if (a.record.empty()) return;
+  nlohmann::ordered_json j;
+  j["planner_file"] = planner_file;
+  j["cached"] = cached;
+  j["updates"] = a.updates;
+  j["resumed_from_update"] = resumed_from;
+  j["seconds"] = seconds;
+  WriteFileAtomic(a.record, j.dump(2) + "\n");
+}
+
 void RunPretrain(const PretrainArgs& a) {
   const TaskSpec& task = FindTask(a.task);
   const planners::PlannerKind& kind = planners::FindPlannerKind(a.planner);
@@ -78,6 +95,7 @@ void RunPretrain(const PretrainArgs& a) {
     const size_t n = planners::LoadPlannerFile(path, kind.name).checkpoints.size();  // validates it
     fmt::print("{} {} planner already cached ({} checkpoints): {}\n", task.name, kind.name, n,
                path);
+    WriteCallRecord(a, path, /*cached=*/true, 0, 0);
     return;
   }
   fmt::print("pretraining {} on {} ({} transitions, {} trajectories, obs_dim {}): {}\n", kind.name,
@@ -105,8 +123,10 @@ void RunPretrain(const PretrainArgs& a) {
   const std::vector<planners::Checkpoint> cks =
       kind.pretrain(task, view, request, progress, &written);
   bar.Finish();
+  const double seconds = watch.Seconds();
   PrintCheckpoints(cks, planners::SelectCheckpoint(cks, task.name, kind.name), kind.loss.c_str(),
-                   first < 0 ? 0 : a.updates - first + 1, watch.Seconds(), written);
+                   first < 0 ? 0 : a.updates - first + 1, seconds, written);
+  WriteCallRecord(a, written, /*cached=*/false, first < 0 ? a.updates : first - 1, seconds);
 }
 
 }  // namespace
@@ -129,6 +149,9 @@ void AddPretrainCommand(CLI::App& app) {
                 "Retrain from update 0 even if the planner is cached or a stopped pretraining "
                 "left its state");
   cmd->add_option("--progress", a->progress, "auto | always | never")->capture_default_str();
+  cmd->add_option("--record", a->record,
+                  "Write what this call did to FILE as JSON: whether the planner was cached, the "
+                  "update it resumed at, its seconds");
   cmd->callback([a] { RunPretrain(*a); });
 }
 

@@ -235,7 +235,8 @@ TEST(CliTest, PretrainOfAPlannerInTrainingWaitsForItThenUsesIt) {
   ASSERT_EQ(r.code, 0) << r.out;
   const std::string pretrain =
       bin + " pretrain --task maze2d-umaze --planner afdt --updates 6 --progress never";
-  r = afb::testing_util::RunCommand(pretrain);
+  const std::string first_record = (root / "first.json").string();
+  r = afb::testing_util::RunCommand(pretrain + " --record " + first_record);
   ASSERT_EQ(r.code, 0) << r.out;
   const std::string kWritten = "planner written to ";
   const size_t at = r.out.find(kWritten);
@@ -243,12 +244,19 @@ TEST(CliTest, PretrainOfAPlannerInTrainingWaitsForItThenUsesIt) {
   const std::string planner =
       r.out.substr(at + kWritten.size(), r.out.find('\n', at) - at - kWritten.size());
   ASSERT_TRUE(fs::exists(planner)) << planner;
+  // --record: what the call did, for a parent to read
+  const nlohmann::json first = nlohmann::json::parse(afb::ReadFile(first_record));
+  EXPECT_EQ(first["planner_file"], planner) << first.dump(2);
+  EXPECT_EQ(first["cached"], false) << first.dump(2);
+  EXPECT_EQ(first["updates"], 6) << first.dump(2);
+  EXPECT_EQ(first["resumed_from_update"], 0) << first.dump(2);
+  EXPECT_GT(first["seconds"].get<double>(), 0) << first.dump(2);
 
   auto lock = std::make_unique<afb::FileLock>(planner + ".lock", afb::FileLock::Mode::kTry);
   ASSERT_TRUE(lock->held());
   const std::string out = (root / "second.txt").string();
-  const std::string background =
-      "(" + pretrain + " > " + out + " 2>&1; echo exit $? >> " + out + ") &";
+  const std::string background = "(" + pretrain + " --record " + (root / "second.json").string() +
+                                 " > " + out + " 2>&1; echo exit $? >> " + out + ") &";
   ASSERT_EQ(std::system(background.c_str()), 0);
   auto read = [&] {
     std::ifstream in(out);
@@ -267,6 +275,10 @@ TEST(CliTest, PretrainOfAPlannerInTrainingWaitsForItThenUsesIt) {
   const std::string second = read();
   EXPECT_NE(second.find("exit 0"), std::string::npos) << second;
   EXPECT_NE(second.find("afdt planner already cached"), std::string::npos) << second;
+  const nlohmann::json cached =
+      nlohmann::json::parse(afb::ReadFile((root / "second.json").string()));
+  EXPECT_EQ(cached["cached"], true) << cached.dump(2);
+  EXPECT_EQ(cached["planner_file"], planner) << cached.dump(2);
   fs::remove_all(root);
 }
 
