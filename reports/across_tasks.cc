@@ -49,19 +49,6 @@ std::string Joined(const std::vector<T>& items, F text) {
   return s;
 }
 
-// The IQM of `strata` pooled, and one IQM per stratified resample.
-std::pair<double, std::vector<double>> IqmAndResamples(
-    const std::vector<std::vector<double>>& strata, int samples, uint64_t seed) {
-  std::vector<double> pooled;
-  for (const auto& s : strata) pooled.insert(pooled.end(), s.begin(), s.end());
-  std::vector<double> boots;
-  boots.reserve(samples);
-  ForEachStratifiedResample(strata, samples, seed, [&](const std::vector<double>& sample) {
-    boots.push_back(InterquartileMean(sample));
-  });
-  return {InterquartileMean(pooled), std::move(boots)};
-}
-
 std::vector<BesideSac> BesideSacOf(const std::vector<MethodAcrossTasks>& methods, int samples) {
   const auto sac = std::find_if(methods.begin(), methods.end(), [](const MethodAcrossTasks& m) {
     return m.method == kSharedMethod;
@@ -81,15 +68,15 @@ std::vector<BesideSac> BesideSacOf(const std::vector<MethodAcrossTasks>& methods
     }
     if (b.tasks.size() < 2) continue;
     const std::string key = m.method + " beside " + sac->method;
-    auto [iqm, boots] = IqmAndResamples(b.strata, samples, SeedFor(kAcrossTasksSeed, key));
+    auto [iqm, boots] = StratifiedIqmResamples(b.strata, samples, SeedFor(kAcrossTasksSeed, key));
     auto [sac_iqm, sac_boots] =
-        IqmAndResamples(b.sac_strata, samples, SeedFor(kAcrossTasksSeed, key + " (SAC)"));
-    std::vector<double> diff(boots.size());
-    for (size_t r = 0; r < boots.size(); ++r) diff[r] = boots[r] - sac_boots[r];
+        StratifiedIqmResamples(b.sac_strata, samples, SeedFor(kAcrossTasksSeed, key + " (SAC)"));
     b.iqm = {iqm, iqm, iqm};
     b.sac_iqm = {sac_iqm, sac_iqm, sac_iqm};
     b.difference = {iqm - sac_iqm, iqm - sac_iqm, iqm - sac_iqm};
-    if (!boots.empty()) {
+    if (!boots.empty() && boots.size() == sac_boots.size()) {
+      std::vector<double> diff(boots.size());
+      for (size_t r = 0; r < boots.size(); ++r) diff[r] = boots[r] - sac_boots[r];
       std::tie(b.iqm.lo, b.iqm.hi) = PercentileInterval95(std::move(boots));
       std::tie(b.sac_iqm.lo, b.sac_iqm.hi) = PercentileInterval95(std::move(sac_boots));
       std::tie(b.difference.lo, b.difference.hi) = PercentileInterval95(std::move(diff));

@@ -100,22 +100,25 @@ void ForEachStratifiedResample(const std::vector<std::vector<double>>& strata, i
   }
 }
 
-IqmInterval StratifiedBootstrapIqm(const std::vector<std::vector<double>>& strata, int samples,
-                                   uint64_t seed) {
-  IqmInterval out;
+IqmResamples StratifiedIqmResamples(const std::vector<std::vector<double>>& strata, int samples,
+                                    uint64_t seed) {
+  IqmResamples out;
   std::vector<double> pooled;
   for (const auto& s : strata) pooled.insert(pooled.end(), s.begin(), s.end());
   out.iqm = InterquartileMean(pooled);
-  if (pooled.empty() || samples <= 0) {
-    out.lo = out.hi = out.iqm;
-    return out;
-  }
-  std::vector<double> boots;
-  boots.reserve(samples);
+  if (pooled.empty() || samples <= 0) return out;
+  out.resamples.reserve(samples);
   ForEachStratifiedResample(strata, samples, seed, [&](const std::vector<double>& sample) {
-    boots.push_back(InterquartileMean(sample));
+    out.resamples.push_back(InterquartileMean(sample));
   });
-  std::tie(out.lo, out.hi) = PercentileInterval95(std::move(boots));
+  return out;
+}
+
+IqmInterval StratifiedBootstrapIqm(const std::vector<std::vector<double>>& strata, int samples,
+                                   uint64_t seed) {
+  IqmResamples r = StratifiedIqmResamples(strata, samples, seed);
+  IqmInterval out{.iqm = r.iqm, .lo = r.iqm, .hi = r.iqm};
+  if (!r.resamples.empty()) std::tie(out.lo, out.hi) = PercentileInterval95(std::move(r.resamples));
   return out;
 }
 

@@ -58,6 +58,16 @@ struct IqmInterval {
 };
 IqmInterval StratifiedBootstrapIqm(const std::vector<std::vector<double>>& strata, int samples,
                                    uint64_t seed);
+// The IQM of the pooled values and the IQM of each of `samples` stratified resamples
+// (ForEachStratifiedResample), in draw order; no resamples when there are no values.
+// StratifiedBootstrapIqm's interval is theirs; two of them, resample by resample, give the
+// interval of a difference of IQMs.
+struct IqmResamples {
+  double iqm = 0;
+  std::vector<double> resamples;
+};
+IqmResamples StratifiedIqmResamples(const std::vector<std::vector<double>>& strata, int samples,
+                                    uint64_t seed);
 
 // Median: the middle value, or the mean of the middle two for an even count; NaN for none.
 double Median(std::vector<double> values);

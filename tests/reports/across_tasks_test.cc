@@ -35,6 +35,21 @@ void MakeRun(const std::string& dir, const std::string& task, const std::string&
   sink.Flush();
 }
 
+// One finished run per score, seeds 0, 1, ... in `dir`/seed-<k>.
+void MakeRuns(const std::string& dir, const std::string& task, const std::string& method,
+              const std::vector<double>& scores) {
+  for (size_t seed = 0; seed < scores.size(); ++seed)
+    MakeRun(fmt::format("{}/seed-{}", dir, seed), task, method, int(seed), scores[seed]);
+}
+
+// SAC (4 seeds) and AF-Guide (3) on maze2d-medium and maze2d-umaze, in `root`/{m,u}/<method>.
+void MakeTwoTaskRuns(const std::string& root) {
+  MakeRuns(root + "/m/sac", "maze2d-medium", "SAC", {0, 5, 60, 100});
+  MakeRuns(root + "/u/sac", "maze2d-umaze", "SAC", {10, 20, 30, 46});
+  MakeRuns(root + "/m/af-guide", "maze2d-medium", "AF-Guide", {50, 51, 52});
+  MakeRuns(root + "/u/af-guide", "maze2d-umaze", "AF-Guide", {70, 71, 72});
+}
+
 ReportOptions Options(const std::string& root) {
   ReportOptions o;
   o.out_dir = root + "/report";
@@ -66,18 +81,7 @@ TEST(AcrossTasksTest, ThresholdsRunFromBelowTheLowestScoreToTheHighest) {
 // among the runs.
 TEST(AcrossTasksTest, TwoScoredTasksGiveTheAcrossTaskSection) {
   const std::string root = FreshDir("across_two");
-  const double medium[] = {0, 5, 60, 100}, umaze[] = {10, 20, 30, 46};
-  for (int seed = 0; seed < 4; ++seed) {
-    MakeRun(fmt::format("{}/m/sac/seed-{}", root, seed), "maze2d-medium", "SAC", seed,
-            medium[seed]);
-    MakeRun(fmt::format("{}/u/sac/seed-{}", root, seed), "maze2d-umaze", "SAC", seed, umaze[seed]);
-  }
-  for (int seed = 0; seed < 3; ++seed) {
-    MakeRun(fmt::format("{}/m/af-guide/seed-{}", root, seed), "maze2d-medium", "AF-Guide", seed,
-            50 + seed);
-    MakeRun(fmt::format("{}/u/af-guide/seed-{}", root, seed), "maze2d-umaze", "AF-Guide", seed,
-            70 + seed);
-  }
+  MakeTwoTaskRuns(root);
   const std::string failed = root + "/u/af-guide/seed-3";  // diverged: never scored
   MakeRun(failed, "maze2d-umaze", "AF-Guide", 3, 1000);
   WriteFileAtomic(failed + "/failed.json",
@@ -138,19 +142,8 @@ TEST(AcrossTasksTest, TwoScoredTasksGiveTheAcrossTaskSection) {
 // those tasks only and the difference with its interval.
 TEST(AcrossTasksTest, AMethodOnFewerTasksIsComparedBesideSacOnTheTasksBothRan) {
   const std::string root = FreshDir("across_beside");
-  const double medium[] = {0, 5, 60, 100}, umaze[] = {10, 20, 30, 46}, large[] = {1, 2, 3, 4};
-  for (int seed = 0; seed < 4; ++seed) {
-    MakeRun(fmt::format("{}/m/sac/seed-{}", root, seed), "maze2d-medium", "SAC", seed,
-            medium[seed]);
-    MakeRun(fmt::format("{}/u/sac/seed-{}", root, seed), "maze2d-umaze", "SAC", seed, umaze[seed]);
-    MakeRun(fmt::format("{}/l/sac/seed-{}", root, seed), "maze2d-large", "SAC", seed, large[seed]);
-  }
-  for (int seed = 0; seed < 3; ++seed) {
-    MakeRun(fmt::format("{}/m/af-guide/seed-{}", root, seed), "maze2d-medium", "AF-Guide", seed,
-            50 + seed);
-    MakeRun(fmt::format("{}/u/af-guide/seed-{}", root, seed), "maze2d-umaze", "AF-Guide", seed,
-            70 + seed);
-  }
+  MakeTwoTaskRuns(root);
+  MakeRuns(root + "/l/sac", "maze2d-large", "SAC", {1, 2, 3, 4});  // SAC alone
   const ReportData data = LoadRunFolders(FindRunFolders({root}));
   const ReportOptions o = Options(root);
   const AcrossTasksView v = AcrossTasksOf(data, o);
