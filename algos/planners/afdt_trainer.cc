@@ -10,6 +10,12 @@
 
 namespace afb::planners {
 
+// The version of the training's arithmetic, part of the cache key: raised when the same config
+// trains to other numbers (AfdtTrainerTest.TrainingNumbersAreThoseOfTheirArithmeticVersion tells),
+// so that a planner cached by an older build is not taken for a new one. Version 1 adds nothing
+// to the key: the planners cached before the key named it keep their keys.
+constexpr int kAfdtTrainArithmetic = 1;
+
 std::string PretrainConfig::Describe() const {
   std::string ck;
   for (int64_t c : checkpoints) ck += fmt::format("{},", c);
@@ -18,6 +24,8 @@ std::string PretrainConfig::Describe() const {
              "seed={} shards={}",
              model.Describe(), batch_size, updates, lr, weight_decay, warmup(), grad_clip,
              rtg_scale, ck, valid_batches, seed, shards) +
+         (kAfdtTrainArithmetic > 1 ? fmt::format(" arith={}", kAfdtTrainArithmetic)
+                                   : std::string()) +
          nn::GemmKeySuffix();
 }
 

@@ -58,6 +58,33 @@ std::shared_ptr<AfdtNet<float>> Copy(AfdtNet<float>& net) {
   return out;
 }
 
+// The losses of 30 updates with dropout, against the numbers this arithmetic version trains to
+// (its cache key says kAfdtTrainArithmetic = 1). A change to the training's numbers (sampling,
+// initialisation, dropout draws, the order of the sums beyond rounding) fails this: raise
+// kAfdtTrainArithmetic in afdt_trainer.cc, so that cached planners of the old numbers are not
+// reused, and write the new figures here. The tolerance leaves room for another CPU's rounding.
+TEST(AfdtTrainerTest, TrainingNumbersAreThoseOfTheirArithmeticVersion) {
+  Rng noise(7);
+  const auto view = MakeView(
+      3, 6, 16, [](int j) { return std::vector<float>(3, 0.1f * float(j)); },
+      [&](int, int, std::vector<float>* s) {
+        for (float& x : *s) x += float(noise.Normal());
+        return (*s)[0];
+      });
+  for (const bool use_rtg : {true, false}) {  // AFDT, AF-Imitation
+    PretrainConfig p = Small(30, use_rtg);
+    p.model.dropout = 0.1;
+    p.batch_size = 8;
+    AfdtTrainer trainer(view, p);
+    double sum = 0, last = 0;
+    for (int i = 0; i < p.updates; ++i) sum += last = trainer.Step();
+    const double want_sum = use_rtg ? 25.3653776 : 23.9612415;
+    const double want_last = use_rtg ? 0.743612349 : 0.695227116;
+    EXPECT_NEAR(sum, want_sum, 1e-4 * std::abs(want_sum)) << "use_rtg " << use_rtg;
+    EXPECT_NEAR(last, want_last, 1e-3 * std::abs(want_last)) << "use_rtg " << use_rtg;
+  }
+}
+
 // 4 random-walk trajectories of 12 steps: the loss falls far below its start.
 TEST(AfdtTrainerTest, OverfitsATinyDataset) {
   Rng noise(2);
