@@ -1,5 +1,5 @@
 // nn_bench: the learner's hot paths. SAC update (obs 17, act 6, batch 256, 256-256 networks),
-// with and without the guiding critic, and one Linear layer at 256 x 256 x 256.
+// with and without the guiding critic, one Linear layer at 256 x 256 x 256, and dropout masks.
 // Counters: GFLOP/s = 2 * multiply-adds / second (GEMM work only). The onednn argument picks
 // the matrix kernel (algos/nn/gemm.h: 1 = oneDNN's sgemm, the default; 0 = Eigen's), so both
 // are timed in the same run.
@@ -10,6 +10,8 @@
 #include <immintrin.h>
 
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 #include "algos/nn/gemm.h"
 #include "algos/nn/layers.h"
@@ -131,6 +133,40 @@ void BM_Linear_Backward(benchmark::State& state) {
 }
 BENCHMARK(BM_Linear_Forward)->ArgName("onednn")->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Linear_Backward)->ArgName("onednn")->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
+
+// Dropout mask of one AFTT attention block (190 x 190 entries, p = 0.1): nn::DropoutMask
+// (buffered draws, vectorised comparisons; buffered:1) beside the same decisions made one draw
+// at a time (buffered:0, the plain loop), same stream, in the same run. Counter: billions of mask
+// entries per second.
+//   nn_bench --benchmark_filter=BM_DropoutMask --benchmark_repetitions=3
+void PlainDropoutMask(afb::Rng& rng, double p, float keep, float* mask, int64_t n) {
+  const auto threshold = static_cast<uint32_t>(static_cast<uint64_t>(std::ldexp(p, 32)));
+  int64_t i = 0;
+  for (; i + 1 < n; i += 2) {
+    const uint64_t r = rng.Next();
+    mask[i] = static_cast<uint32_t>(r) < threshold ? 0.f : keep;
+    mask[i + 1] = static_cast<uint32_t>(r >> 32) < threshold ? 0.f : keep;
+  }
+  if (i < n) mask[i] = static_cast<uint32_t>(rng.Next()) < threshold ? 0.f : keep;
+}
+
+void BM_DropoutMask(benchmark::State& state) {
+  constexpr int64_t kEntries = 190 * 190;
+  std::vector<float> mask(kEntries);
+  afb::Rng rng(5);
+  const float keep = 1.f / 0.9f;
+  for (auto _ : state) {
+    if (state.range(0))
+      afb::nn::DropoutMask<float>(rng, 0.1, keep, mask.data(), kEntries);
+    else
+      PlainDropoutMask(rng, 0.1, keep, mask.data(), kEntries);
+    benchmark::DoNotOptimize(mask.data());
+    benchmark::ClobberMemory();
+  }
+  state.counters["Gentries/s"] =
+      benchmark::Counter(double(kEntries) * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_DropoutMask)->ArgName("buffered")->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
 
 // fp32 peak: kChains independent FMA chains, one vector register each, no loads or stores, so
 // the loop is bound by the FMA units alone. Run on T threads at once (one per core), the
