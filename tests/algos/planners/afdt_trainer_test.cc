@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include "algos/planners/planner_cache.h"
 #include "core/atomic_file.h"
@@ -58,10 +59,10 @@ std::shared_ptr<AfdtNet<float>> Copy(AfdtNet<float>& net) {
   return out;
 }
 
-// The losses of 30 updates with dropout, against the numbers this arithmetic version trains to
-// (its cache key says kAfdtTrainArithmetic = 1). A change to the training's numbers (sampling,
-// initialisation, dropout draws, the order of the sums beyond rounding) fails this: raise
-// kAfdtTrainArithmetic in afdt_trainer.cc, so that cached planners of the old numbers are not
+// The losses of updates 1, 15 and 30 with dropout, against the numbers this arithmetic version
+// trains to (its cache key says kAfdtTrainArithmetic = 1). A change to the training's numbers
+// (sampling, initialisation, dropout draws, the order of the sums beyond rounding) fails this:
+// raise kAfdtTrainArithmetic in afdt_trainer.cc, so that cached planners of the old numbers are not
 // reused, and write the new figures here. The tolerance leaves room for another CPU's rounding.
 TEST(AfdtTrainerTest, TrainingNumbersAreThoseOfTheirArithmeticVersion) {
   Rng noise(7);
@@ -76,12 +77,16 @@ TEST(AfdtTrainerTest, TrainingNumbersAreThoseOfTheirArithmeticVersion) {
     p.model.dropout = 0.1;
     p.batch_size = 8;
     AfdtTrainer trainer(view, p);
-    double sum = 0, last = 0;
-    for (int i = 0; i < p.updates; ++i) sum += last = trainer.Step();
-    const double want_sum = use_rtg ? 25.3653776 : 23.9612415;
-    const double want_last = use_rtg ? 0.743612349 : 0.695227116;
-    EXPECT_NEAR(sum, want_sum, 1e-4 * std::abs(want_sum)) << "use_rtg " << use_rtg;
-    EXPECT_NEAR(last, want_last, 1e-3 * std::abs(want_last)) << "use_rtg " << use_rtg;
+    std::vector<double> loss;
+    for (int i = 0; i < p.updates; ++i) loss.push_back(trainer.Step());
+    // updates 1, 15 and 30
+    const std::vector<double> want =
+        use_rtg ? std::vector<double>{1.02461457, 0.805969536, 0.743612349}
+                : std::vector<double>{0.836295754, 0.809800655, 0.695227116};
+    const int at[] = {0, 14, 29};
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(loss[at[k]], want[k], 1e-4 * want[k])
+          << "use_rtg " << use_rtg << ", update " << at[k] + 1;
   }
 }
 

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "algos/planners/planner_cache.h"
 #include "algos/planners/planner_kinds.h"
@@ -54,20 +55,22 @@ TtPretrainConfig Small(int64_t updates) {
   return p;
 }
 
-// The losses of 20 updates with dropout, against the numbers this arithmetic version trains to
-// (kTtTrainArithmetic = 2 in its cache key). A change to the training's numbers fails this:
-// raise kTtTrainArithmetic in aftt_trainer.cc and write the new figures here. The tolerance
+// The losses of updates 1, 10 and 20 with dropout, against the numbers this arithmetic version
+// trains to (kTtTrainArithmetic = 2 in its cache key). A change to the training's numbers fails
+// this: raise kTtTrainArithmetic in aftt_trainer.cc and write the new figures here. The tolerance
 // leaves room for another CPU's rounding.
 TEST(TtTrainerTest, TrainingNumbersAreThoseOfTheirArithmeticVersion) {
   const data::ActionFreeView view = RotationView();
   TtPretrainConfig p = Small(20);
   p.model.dropout = 0.1;
   TtTrainer trainer(view, p);
-  double sum = 0, last = 0;
-  for (int i = 0; i < p.updates; ++i) sum += last = trainer.Step();
-  const double want_sum = 40.1709577, want_last = 1.85654658;
-  EXPECT_NEAR(sum, want_sum, 1e-4 * std::abs(want_sum));
-  EXPECT_NEAR(last, want_last, 1e-3 * std::abs(want_last));
+  std::vector<double> loss;
+  for (int i = 0; i < p.updates; ++i) loss.push_back(trainer.Step());
+  // updates 1, 10 and 20
+  const double want[] = {2.32139969, 1.95723607, 1.85654658};
+  const int at[] = {0, 9, 19};
+  for (int k = 0; k < 3; ++k)
+    EXPECT_NEAR(loss[at[k]], want[k], 1e-4 * want[k]) << "update " << at[k] + 1;
 }
 
 TEST(TtTrainerTest, TokensAndWindowsFollowTheData) {
