@@ -225,6 +225,8 @@ class Renderer {
     }
     for (const auto& [t, text] : in.planner_torch_json)
       planner_torch_[t] = ParseJson(text, fmt::format("PyTorch AFDT peer JSON ({} threads)", t));
+    for (const auto& [t, text] : in.tt_torch_json)
+      tt_torch_[t] = ParseJson(text, fmt::format("PyTorch AFTT peer JSON ({} threads)", t));
   }
 
   std::string Render() {
@@ -624,27 +626,43 @@ class Renderer {
     Line();
     Line(fmt::format(
         "tt_bench (state dim 17: 19 tokens per transition, GPT 4 layers × 4 heads × 128). "
-        "Training has no peer here (GFLOP/s against the fp32 peak). Planning: beam search per "
-        "env step, reference = `BM_Afdt_Plan` (the AFDT planner, 3 blocks, exact KV cache) at "
-        "the same N and threads in the same process; ratio = AFTT time / AFDT time; GFLOP/s "
-        "counts every fed token's products, heads and attention over the keys it reads. {}",
-        RawLink("tt")));
+        "Training: one AdamW update on a batch of 64 windows of 10 transitions (189 tokens), "
+        "reference = `suite/bench/aftt_torch.py`, the same network and update in PyTorch; "
+        "speed-up = afbench steps/s / PyTorch steps/s; GFLOP/s counts the forward's products "
+        "and attention, three times (forward and backward). Planning: beam search per env step, "
+        "reference = `BM_Afdt_Plan` (the AFDT planner, 3 blocks, exact KV cache) at the same N "
+        "and threads in the same process; ratio = AFTT time / AFDT time; GFLOP/s counts every "
+        "fed token's products, heads and attention over the keys it reads. {} {} {}",
+        RawLink("tt"), RawLink("tt_torch_t1"), RawLink("tt_torch_t2")));
     Line();
-    std::vector<Row> rows;
+    std::vector<Row> train;
     for (int t : c_.threads) {
       const Case* c = Find("tt", "BM_Tt_TrainStep", {{"threads", t}});
       if (c == nullptr) continue;
       Row r;
       r.label = "AFTT training step (batch 64, 10 transitions)";
       r.threads = t;
-      r.value = Sig3(c->counter("steps_per_s")) + " steps/s";
+      const double s = c->counter("steps_per_s");
+      r.value = Sig3(s) + " steps/s";
       r.spread = Spread(c->stat("steps_per_s"));
-      r.reference = "—";
-      r.ratio = "—";
+      const auto peer = tt_torch_.find(t);
+      const double ref = peer != tt_torch_.end() && peer->second.contains("train_steps_per_s") &&
+                                 peer->second["train_steps_per_s"].is_number()
+                             ? peer->second["train_steps_per_s"].get<double>()
+                             : kNaN;
+      r.reference = std::isfinite(ref) ? Sig3(ref) + " steps/s" : "not run";
+      r.ratio = std::isfinite(ref) ? Ratio(s / ref) : "—";
       r.gflops = Gflops(c->counter("GFLOP/s"));
       r.pct = Pct(c->counter("GFLOP/s"), t);
-      rows.push_back(r);
+      train.push_back(r);
     }
+    if (!train.empty()) {
+      Table({"benchmark", "threads", "afbench", "spread", "PyTorch", "speed-up", "GFLOP/s",
+             "% of fp32 peak"},
+            train);
+      Line();
+    }
+    std::vector<Row> rows;
     for (const Case& c : Suite("tt")) {
       if (c.family != "BM_Tt_Plan" || !Wanted(c.threads())) continue;
       Row r;
@@ -681,6 +699,7 @@ class Renderer {
   std::map<int, const Case*> peak_case_;
   std::map<std::pair<std::string, int>, Stat> sac_torch_;
   std::map<int, json> planner_torch_;
+  std::map<int, json> tt_torch_;
   std::string blas_;  // from the SAC peer's report of its mapped libraries
   std::string out_;
 };

@@ -26,8 +26,10 @@ struct BenchInputs {
   std::map<std::string, std::string> gbench_json;
   std::vector<std::string> sac_torch_lines;       // sac_update_torch.py's JSON lines
   std::map<int, std::string> planner_torch_json;  // afdt_torch.py --json, per thread count
-  std::map<std::string, std::string> files;       // suite or "sac_torch"/"planner_torch_t<T>"
-                                                  // -> file name inside json_dir (for links)
+  std::map<int, std::string> tt_torch_json;       // aftt_torch.py --json, per thread count
+  std::map<std::string, std::string> files;       // suite or "sac_torch"/"planner_torch_t<T>"/
+                                                  // "tt_torch_t<T>" -> file name inside json_dir
+                                                  // (for links)
 };
 
 // Where and how the numbers were made, printed above the tables.

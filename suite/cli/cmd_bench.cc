@@ -258,7 +258,7 @@ class BenchRun {
                                  "full: {} repetitions of every benchmark, "
                                  "--benchmark_min_time={} s (training steps: their own 3–5 s); "
                                  "the SAC peer {} runs of 300 updates, the AFDT peer 3 s per "
-                                 "measurement",
+                                 "measurement, the AFTT peer 10 s of training steps",
                                  reps_, min_time_, reps_);
     for (const auto& [k, v] : kChildEnv)
       ctx_.child_env += (ctx_.child_env.empty() ? "" : " ") + k + "=" + v;
@@ -294,6 +294,7 @@ class BenchRun {
       RunGbench(s);
       if (s == "sac" && ctx_.torch_note.empty()) RunSacTorch();
       if (s == "planner" && ctx_.torch_note.empty()) RunPlannerTorch();
+      if (s == "tt" && ctx_.torch_note.empty()) RunTtTorch();
     }
 
     ctx_.load_after = LoadAverage();
@@ -378,12 +379,13 @@ class BenchRun {
       return;
     }
     const bool wants = std::find(suites_.begin(), suites_.end(), "sac") != suites_.end() ||
-                       std::find(suites_.begin(), suites_.end(), "planner") != suites_.end();
+                       std::find(suites_.begin(), suites_.end(), "planner") != suites_.end() ||
+                       std::find(suites_.begin(), suites_.end(), "tt") != suites_.end();
     if (!wants) {
       ctx_.torch_note = "no suite with a PyTorch peer was run";
       return;
     }
-    for (const char* script : {"sac_update_torch.py", "afdt_torch.py"})
+    for (const char* script : {"sac_update_torch.py", "afdt_torch.py", "aftt_torch.py"})
       if (!fs::exists(Script(script))) {
         ctx_.torch_note = fmt::format("{} not found", Script(script));
         return;
@@ -484,6 +486,19 @@ class BenchRun {
            TorchEnv(t), log, log);
       in_.planner_torch_json[t] = ReadFile(stage_ + "/" + json);
       in_.files[fmt::format("planner_torch_t{}", t)] = json;
+    }
+  }
+
+  void RunTtTorch() {
+    const std::string log = stage_ + "/tt_torch.log";
+    for (int t : threads_) {
+      const std::string json = fmt::format("tt_torch_t{}.json", t);
+      Step(fmt::format("tt: PyTorch peer, {} thread{}", t, t > 1 ? "s" : ""),
+           {kPython, Script("aftt_torch.py"), "--threads", std::to_string(t), "--seconds",
+            a_.quick ? "0.5" : "10", "--json", stage_ + "/" + json},
+           TorchEnv(t), log, log);
+      in_.tt_torch_json[t] = ReadFile(stage_ + "/" + json);
+      in_.files[fmt::format("tt_torch_t{}", t)] = json;
     }
   }
 

@@ -106,6 +106,33 @@ TEST(BenchTableTest, PeakAndPyTorchReferencesGiveRatioAndPercentOfPeak) {
       << md;
 }
 
+// The AFTT training rows stand beside the PyTorch peer's steps/s (speed-up = afbench / PyTorch);
+// a thread count the peer did not run says so.
+TEST(BenchTableTest, AfttTrainingStandsBesideItsPyTorchPeer) {
+  BenchInputs in = Inputs();
+  // 2 steps/s at 130 GFLOP/s (65% of the 1-thread peak); PyTorch 0.5 steps/s: 4x
+  in.gbench_json["tt"] = Doc({Entry("BM_Tt_TrainStep/threads:1/min_time:5.000/real_time", 0, 500,
+                                    "ms", "\"GFLOP/s\": 130.0, \"steps_per_s\": 2.0"),
+                              Entry("BM_Tt_TrainStep/threads:2/min_time:5.000/real_time", 0, 280,
+                                    "ms", "\"GFLOP/s\": 232.0, \"steps_per_s\": 3.57")});
+  in.tt_torch_json[1] = "{\"threads\": 1, \"train_steps_per_s\": 0.5}";
+  in.files["tt"] = "tt.json";
+  in.files["tt_torch_t1"] = "tt_torch_t1.json";
+  const std::string md = RenderBenchTable(Context(), in);
+  EXPECT_NE(md.find("| AFTT training step (batch 64, 10 transitions) | 1 | 2.00 steps/s | — | "
+                    "0.500 steps/s | **4.00×** | 130.0 | 65% |"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| AFTT training step (batch 64, 10 transitions) | 2 | 3.57 steps/s | — | "
+                    "not run | — | 232.0 | 58% |"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("[`tt_torch_t1.json`](bench/timing/tt_torch_t1.json)"), std::string::npos)
+      << md;
+  in.tt_torch_json[2] = "not json";
+  EXPECT_THROW(RenderBenchTable(Context(), in), Error);
+}
+
 TEST(BenchTableTest, SkippedPeersAndThreadFilterAreStated) {
   BenchContext c = Context();
   c.torch_note = "--no-torch";
