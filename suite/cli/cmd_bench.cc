@@ -293,8 +293,12 @@ class BenchRun {
     for (const std::string& s : suites_) {
       RunGbench(s);
       if (s == "sac" && ctx_.torch_note.empty()) RunSacTorch();
-      if (s == "planner" && ctx_.torch_note.empty()) RunPlannerTorch();
-      if (s == "tt" && ctx_.torch_note.empty()) RunTtTorch();
+      if (s == "planner" && ctx_.torch_note.empty())
+        RunPeerPerThread("planner", "afdt_torch.py", a_.quick ? "0.6" : "3", "planner_torch",
+                         &in_.planner_torch_json);
+      if (s == "tt" && ctx_.torch_note.empty())
+        RunPeerPerThread("tt", "aftt_torch.py", a_.quick ? "0.5" : "10", "tt_torch",
+                         &in_.tt_torch_json);
     }
 
     ctx_.load_after = LoadAverage();
@@ -476,29 +480,20 @@ class BenchRun {
     in_.files["sac_torch"] = "sac_update_torch.jsonl";
   }
 
-  void RunPlannerTorch() {
-    const std::string log = stage_ + "/planner_torch.log";
+  // A peer script that times one thread count per call (afdt_torch.py, aftt_torch.py): its
+  // --json for each of the run's thread counts, as <prefix>_t<T>.json, into `out`.
+  void RunPeerPerThread(const std::string& suite, const std::string& script,
+                        const std::string& seconds, const std::string& prefix,
+                        std::map<int, std::string>* out) {
+    const std::string log = stage_ + "/" + prefix + ".log";
     for (int t : threads_) {
-      const std::string json = fmt::format("planner_torch_t{}.json", t);
-      Step(fmt::format("planner: PyTorch peer, {} thread{}", t, t > 1 ? "s" : ""),
-           {kPython, Script("afdt_torch.py"), "--threads", std::to_string(t), "--seconds",
-            a_.quick ? "0.6" : "3", "--json", stage_ + "/" + json},
+      const std::string json = fmt::format("{}_t{}.json", prefix, t);
+      Step(fmt::format("{}: PyTorch peer, {} thread{}", suite, t, t > 1 ? "s" : ""),
+           {kPython, Script(script), "--threads", std::to_string(t), "--seconds", seconds, "--json",
+            stage_ + "/" + json},
            TorchEnv(t), log, log);
-      in_.planner_torch_json[t] = ReadFile(stage_ + "/" + json);
-      in_.files[fmt::format("planner_torch_t{}", t)] = json;
-    }
-  }
-
-  void RunTtTorch() {
-    const std::string log = stage_ + "/tt_torch.log";
-    for (int t : threads_) {
-      const std::string json = fmt::format("tt_torch_t{}.json", t);
-      Step(fmt::format("tt: PyTorch peer, {} thread{}", t, t > 1 ? "s" : ""),
-           {kPython, Script("aftt_torch.py"), "--threads", std::to_string(t), "--seconds",
-            a_.quick ? "0.5" : "10", "--json", stage_ + "/" + json},
-           TorchEnv(t), log, log);
-      in_.tt_torch_json[t] = ReadFile(stage_ + "/" + json);
-      in_.files[fmt::format("tt_torch_t{}", t)] = json;
+      (*out)[t] = ReadFile(stage_ + "/" + json);
+      in_.files[fmt::format("{}_t{}", prefix, t)] = json;
     }
   }
 
