@@ -540,11 +540,14 @@ class Renderer {
           rows);
   }
 
-  double PlannerTorch(int threads, const std::string& key) const {
-    auto it = planner_torch_.find(threads);
-    if (it == planner_torch_.end() || !it->second.contains(key) || !it->second[key].is_number())
-      return kNaN;
+  // A per-thread-count peer's number `key` at `threads` (NaN when that run or key is missing).
+  static double PeerValue(const std::map<int, json>& peer, int threads, const std::string& key) {
+    auto it = peer.find(threads);
+    if (it == peer.end() || !it->second.contains(key) || !it->second[key].is_number()) return kNaN;
     return it->second[key].get<double>();
+  }
+  double PlannerTorch(int threads, const std::string& key) const {
+    return PeerValue(planner_torch_, threads, key);
   }
 
   void Planner() {
@@ -645,11 +648,7 @@ class Renderer {
       const double s = c->counter("steps_per_s");
       r.value = Sig3(s) + " steps/s";
       r.spread = Spread(c->stat("steps_per_s"));
-      const auto peer = tt_torch_.find(t);
-      const double ref = peer != tt_torch_.end() && peer->second.contains("train_steps_per_s") &&
-                                 peer->second["train_steps_per_s"].is_number()
-                             ? peer->second["train_steps_per_s"].get<double>()
-                             : kNaN;
+      const double ref = PeerValue(tt_torch_, t, "train_steps_per_s");
       r.reference = std::isfinite(ref) ? Sig3(ref) + " steps/s" : "not run";
       r.ratio = std::isfinite(ref) ? Ratio(s / ref) : "—";
       r.gflops = Gflops(c->counter("GFLOP/s"));

@@ -83,8 +83,10 @@ class Afdt(nn.Module):
         return self.predict_state(h[:, 1])  # from the RTG tokens
 
 
-def time_loop(fn, min_seconds):
-    for _ in range(3):
+def time_loop(fn, min_seconds, warmup=3):
+    """Seconds per call of fn over at least min_seconds after `warmup` calls, and the calls timed
+    (aftt_torch.py uses it too)."""
+    for _ in range(warmup):
         fn()
     n, t0 = 0, time.perf_counter()
     while True:
@@ -92,7 +94,7 @@ def time_loop(fn, min_seconds):
         n += 1
         dt = time.perf_counter() - t0
         if dt >= min_seconds:
-            return dt / n
+            return dt / n, n
 
 
 def main():
@@ -129,7 +131,7 @@ def main():
         opt.step()
         sched.step()
 
-    dt = time_loop(train_step, a.seconds)
+    dt, _ = time_loop(train_step, a.seconds)
     out["train_step_ms"] = dt * 1e3
     out["train_steps_per_s"] = 1.0 / dt
 
@@ -144,7 +146,7 @@ def main():
             with torch.no_grad():
                 return model(t, s, r)[:, -1]
 
-        dt = time_loop(plan, a.seconds / 3)
+        dt, _ = time_loop(plan, a.seconds / 3)
         out[f"plan_N{n_envs}_us_per_call"] = dt * 1e6
         out[f"plan_N{n_envs}_us_per_env"] = dt * 1e6 / n_envs
     print(json.dumps(out, indent=1))

@@ -14,11 +14,12 @@ Run with the thread count and malloc settings of the C++ side, e.g.
 import argparse
 import json
 import math
-import time
 
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
+
+from afdt_torch import time_loop  # the same timing loop as the AFDT peer (this folder)
 
 
 class Attention(nn.Module):
@@ -86,18 +87,6 @@ def forward_macs(b, t, c=128, layers=4, bins=100):
     return layers * (bt * 12 * c * c + b * t * t * c) + bt * c * bins
 
 
-def time_loop(fn, min_seconds):
-    for _ in range(2):
-        fn()
-    n, t0 = 0, time.perf_counter()
-    while True:
-        fn()
-        n += 1
-        dt = time.perf_counter() - t0
-        if dt >= min_seconds:
-            return dt / n, n
-
-
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--threads", type=int, default=2)
@@ -108,12 +97,13 @@ def main():
     torch.manual_seed(0)
     B, T = 64, 10 * 19 - 1
     model = Aftt()
-    decayed = [p for n, p in model.named_parameters()
-               if n.endswith(".weight") and "ln" not in n and "tok_emb" not in n]
-    others = [p for n, p in model.named_parameters()
-              if not (n.endswith(".weight") and "ln" not in n and "tok_emb" not in n)]
-    opt = torch.optim.AdamW([{"params": decayed, "weight_decay": 0.1},
-                             {"params": others, "weight_decay": 0.0}], lr=6e-4, betas=(0.9, 0.95))
+    # weight decay on the Linear weights only, as afbench's TtNet::Decayed
+    groups = {True: [], False: []}
+    for n, p in model.named_parameters():
+        groups[n.endswith(".weight") and "ln" not in n and "tok_emb" not in n].append(p)
+    opt = torch.optim.AdamW([{"params": groups[True], "weight_decay": 0.1},
+                             {"params": groups[False], "weight_decay": 0.0}],
+                            lr=6e-4, betas=(0.9, 0.95))
     tokens = torch.randint(0, 100, (B, T))
     targets = torch.randint(0, 100, (B, T))
 
@@ -126,7 +116,7 @@ def main():
         torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
         opt.step()
 
-    dt, n = time_loop(train_step, a.seconds)
+    dt, n = time_loop(train_step, a.seconds, warmup=2)
     macs = 3 * forward_macs(B, T)
     out = {"torch": torch.__version__, "threads": a.threads, "batch": B, "tokens": T,
            "steps_timed": n, "train_step_ms": dt * 1e3, "train_steps_per_s": 1.0 / dt,
