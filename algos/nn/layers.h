@@ -13,7 +13,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <string>
+#include <type_traits>
 
 #include "algos/nn/gemm.h"
 #include "algos/nn/param_store.h"
@@ -178,18 +180,81 @@ void DropoutMask(Rng& rng, double p, T keep, T* mask, int64_t n) {
   if (i < n) mask[i] = static_cast<uint32_t>(rng.Next()) < threshold ? T(0) : keep;
 }
 
+// DropoutMask's decisions from kMaskLanes independent xoshiro256** streams at once, seeded by
+// 4 * kMaskLanes draws of rng (its only use of rng): each step advances every stream once and
+// decides 2 * kMaskLanes entries, the low 32 bits of stream l deciding entry l and the high 32
+// bits entry kMaskLanes + l. The same drop rate as DropoutMask and equally deterministic, but
+// another draw; with no serial chain the streams vectorise, several times DropoutMask's rate
+// (nn_bench BM_DropoutMask).
+inline constexpr int kMaskLanes = 8;
+template <typename T>
+void DropoutMaskLanes(Rng& rng, double p, T keep, T* mask, int64_t n) {
+  // kMaskLanes streams as one vector (GCC and Clang vector extensions: one AVX-512 register
+  // here, split or emulated elsewhere with the same results)
+  using U64 = uint64_t __attribute__((vector_size(8 * kMaskLanes)));
+  constexpr int L = kMaskLanes;
+  const auto threshold = static_cast<uint32_t>(static_cast<uint64_t>(std::ldexp(p, 32)));
+  U64 s0, s1, s2, s3;
+  for (int l = 0; l < L; ++l) {
+    s0[l] = rng.Next();
+    s1[l] = rng.Next();
+    s2[l] = rng.Next();
+    s3[l] = rng.Next();
+  }
+  alignas(64) uint64_t r[L];
+  for (int64_t i = 0; i < n; i += 2 * L) {
+    const U64 a = s1 * 5;
+    const U64 b = ((a << 7) | (a >> 57)) * 9;
+    const U64 t = s1 << 17;
+    s2 ^= s0;
+    s3 ^= s1;
+    s1 ^= s2;
+    s0 ^= s3;
+    s2 ^= t;
+    s3 = (s3 << 45) | (s3 >> 19);
+    T* out = mask + i;
+    if (n - i >= 2 * L) {
+      if constexpr (std::is_same_v<T, float>) {  // compares and selects as vectors too
+        using U32 = uint32_t __attribute__((vector_size(4 * L)));
+        using F32 = float __attribute__((vector_size(4 * L)));
+        const U32 lo = __builtin_convertvector(b, U32), hi = __builtin_convertvector(b >> 32, U32);
+        const F32 zero = {}, kept = zero + keep;
+        const F32 out_lo = lo < threshold ? zero : kept, out_hi = hi < threshold ? zero : kept;
+        std::memcpy(out, &out_lo, sizeof out_lo);
+        std::memcpy(out + L, &out_hi, sizeof out_hi);
+        continue;
+      }
+    }
+    std::memcpy(r, &b, sizeof r);
+    for (int64_t k = 0; k < std::min<int64_t>(2 * L, n - i); ++k) {
+      const uint64_t x = k < L ? r[k] : r[k - L] >> 32;
+      out[k] = static_cast<uint32_t>(x) < threshold ? T(0) : keep;
+    }
+  }
+}
+
+// How a Dropout draws its masks: DropoutMask (one stream) or DropoutMaskLanes.
+enum class MaskDraw { kSerial, kLanes };
+template <typename T>
+void DrawDropoutMask(MaskDraw draw, Rng& rng, double p, T keep, T* mask, int64_t n) {
+  if (draw == MaskDraw::kLanes)
+    DropoutMaskLanes<T>(rng, p, keep, mask, n);
+  else
+    DropoutMask<T>(rng, p, keep, mask, n);
+}
+
 // Dropout (inverted): y = x * mask, mask = 1/(1-p) with probability 1-p, else 0. Identity in
 // eval mode or with p = 0 (mask is left empty then). The mask is the cache.
 template <typename T>
 class Dropout {
  public:
-  explicit Dropout(double p = 0.0) : p_(p) {
+  explicit Dropout(double p = 0.0, MaskDraw draw = MaskDraw::kSerial) : p_(p), draw_(draw) {
     AFB_CHECK(p >= 0.0 && p < 1.0, "dropout probability {} is not in [0, 1)", p);
   }
   bool Active(bool training) const { return training && p_ > 0.0; }
 
   // x (C x N) -> y (C x N); the mask takes C*N decisions from rng in column-major order
-  // (DropoutMask) when active.
+  // (DropoutMask, or DropoutMaskLanes) when active.
   void Forward(bool training, Rng& rng, CMatRef<T> x, Mat<T>* mask, MatRef<T> y) const {
     if (!Active(training)) {
       if (y.data() != x.data()) y = x;
@@ -197,7 +262,7 @@ class Dropout {
     }
     AFB_CHECK(mask->rows() == x.rows() && mask->cols() == x.cols(), "dropout mask {}x{} vs {}x{}",
               mask->rows(), mask->cols(), x.rows(), x.cols());
-    DropoutMask<T>(rng, p_, T(1.0 / (1.0 - p_)), mask->data(), mask->size());
+    DrawDropoutMask<T>(draw_, rng, p_, T(1.0 / (1.0 - p_)), mask->data(), mask->size());
     y = x.cwiseProduct(*mask);
   }
   // dx += dy * mask
@@ -215,9 +280,11 @@ class Dropout {
       dx = dy.cwiseProduct(mask);
   }
   double p() const { return p_; }
+  MaskDraw draw() const { return draw_; }
 
  private:
   double p_ = 0.0;
+  MaskDraw draw_ = MaskDraw::kSerial;
 };
 
 // ---------------------------------------------------------------------------------------------

@@ -268,7 +268,7 @@ class TtNet {
                TtCache<T>* c) const {
     const int B = c->B, TT = c->TT, M = c_.transition_dim(), V = c_.bins, L = c_.layers;
     c->training = training;
-    const nn::Dropout<T> drop(c_.dropout);
+    const nn::Dropout<T> drop(c_.dropout, nn::MaskDraw::kLanes);
     // token + position embedding, embedding dropout
     for (int b = 0; b < B; ++b)
       for (int t = 0; t < TT; ++t) {
@@ -296,7 +296,7 @@ class TtNet {
   void Backward(const nn::ParamStore<T>& ps, nn::CMatRef<T> dlogits, TtCache<T>* c,
                 nn::ParamStore<T>* grads) const {
     const int B = c->B, TT = c->TT, M = c_.transition_dim(), L = c_.layers;
-    const nn::Dropout<T> drop(c_.dropout);
+    const nn::Dropout<T> drop(c_.dropout, nn::MaskDraw::kLanes);
     // heads
     c->dz.setZero();
     for (int m = 0; m < M; ++m) {
@@ -351,7 +351,7 @@ class TtNet {
     TtBlockCache<T>& bc = c->blk[l];
     const int B = c->B, TT = c->TT, NH = c_.heads, hs = c_.hidden / NH;
     const T scale = T(1) / std::sqrt(T(hs));
-    const nn::Dropout<T> drop(c_.dropout);
+    const nn::Dropout<T> drop(c_.dropout, nn::MaskDraw::kLanes);
     const nn::Mat<T>& x = c->x[l];
     // h1 = LN1(x); q, k, v
     blk.ln1.Forward(ps, x, &bc.ln1, bc.h1);
@@ -385,9 +385,9 @@ class TtNet {
         if (drop.Active(training)) {
           const T keep = T(1.0 / (1.0 - c_.dropout));
           nn::Mat<T>& mask = c->att_mask;
-          // one mask draw over the (TT x TT) block (two entries per draw)
+          // one mask draw over the (TT x TT) block
           Rng r = rng;
-          nn::DropoutMask<T>(r, c_.dropout, keep, mask.data(), int64_t{TT} * TT);
+          nn::DropoutMaskLanes<T>(r, c_.dropout, keep, mask.data(), int64_t{TT} * TT);
           rng = r;
           Pd = P.cwiseProduct(mask);
         } else {
@@ -419,7 +419,7 @@ class TtNet {
     TtBlockCache<T>& bc = c->blk[l];
     const int B = c->B, TT = c->TT, NH = c_.heads, hs = c_.hidden / NH;
     const T scale = T(1) / std::sqrt(T(hs));
-    const nn::Dropout<T> drop(c_.dropout);
+    const nn::Dropout<T> drop(c_.dropout, nn::MaskDraw::kLanes);
     const bool training = c->training;
     const nn::Mat<T>& dy = c->dx[l + 1];
     // MLP branch: dx1 = dy + LN2'(fc'(GELU'(fc2'(drop'(dy)))))

@@ -12,10 +12,10 @@
 namespace afb::planners {
 
 // The version of the training's arithmetic, part of the cache key: raised when the same config
-// trains to other numbers (2: attention in blocks of 64 queries through oneDNN, dropout masks
-// by nn::DropoutMask), so that a planner cached by an older build is not taken for a new one
-// (TtTrainerTest.TrainingNumbersAreThoseOfTheirArithmeticVersion tells when to raise it).
-constexpr int kTtTrainArithmetic = 2;
+// trains to other numbers (2: attention in blocks of 64 queries through oneDNN; 3: dropout masks
+// by nn::DropoutMaskLanes), so that a planner cached by an older build is not taken for a new
+// one (TtTrainerTest.TrainingNumbersAreThoseOfTheirArithmeticVersion tells when to raise it).
+constexpr int kTtTrainArithmetic = 3;
 
 std::string TtPretrainConfig::Describe() const {
   std::string ck;

@@ -134,9 +134,10 @@ void BM_Linear_Backward(benchmark::State& state) {
 BENCHMARK(BM_Linear_Forward)->ArgName("onednn")->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Linear_Backward)->ArgName("onednn")->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
 
-// Dropout mask of one AFTT attention block (190 x 190 entries, p = 0.1): nn::DropoutMask
-// (buffered draws, vectorised comparisons; buffered:1) beside the same decisions made one draw
-// at a time (buffered:0, the plain loop), same stream, in the same run. Counter: billions of mask
+// Dropout mask of one AFTT attention block (190 x 190 entries, p = 0.1), three ways in the same
+// run: draw:0 the same decisions as nn::DropoutMask made one draw at a time (the plain loop),
+// draw:1 nn::DropoutMask (buffered draws, vectorised comparisons, one stream), draw:2
+// nn::DropoutMaskLanes (8 streams at once, what AFTT training uses). Counter: billions of mask
 // entries per second.
 //   nn_bench --benchmark_filter=BM_DropoutMask --benchmark_repetitions=3
 void PlainDropoutMask(afb::Rng& rng, double p, float keep, float* mask, int64_t n) {
@@ -156,7 +157,9 @@ void BM_DropoutMask(benchmark::State& state) {
   afb::Rng rng(5);
   const float keep = 1.f / 0.9f;
   for (auto _ : state) {
-    if (state.range(0))
+    if (state.range(0) == 2)
+      afb::nn::DropoutMaskLanes<float>(rng, 0.1, keep, mask.data(), kEntries);
+    else if (state.range(0) == 1)
       afb::nn::DropoutMask<float>(rng, 0.1, keep, mask.data(), kEntries);
     else
       PlainDropoutMask(rng, 0.1, keep, mask.data(), kEntries);
@@ -166,7 +169,7 @@ void BM_DropoutMask(benchmark::State& state) {
   state.counters["Gentries/s"] =
       benchmark::Counter(double(kEntries) * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
 }
-BENCHMARK(BM_DropoutMask)->ArgName("buffered")->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_DropoutMask)->ArgName("draw")->Arg(2)->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
 
 // fp32 peak: kChains independent FMA chains, one vector register each, no loads or stores, so
 // the loop is bound by the FMA units alone. Run on T threads at once (one per core), the

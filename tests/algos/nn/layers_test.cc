@@ -370,5 +370,51 @@ TEST(DropoutTest, MaskRateAndStream) {
   for (int i = 0; i < 1000; ++i) ASSERT_EQ(mask[i], 1.0f);
 }
 
+// DropoutMaskLanes: the same rate and values, 4 * kMaskLanes draws of rng for any length, a
+// short mask is the start of a long one, and the vector path (float) makes the decisions the
+// element path (double) makes from the same streams.
+TEST(DropoutTest, LanesMaskRateStreamAndPaths) {
+  Rng rng(5), twin(5);
+  std::vector<float> mask(100001);
+  DropoutMaskLanes<float>(rng, 0.1, 1.0f / 0.9f, mask.data(), int64_t(mask.size()));
+  int64_t dropped = 0;
+  for (float m : mask) {
+    ASSERT_TRUE(m == 0.0f || m == 1.0f / 0.9f) << m;
+    dropped += m == 0.0f;
+  }
+  EXPECT_NEAR(double(dropped) / double(mask.size()), 0.1, 0.003);  // ~3 sigma
+  for (int k = 0; k < 4 * kMaskLanes; ++k) twin.Next();
+  EXPECT_EQ(rng.Next(), twin.Next());
+  // entry l of the first 2L is the low half of stream l's first output, entry L + l the high
+  Rng seed(5);
+  uint64_t st[kMaskLanes][4];
+  for (auto& lane : st)
+    for (uint64_t& w : lane) w = seed.Next();
+  const auto threshold = static_cast<uint64_t>(std::ldexp(0.1, 32));
+  for (int l = 0; l < kMaskLanes; ++l) {
+    Rng stream;
+    stream.set_state({st[l][0], st[l][1], st[l][2], st[l][3]});
+    const uint64_t r = stream.Next();
+    EXPECT_EQ(mask[size_t(l)] == 0.0f, (r & 0xffffffffu) < threshold) << l;
+    EXPECT_EQ(mask[size_t(kMaskLanes + l)] == 0.0f, (r >> 32) < threshold) << l;
+  }
+  std::vector<float> whole(4099);
+  Rng c(9);
+  DropoutMaskLanes<float>(c, 0.5, 2.0f, whole.data(), int64_t(whole.size()));
+  for (int64_t n : {1, 2, 15, 16, 17, 31, 1025, 4099}) {
+    Rng a(9), d(9);
+    std::vector<float> m(static_cast<size_t>(n));
+    std::vector<double> md(static_cast<size_t>(n));
+    DropoutMaskLanes<float>(a, 0.5, 2.0f, m.data(), n);
+    DropoutMaskLanes<double>(d, 0.5, 2.0, md.data(), n);
+    for (int64_t k = 0; k < n; ++k) {
+      ASSERT_EQ(m[size_t(k)], whole[size_t(k)]) << n << " " << k;
+      ASSERT_EQ(double(m[size_t(k)]), md[size_t(k)]) << n << " " << k;
+    }
+  }
+  DropoutMaskLanes<float>(rng, 0.0, 1.0f, mask.data(), 1000);
+  for (int i = 0; i < 1000; ++i) ASSERT_EQ(mask[i], 1.0f);
+}
+
 }  // namespace
 }  // namespace afb::nn

@@ -56,7 +56,7 @@ TtPretrainConfig Small(int64_t updates) {
 }
 
 // The losses of updates 1, 10 and 20 with dropout, against the numbers this arithmetic version
-// trains to (kTtTrainArithmetic = 2 in its cache key). A change to the training's numbers fails
+// trains to (kTtTrainArithmetic = 3 in its cache key). A change to the training's numbers fails
 // this: raise kTtTrainArithmetic in aftt_trainer.cc and write the new figures here. The tolerance
 // leaves room for another CPU's rounding.
 TEST(TtTrainerTest, TrainingNumbersAreThoseOfTheirArithmeticVersion) {
@@ -67,7 +67,7 @@ TEST(TtTrainerTest, TrainingNumbersAreThoseOfTheirArithmeticVersion) {
   std::vector<double> loss;
   for (int i = 0; i < p.updates; ++i) loss.push_back(trainer.Step());
   // updates 1, 10 and 20
-  const double want[] = {2.32139969, 1.95723607, 1.85654658};
+  const double want[] = {2.32091272, 1.97145706, 1.85551220};
   const int at[] = {0, 9, 19};
   for (int k = 0; k < 3; ++k)
     EXPECT_NEAR(loss[at[k]], want[k], 1e-4 * want[k]) << "update " << at[k] + 1;
