@@ -669,17 +669,25 @@ PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, co
   return rec;
 }
 
+std::string PretrainPlannerFile(const TaskSpec& task, const std::string& kind,
+                                const Preset& preset) {
+  const planners::PlannerKind& k = planners::FindPlannerKind(kind);
+  const data::ActionFreeView view = data::ReadActionFreeView(
+      data::FindDatasetFile(task.name, task.d4rl_file), envs::MakeEnvSpec(task.env).obs_dim);
+  return planners::CachedPlannerPath(task, k, view, RunPretrainRequest(preset));
+}
+
+std::string PretrainProgressNote(const std::string& planner_file, const Preset& preset) {
+  const std::optional<int64_t> update =
+      planners::SavedPretrainUpdate(planners::PretrainStatePath(planner_file));
+  if (!update) return "";
+  return fmt::format("state saved at update {} of {}", *update, RunPretrainRequest(preset).updates);
+}
+
 std::string PretrainProgressNote(const TaskSpec& task, const std::string& kind,
                                  const Preset& preset) {
   try {
-    const planners::PlannerKind& k = planners::FindPlannerKind(kind);
-    const data::ActionFreeView view = data::ReadActionFreeView(
-        data::FindDatasetFile(task.name, task.d4rl_file), envs::MakeEnvSpec(task.env).obs_dim);
-    const planners::PretrainRequest request = RunPretrainRequest(preset);
-    const std::optional<int64_t> update = planners::SavedPretrainUpdate(
-        planners::PretrainStatePath(planners::CachedPlannerPath(task, k, view, request)));
-    if (!update) return "";
-    return fmt::format("state saved at update {} of {}", *update, request.updates);
+    return PretrainProgressNote(PretrainPlannerFile(task, kind, preset), preset);
   } catch (const Error&) {
     return "";  // no dataset yet, or one that cannot be read: nothing to say
   }

@@ -187,9 +187,15 @@ struct PretrainRecord {
 PretrainRecord PretrainPlanner(const TaskSpec& task, const std::string& kind, const Preset& preset,
                                int threads, const std::string& progress,
                                const std::string& task_dir, const std::string& self);
+// The planner file that pretraining makes (or finds) in the cache: reads the task's dataset for
+// the cache key, so throws where the dataset is missing or unreadable.
+std::string PretrainPlannerFile(const TaskSpec& task, const std::string& kind,
+                                const Preset& preset);
 // How far that pretraining has come, read from the training state it keeps beside the planner
-// file while it trains: "state saved at update N of M", or "" when there is no readable state
-// (or no dataset yet). Reads the task's dataset to find the planner's cache key.
+// file while it trains: "state saved at update N of M", or "" when there is no readable state.
+// The first form is given the planner file; the second finds it (PretrainPlannerFile) and says
+// "" too when there is no dataset yet.
+std::string PretrainProgressNote(const std::string& planner_file, const Preset& preset);
 std::string PretrainProgressNote(const TaskSpec& task, const std::string& kind,
                                  const Preset& preset);
 

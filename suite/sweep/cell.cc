@@ -177,6 +177,10 @@ void RunPretrainJob(const std::string& dir, int index, int threads_flag) {
                                   FileLock::Mode::kWait);
       runner::EnsureDataset(task, self);
     }
+    // the planner file in the running state, so that `sweep status` reads how far the training
+    // is without reading the dataset
+    st["planner_file"] = runner::PretrainPlannerFile(task, job.planner, FindPreset(m.preset));
+    WriteFileAtomic(state_path, st.dump(2) + "\n");
     runner::PretrainPlanner(task, job.planner, FindPreset(m.preset),
                             DefaultThreads(m, threads_flag), "never", dir + "/" + task.name, self);
   } catch (const Interrupted& e) {
@@ -184,6 +188,7 @@ void RunPretrainJob(const std::string& dir, int index, int threads_flag) {
     // process of this job, waiting for the planner, now resumes it: its "running" stays)
     json stop = StateBase("interrupted");
     stop["why"] = e.what();
+    if (st.contains("planner_file")) stop["planner_file"] = st["planner_file"];
     WriteFileAtomic(state_path, stop.dump(2) + "\n");
     throw;
   } catch (const Error& e) {

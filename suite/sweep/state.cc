@@ -202,8 +202,11 @@ CellStatus PretrainStatusOf(const Manifest& m, const std::string& dir, int j, Qu
   if (s.state == "done" && st.contains("updated")) s.note = "at " + st.value("updated", "");
   if (s.state == "running" || s.state == "interrupted") {  // how far, from its training state
     const PretrainJob& job = m.pretrain[static_cast<size_t>(j)];
+    const Preset& preset = FindPreset(m.preset);
     const std::string at =
-        runner::PretrainProgressNote(FindTask(job.task), job.planner, FindPreset(m.preset));
+        st.contains("planner_file") && st["planner_file"].is_string()
+            ? runner::PretrainProgressNote(st["planner_file"].get<std::string>(), preset)
+            : runner::PretrainProgressNote(FindTask(job.task), job.planner, preset);
     if (!at.empty()) s.note = at + "; " + s.note;
   }
   return s;

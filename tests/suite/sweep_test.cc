@@ -443,8 +443,14 @@ TEST(SweepTest, StoppedPretrainingIsInterruptedAndResumes) {
   for (const auto& e : fs::directory_iterator(box.root / "cache" / "planners"))
     if (e.path().extension() == ".state") states.push_back(e.path());
   ASSERT_EQ(states.size(), 1u);
+  // the job's state names the planner file, so status needs no dataset to say how far it is
+  const fs::path planner_file = states[0].parent_path() / states[0].stem();
+  EXPECT_EQ(st.value("planner_file", ""), planner_file.string()) << st.dump(2);
+  const fs::path data = box.root / "data", away = box.root / "data-away";
+  fs::rename(data, away);
   // status lists the pretraining job beside the cells
   r = box.Cli("sweep status " + dir);
+  fs::rename(away, data);
   EXPECT_EQ(r.code, 0) << r.out;
   // with the update its kept training state is at
   EXPECT_TRUE(
@@ -465,7 +471,7 @@ TEST(SweepTest, StoppedPretrainingIsInterruptedAndResumes) {
       << r.out;
   EXPECT_EQ(nlohmann::json::parse(afb::ReadFile(dir + "/state/pretrain-0.json"))["state"], "done");
   EXPECT_FALSE(fs::exists(states[0]));
-  EXPECT_TRUE(fs::exists(states[0].parent_path() / states[0].stem()));  // the planner file
+  EXPECT_TRUE(fs::exists(planner_file));
   EXPECT_TRUE(Has(r.out, "finished maze2d-umaze AF-Guide seed 0")) << r.out;
   r = box.Cli("sweep status " + dir);
   EXPECT_TRUE(Has(r.out, "1 pretraining job(s): 1 done")) << r.out;
