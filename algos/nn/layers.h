@@ -180,12 +180,12 @@ void DropoutMask(Rng& rng, double p, T keep, T* mask, int64_t n) {
   if (i < n) mask[i] = static_cast<uint32_t>(rng.Next()) < threshold ? T(0) : keep;
 }
 
-// DropoutMask's decisions from kMaskLanes independent xoshiro256** streams at once, seeded by
-// 4 * kMaskLanes draws of rng (its only use of rng): each step advances every stream once and
-// decides 2 * kMaskLanes entries, the low 32 bits of stream l deciding entry l and the high 32
-// bits entry kMaskLanes + l. The same drop rate as DropoutMask and equally deterministic, but
-// another draw; with no serial chain the streams vectorise, several times DropoutMask's rate
-// (nn_bench BM_DropoutMask).
+// Dropout masks as DropoutMask makes them (0 with probability p, else `keep`, to within 2^-32),
+// drawn from kMaskLanes independent xoshiro256** streams at once, seeded by 4 * kMaskLanes
+// draws of rng (its only use of rng): each step advances every stream once and decides
+// 2 * kMaskLanes entries, the low 32 bits of stream l deciding entry l and the high 32 bits
+// entry kMaskLanes + l. As deterministic as DropoutMask but other decisions; with no serial
+// chain the streams vectorise, at about 4x DropoutMask's rate (nn_bench BM_DropoutMask).
 inline constexpr int kMaskLanes = 8;
 template <typename T>
 void DropoutMaskLanes(Rng& rng, double p, T keep, T* mask, int64_t n) {
@@ -280,7 +280,6 @@ class Dropout {
       dx = dy.cwiseProduct(mask);
   }
   double p() const { return p_; }
-  MaskDraw draw() const { return draw_; }
 
  private:
   double p_ = 0.0;
