@@ -491,6 +491,8 @@ const std::vector<Settable>& SettableTable() {
       {"planner-seed", "a whole number from 0 to 1000000000",
        [](const std::string& s) { return WholeIn(s, 0, 1000000000); },
        [](online::OnlineConfig& c, const std::string& s) { c.planner_seed = std::stoull(s); }},
+      {"rtg-target", "a finite number", [](const std::string& s) { return Finite(s, false); },
+       [](online::OnlineConfig& c, const std::string& s) { c.rtg_target = std::stod(s); }},
   };
   return kTable;
 }

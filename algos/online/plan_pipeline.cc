@@ -15,6 +15,7 @@ planners::PlannerLoadOptions PlannerLoadOptionsFor(const OnlineConfig& config) {
   po.seed = config.planner_seed;
   po.checkpoint = config.planner_checkpoint;
   po.planner.threads = config.planner_threads;
+  po.planner.rtg_target = config.rtg_target;
   po.tt.search = config.tt_search;
   po.tt.seed = SeedFor(uint64_t(config.seed), "tt-search");
   return po;

@@ -75,6 +75,13 @@ void OnlineConfig::Validate() const {
               m.report_name);
     AFB_CHECK(std::isfinite(beta), "--beta must be a finite number (got {})", beta);
   }
+  if (!std::isnan(rtg_target)) {
+    AFB_CHECK(m.planner == PlannerKind::kAfdt,
+              "--rtg-target: method {} has no AFDT planner to condition on a return",
+              m.report_name);
+    AFB_CHECK(std::isfinite(rtg_target), "--rtg-target must be a finite number (got {})",
+              rtg_target);
+  }
 }
 
 double OnlineConfig::EffectiveBeta() const {
@@ -116,6 +123,7 @@ std::string OnlineConfig::ToJson(const RunData* data) const {
   j["planner_updates"] = planner_updates;
   j["planner_checkpoint"] = planner_checkpoint;
   j["planner_seed"] = planner_seed;
+  if (!std::isnan(rtg_target)) j["rtg_target"] = rtg_target;
   if (m.planner == PlannerKind::kTrajectory) {  // the search of the one method that has one
     nlohmann::ordered_json tt;
     for (const TtSearchField& f : kTtSearchFields) tt[f.key] = f.get(tt_search);
@@ -167,6 +175,7 @@ OnlineConfig OnlineConfig::FromJson(const std::string& text, const std::string& 
                                               "planner_updates",
                                               "planner_checkpoint",
                                               "planner_seed",
+                                              "rtg_target",
                                               "tt_search",
                                               "data",
                                               "preset",
@@ -234,6 +243,7 @@ OnlineConfig OnlineConfig::FromJson(const std::string& text, const std::string& 
   c.planner_updates = get.operator()<int64_t>("planner_updates", 0, true);
   c.planner_checkpoint = get.operator()<int64_t>("planner_checkpoint", 0, true);
   c.planner_seed = get.operator()<uint64_t>("planner_seed", 0, true);
+  c.rtg_target = get.operator()<double>("rtg_target", c.rtg_target, false);
   if (m.planner == PlannerKind::kTrajectory) {
     if (!j.contains("tt_search") || !j["tt_search"].is_object())
       Fail(

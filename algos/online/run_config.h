@@ -74,6 +74,9 @@ struct OnlineConfig {
   int64_t planner_updates = 0;
   int64_t planner_checkpoint = 0;
   uint64_t planner_seed = 0;
+  // AF-Guide and AF-Guide[SAC] only: the unscaled return-to-go their AFDT planner starts each
+  // episode from (NaN: the task's, the paper's); config.json records it only when set.
+  double rtg_target = std::numeric_limits<double>::quiet_NaN();
   int planner_threads = 1;  // env groups planned in parallel (results do not depend on it)
   // How many env steps planning may run behind the env (its jobs in flight); 1 = every step
   // waits for its plan. Results do not depend on it (the replay buffer waits for an r_g that a

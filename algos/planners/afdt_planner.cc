@@ -66,6 +66,11 @@ AfdtPlanner::AfdtPlanner(std::shared_ptr<const AfdtNet<float>> net, PlannerStats
   AFB_CHECK_GE(options_.threads, 1, "AfdtPlanner threads");
   AFB_CHECK_GE(options_.env_groups, 1, "AfdtPlanner env groups");
   AFB_CHECK_GE(options_.token_parts, 0, "AfdtPlanner token parts");
+  if (!std::isnan(options_.rtg_target)) {
+    AFB_CHECK(std::isfinite(options_.rtg_target), "AfdtPlanner: return-to-go target {}",
+              options_.rtg_target);
+    stats_.rtg_target = options_.rtg_target;
+  }
   TK_ = net_->config().tokens_per_step() * net_->config().context_len;
 }
 

@@ -18,6 +18,7 @@
 // workspace, run by options.threads threads: results are bitwise the same for any thread count.
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <span>
 #include <vector>
@@ -38,6 +39,9 @@ struct PlannerStats {
 
 struct AfdtPlannerOptions {
   bool incremental = true;  // false: recompute the whole window every step (the reference)
+  // The unscaled return-to-go an episode starts from (NaN: the planner file's, which is the
+  // task's, facts.md §1.3). AF-Imitation has no return input and ignores it.
+  double rtg_target = std::numeric_limits<double>::quiet_NaN();
   // Approximate, off by default: once the window slides, keep every block's cached keys/values
   // (each computed with the context it had when its token arrived) instead of recomputing
   // blocks >= 1 over the window. Costs two tokens per step at any depth, but differs from the

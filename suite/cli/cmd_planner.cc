@@ -14,6 +14,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -39,6 +40,7 @@ struct TraceArgs {
   std::vector<std::string> datasets, labels;
   int64_t updates = 0, checkpoint = 0, steps = 1000;
   uint64_t seed = 0;
+  double rtg_target = std::numeric_limits<double>::quiet_NaN();
 };
 
 // One path a planner followed: the states s_0..s_T and the targets planned from s_0..s_T-1.
@@ -167,6 +169,9 @@ void RunTrace(const TraceArgs& a) {
     Fail("give one --label per --dataset ({} labels, {} datasets) (--label)", a.labels.size(),
          a.datasets.size());
   const planners::PlannerKind& kind = planners::FindPlannerKind(a.planner);
+  if (!std::isnan(a.rtg_target) && kind.name != "afdt")
+    Fail("--rtg-target is the afdt planner's return input; the {} planner has none (--planner)",
+         kind.name);
   const int obs_dim = envs::MakeEnvSpec(task.env).obs_dim;
   std::vector<std::string> files = a.datasets;
   if (files.empty()) files.push_back(data::FindDatasetFile(task.name, task.d4rl_file));
@@ -184,6 +189,7 @@ void RunTrace(const TraceArgs& a) {
     planners::PlannerLoadOptions options;
     options.updates = a.updates;
     options.checkpoint = a.checkpoint;
+    options.planner.rtg_target = a.rtg_target;
     planners::PlannerProvenance provenance;
     const std::unique_ptr<planners::Planner> planner = planners::LoadCachedPlanner(
         task, kind.name, view, files[f], !a.datasets.empty(), options, &provenance);
@@ -250,6 +256,11 @@ void AddPlannerCommand(CLI::App& app) {
       ->capture_default_str();
   trace->add_option("--seed", a->seed, "The env's reset and the random walk's actions")
       ->capture_default_str();
+  trace
+      ->add_option("--rtg-target", a->rtg_target,
+                   "AFDT: the return-to-go the paths start from, unscaled (default: the task's, "
+                   "the paper's)")
+      ->check(FiniteNumber());
   trace->add_option("--out", a->out, "Output folder")->required();
   trace->callback([a] { RunTrace(*a); });
   AddPlannerEvalCommand(cmd);

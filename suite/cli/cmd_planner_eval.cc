@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -37,6 +38,7 @@ struct EvalArgs {
   int envs = 8, threads = 1;
   double best = 0.1;
   bool sliding_cache = false;
+  double rtg_target = std::numeric_limits<double>::quiet_NaN();
   runner::TtFlags tt;
 };
 
@@ -48,6 +50,9 @@ void RunEval(const EvalArgs& a) {
   const planners::PlannerKind& kind = planners::FindPlannerKind(a.planner);
   if (a.sliding_cache && kind.name == "tt")
     Fail("--sliding-cache is an AFDT / AF-Imitation option; the tt planner has none (--planner)");
+  if (!std::isnan(a.rtg_target) && kind.name != "afdt")
+    Fail("--rtg-target is the afdt planner's return input; the {} planner has none (--planner)",
+         kind.name);
   if (a.tt.Any() && kind.name != "tt")
     Fail("{} sets the tt planner's search; this planner is {} (--planner)", a.tt.First(),
          kind.name);
@@ -60,6 +65,7 @@ void RunEval(const EvalArgs& a) {
   options.seed = a.seed;
   options.checkpoint = a.checkpoint;
   options.planner.sliding_cache = a.sliding_cache;
+  options.planner.rtg_target = a.rtg_target;
   options.planner.threads = a.threads;
   options.tt.search = a.tt.Resolve(FindPreset("paper").tt_search);
   planners::PlannerProvenance provenance;
@@ -77,6 +83,8 @@ void RunEval(const EvalArgs& a) {
   std::string setting = kind.name;
   if (kind.name == "tt") setting += " (" + options.tt.search.Describe() + ")";
   if (a.sliding_cache) setting += " (sliding cache)";
+  if (!std::isnan(a.rtg_target))
+    setting += fmt::format(" (return-to-go target {:g})", a.rtg_target);
   const double ms_per_step =
       q.planned_steps > 0 ? 1e3 * q.plan_seconds / static_cast<double>(q.planned_steps) : NAN;
   fmt::print(
@@ -162,6 +170,10 @@ void AddPlannerEvalCommand(CLI::App* planner_cmd) {
   cmd->add_flag("--sliding-cache", a->sliding_cache,
                 "AFDT / AF-Imitation: keep every block's cached keys and values as the window "
                 "slides (faster, approximate)");
+  cmd->add_option("--rtg-target", a->rtg_target,
+                  "AFDT: the return-to-go each trajectory starts from, unscaled (default: the "
+                  "task's, the paper's)")
+      ->check(FiniteNumber());
   AddTtFlags(cmd, &a->tt, "the paper preset's");
   cmd->add_option("--out", a->out, "JSON file for every number and each trajectory's");
   cmd->callback([a] { RunEval(*a); });

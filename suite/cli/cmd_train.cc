@@ -126,6 +126,10 @@ void AddTrainCommand(CLI::App& app) {
                   "Planner checkpoint by update count (0: lowest validation loss)")
       ->check(IntRange(0, 100000000))
       ->capture_default_str();
+  cmd->add_option("--rtg-target", c.rtg_target,
+                  "AF-Guide, AF-Guide[SAC]: the return-to-go the AFDT planner starts each episode "
+                  "from, unscaled (default: the task's, the paper's)")
+      ->check(FiniteNumber());
   cmd->add_option("--planner-threads", c.planner_threads, "Planner threads (env groups)")
       ->check(IntRange(1, 1024))
       ->capture_default_str();

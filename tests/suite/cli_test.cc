@@ -531,5 +531,21 @@ TEST(CliTest, PlannerEvalScoresTheHeldOutTrajectories) {
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_TRUE(afb::testing_util::OneLine(r.out)) << r.out;
   EXPECT_NE(r.out.find("--tt-beam sets the tt planner's search"), std::string::npos) << r.out;
+  // another return-to-go target: named in the setting, other numbers
+  r = afb::testing_util::RunCommand(eval + " --max-steps 30 --envs 3 --rtg-target 7 --out " +
+                                    (root / "e" / "rtg.json").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const nlohmann::json rtg =
+      nlohmann::json::parse(afb::ReadFile((root / "e" / "rtg.json").string()));
+  EXPECT_EQ(rtg["setting"], "afdt (return-to-go target 7)") << rtg["setting"];
+  EXPECT_NE(rtg["error_all"].get<double>(), j["error_all"].get<double>());
+  // ... which AF-Imitation has no input for
+  r = afb::testing_util::RunCommand(scratch.bin +
+                                    " planner eval --task maze2d-umaze --updates 6 --planner imi "
+                                    "--rtg-target 7");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(afb::testing_util::OneLine(r.out)) << r.out;
+  EXPECT_NE(r.out.find("--rtg-target is the afdt planner's return input"), std::string::npos)
+      << r.out;
   fs::remove_all(root);
 }

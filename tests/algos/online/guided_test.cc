@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -397,6 +398,21 @@ TEST(GuidedConfigTest, BetaPresetAndCommitInConfigJson) {
   EXPECT_THROW(RunOnline(c), Error);
   c.beta = 3.0;  // the default spelled out is the same run
   EXPECT_TRUE(RunOnline(c).already_finished);
+  // the task's return-to-go target is not written; another one is another run
+  EXPECT_EQ(json.find("rtg_target"), std::string::npos) << json;
+  c.rtg_target = 20;
+  EXPECT_THROW(RunOnline(c), Error);
+  // recorded when set, and such a run resumes as itself
+  const std::string dir2 = Cache::Get().Dir("config-rtg");
+  OnlineConfig d = SmallRun("maze2d-umaze", "af-guide", dir2);
+  d.total_steps = 200;
+  d.rtg_target = 20;
+  RunOnline(d);
+  EXPECT_NE(ReadFile(dir2 + "/config.json").find("\"rtg_target\": 20.0"), std::string::npos)
+      << ReadFile(dir2 + "/config.json");
+  EXPECT_TRUE(RunOnline(d).already_finished);
+  d.rtg_target = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(RunOnline(d), Error);
 }
 
 TEST(GuidedConfigTest, BadGuidanceSettingsAreClearErrors) {
@@ -407,6 +423,17 @@ TEST(GuidedConfigTest, BadGuidanceSettingsAreClearErrors) {
     ADD_FAILURE();
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("--beta"), std::string::npos) << e.what();
+  }
+  // a return-to-go target only where an AFDT planner reads one
+  for (const char* method : {"sac", "af-guide-imi", "af-guide-tt"}) {
+    c = SmallRun("maze2d-umaze", method, "/tmp/afb_never_written");
+    c.rtg_target = 20;
+    try {
+      RunOnline(c);
+      ADD_FAILURE() << method;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("--rtg-target: method"), std::string::npos) << e.what();
+    }
   }
   // a guided method on a bare env has no dataset for its planner
   c = SmallRun("maze2d-umaze", "af-guide", "/tmp/afb_never_written");

@@ -87,8 +87,9 @@ INSTANTIATE_TEST_SUITE_P(Variants, IncrementalTest,
 
 // A small initialised AFDT (max timestep 64).
 std::shared_ptr<AfdtNet<float>> SmallNet(int state_dim, int hidden, int blocks, int heads,
-                                         int context_len, uint64_t seed) {
+                                         int context_len, uint64_t seed, bool use_rtg = true) {
   AfdtConfig c;
+  c.use_rtg = use_rtg;
   c.state_dim = state_dim;
   c.hidden = hidden;
   c.blocks = blocks;
@@ -147,6 +148,32 @@ TEST(AfdtPlannerTest, SlidingCacheIsExactUntilTheWindowSlides) {
     }
     exact.Observe(obs.data(), r.data());
     fast.Observe(obs.data(), r.data());
+  }
+}
+
+// A return-to-go target in the options replaces the file's: the stats' own value gives the same
+// goals bit for bit, another value other goals (AFDT reads it; AF-Imitation has no return input).
+TEST(AfdtPlannerTest, RtgTargetOptionReplacesTheFilesTarget) {
+  for (bool use_rtg : {true, false}) {
+    const auto net = SmallNet(3, 16, 1, 1, 4, 2, use_rtg);
+    AfdtPlannerOptions same, other;
+    same.rtg_target = Stats(3).rtg_target;
+    other.rtg_target = 3;
+    AfdtPlanner base(net, Stats(3)), a(net, Stats(3), same), b(net, Stats(3), other);
+    for (AfdtPlanner* p : {&base, &a, &b}) p->Allocate(2);
+    Rng rng(9);
+    std::vector<float> obs(6), g0(6), ga(6), gb(6), r(2, 1.f);
+    bool differs = false;
+    for (int step = 0; step < 6; ++step) {
+      for (float& o : obs) o = float(rng.Normal());
+      base.Plan(obs.data(), g0.data());
+      a.Plan(obs.data(), ga.data());
+      b.Plan(obs.data(), gb.data());
+      ASSERT_EQ(g0, ga) << "step " << step;
+      differs = differs || g0 != gb;
+      for (AfdtPlanner* p : {&base, &a, &b}) p->Observe(obs.data(), r.data());
+    }
+    EXPECT_EQ(differs, use_rtg);
   }
 }
 
