@@ -172,6 +172,17 @@ void RunSweep(const SweepArgs& a, const std::string& command) {
       }
   }
   for (const std::string& s : skipped) fmt::print("  left out: {}\n", s);
+  // every cell's run settings, before anything is written: a --set one of the methods cannot
+  // take (beta for SAC, rtg-target without an AFDT planner), or a budget the batch does not fit
+  // in, is refused here, not when that cell starts
+  for (int i = 0; i < static_cast<int>(m.cells.size()); ++i) {
+    try {
+      runner::CellConfig(sweep::Spec(m, dir, i), "").Validate();
+    } catch (const Error& e) {
+      Fail("cell {} ({}) cannot run: {}", i, sweep::CellName(m.cells[static_cast<size_t>(i)]),
+           e.what());
+    }
+  }
 
   if (fs::exists(sweep::ManifestPath(dir))) {
     const sweep::Manifest have = sweep::LoadManifest(dir);  // another version: refused

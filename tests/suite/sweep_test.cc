@@ -593,6 +593,10 @@ TEST(SweepTest, BadInputIsOneLineAndKeepsFinishedCells) {
       {"sweep --methods sac", "sweep needs --tasks"},
       {"sweep --tasks maze2d-umaze --backend cloud", "--backend must be local or slurm"},
       {"sweep --tasks maze2d-umaze --preset huge", "unknown preset 'huge'"},
+      // a cell that could not run: its batch does not fit in 100 steps
+      {"sweep --tasks maze2d-umaze --methods sac",
+       "cell 0 (maze2d-umaze SAC seed 0) cannot run: --batch-size 256 is larger than the replay "
+       "capacity 100"},
   };
   for (const auto& [args, expect] : cases) {
     r = box.Cli(args + " --steps 100" + other);
@@ -600,6 +604,21 @@ TEST(SweepTest, BadInputIsOneLineAndKeepsFinishedCells) {
     EXPECT_TRUE(Has(r.out, expect)) << args << "\n" << r.out;
     EXPECT_TRUE(OneLine(r.out)) << args << ": expected one line:\n" << r.out;
   }
+  // a setting one of the methods cannot take
+  const std::vector<std::pair<std::string, std::string>> settings = {
+      {"sweep --tasks maze2d-umaze --methods af-guide,sac --set rtg-target=3",
+       "cell 0 (maze2d-umaze SAC seed 0) cannot run: --rtg-target: method SAC has no AFDT "
+       "planner"},
+      {"sweep --tasks maze2d-umaze --methods sac --set beta=1",
+       "cell 0 (maze2d-umaze SAC seed 0) cannot run: --beta: method SAC has no guidance"},
+  };
+  for (const auto& [args, expect] : settings) {
+    r = box.Cli(args + " --preset smoke" + other);
+    EXPECT_EQ(r.code, 1) << args << "\n" << r.out;
+    EXPECT_TRUE(Has(r.out, expect)) << args << "\n" << r.out;
+    EXPECT_TRUE(OneLine(r.out)) << args << ": expected one line:\n" << r.out;
+  }
+  EXPECT_FALSE(fs::exists(box.Out() + "/other"));
   EXPECT_TRUE(Has(box.Cli("sweep --tasks x --methods sac" + other).out, "maze2d-umaze, "))
       << "the known tasks are listed";
   EXPECT_TRUE(Has(box.Cli("sweep --tasks maze2d-umaze --methods ppo" + other).out, "af-guide"))
