@@ -169,9 +169,7 @@ void RunTrace(const TraceArgs& a) {
     Fail("give one --label per --dataset ({} labels, {} datasets) (--label)", a.labels.size(),
          a.datasets.size());
   const planners::PlannerKind& kind = planners::FindPlannerKind(a.planner);
-  if (!std::isnan(a.rtg_target) && kind.name != "afdt")
-    Fail("--rtg-target is the afdt planner's return input; the {} planner has none (--planner)",
-         kind.name);
+  CheckRtgTargetPlanner(a.rtg_target, kind.name);
   const int obs_dim = envs::MakeEnvSpec(task.env).obs_dim;
   std::vector<std::string> files = a.datasets;
   if (files.empty()) files.push_back(data::FindDatasetFile(task.name, task.d4rl_file));

@@ -50,9 +50,7 @@ void RunEval(const EvalArgs& a) {
   const planners::PlannerKind& kind = planners::FindPlannerKind(a.planner);
   if (a.sliding_cache && kind.name == "tt")
     Fail("--sliding-cache is an AFDT / AF-Imitation option; the tt planner has none (--planner)");
-  if (!std::isnan(a.rtg_target) && kind.name != "afdt")
-    Fail("--rtg-target is the afdt planner's return input; the {} planner has none (--planner)",
-         kind.name);
+  CheckRtgTargetPlanner(a.rtg_target, kind.name);
   if (a.tt.Any() && kind.name != "tt")
     Fail("{} sets the tt planner's search; this planner is {} (--planner)", a.tt.First(),
          kind.name);

@@ -6,6 +6,8 @@
 #include <cstdint>
 #include <string>
 
+#include "core/error.h"
+
 namespace afb::runner {
 struct TtFlags;
 }
@@ -48,6 +50,12 @@ inline CLI::Validator IntRange(int64_t lo, int64_t hi) {
         return {};
       },
       "INT in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+}
+// --rtg-target (NaN when not given) is the afdt planner's return input: refused for the others.
+inline void CheckRtgTargetPlanner(double rtg_target, const std::string& kind) {
+  if (!std::isnan(rtg_target) && kind != "afdt")
+    Fail("--rtg-target is the afdt planner's return input; the {} planner has none (--planner)",
+         kind);
 }
 // A finite number (no nan, no inf).
 inline CLI::Validator FiniteNumber() {

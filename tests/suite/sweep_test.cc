@@ -598,12 +598,14 @@ TEST(SweepTest, BadInputIsOneLineAndKeepsFinishedCells) {
        "cell 0 (maze2d-umaze SAC seed 0) cannot run: --batch-size 256 is larger than the replay "
        "capacity 100"},
   };
-  for (const auto& [args, expect] : cases) {
-    r = box.Cli(args + " --steps 100" + other);
-    EXPECT_EQ(r.code, 1) << args << "\n" << r.out;
-    EXPECT_TRUE(Has(r.out, expect)) << args << "\n" << r.out;
-    EXPECT_TRUE(OneLine(r.out)) << args << ": expected one line:\n" << r.out;
-  }
+  // each refused in one line naming what is wrong
+  auto refused = [&](const std::string& args, const std::string& expect) {
+    const Result res = box.Cli(args + other);
+    EXPECT_EQ(res.code, 1) << args << "\n" << res.out;
+    EXPECT_TRUE(Has(res.out, expect)) << args << "\n" << res.out;
+    EXPECT_TRUE(OneLine(res.out)) << args << ": expected one line:\n" << res.out;
+  };
+  for (const auto& [args, expect] : cases) refused(args + " --steps 100", expect);
   // a setting one of the methods cannot take
   const std::vector<std::pair<std::string, std::string>> settings = {
       {"sweep --tasks maze2d-umaze --methods af-guide,sac --set rtg-target=3",
@@ -612,12 +614,7 @@ TEST(SweepTest, BadInputIsOneLineAndKeepsFinishedCells) {
       {"sweep --tasks maze2d-umaze --methods sac --set beta=1",
        "cell 0 (maze2d-umaze SAC seed 0) cannot run: --beta: method SAC has no guidance"},
   };
-  for (const auto& [args, expect] : settings) {
-    r = box.Cli(args + " --preset smoke" + other);
-    EXPECT_EQ(r.code, 1) << args << "\n" << r.out;
-    EXPECT_TRUE(Has(r.out, expect)) << args << "\n" << r.out;
-    EXPECT_TRUE(OneLine(r.out)) << args << ": expected one line:\n" << r.out;
-  }
+  for (const auto& [args, expect] : settings) refused(args + " --preset smoke", expect);
   EXPECT_FALSE(fs::exists(box.Out() + "/other"));
   EXPECT_TRUE(Has(box.Cli("sweep --tasks x --methods sac" + other).out, "maze2d-umaze, "))
       << "the known tasks are listed";

@@ -10,10 +10,16 @@ afb="$(cd "$(dirname "$afb")" && pwd)/$(basename "$afb")"
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 cd "$root"
-# the paper's settings only: a folder that changes a train setting (maze2d-large-rtg33: AFDT's
-# return-to-go target) has its own report, made by its sweep
+# the paper's settings only: a sweep folder whose sweep.json sets a train setting (`--set`, such
+# as maze2d-large-rtg33's return-to-go target) has its own report, made by its sweep
+set_folders="$(/usr/bin/python3 -c '
+import glob, json, os, sys
+for m in sorted(glob.glob(os.path.join(sys.argv[1], "*", "sweep.json"))):
+    if json.load(open(m)).get("set"):
+        print("reports/results/paper-budget/" + os.path.basename(os.path.dirname(m)) + "/")
+' "$here")"
 git ls-files -z -- reports/results/paper-budget | grep -z '/seed-[0-9]*/' |
-  grep -z -v '^reports/results/paper-budget/maze2d-large-rtg33/' |
+  grep -z -v -F "${set_folders:-/nothing-set/}" |
   xargs -0 cp --parents -t "$tmp"
 cd "$tmp"
 "$afb" report reports/results/paper-budget --out "$here/report" \

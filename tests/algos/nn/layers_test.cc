@@ -333,18 +333,24 @@ void CheckGptBlock(QueryLayout lay) {
 TEST(GptBlockTest, Gradients) { CheckGptBlock({}); }
 TEST(GptBlockTest, StridedOutputs) { CheckGptBlock(kEveryOther); }
 
+// Every entry of a dropout mask is 0 or keep, and about p of them are 0 (within ~3 sigma for
+// 100k entries at p = 0.1).
+void ExpectMaskOfRate(const std::vector<float>& mask, double p, float keep) {
+  int64_t dropped = 0;
+  for (float m : mask) {
+    ASSERT_TRUE(m == 0.0f || m == keep) << m;
+    dropped += m == 0.0f;
+  }
+  EXPECT_NEAR(double(dropped) / double(mask.size()), p, 0.003);
+}
+
 // Dropout masks drop at rate p and keep the rest at 1/(1-p); two decisions per 64 bits, so the
 // stream advances by ceil(n/2) draws.
 TEST(DropoutTest, MaskRateAndStream) {
   Rng rng(5), twin(5);
   std::vector<float> mask(100001);
   DropoutMask<float>(rng, 0.1, 1.0f / 0.9f, mask.data(), int64_t(mask.size()));
-  int64_t dropped = 0;
-  for (float m : mask) {
-    ASSERT_TRUE(m == 0.0f || m == 1.0f / 0.9f) << m;
-    dropped += m == 0.0f;
-  }
-  EXPECT_NEAR(double(dropped) / double(mask.size()), 0.1, 0.003);  // ~3 sigma
+  ExpectMaskOfRate(mask, 0.1, 1.0f / 0.9f);
   // entry 2i is decided by the low 32 bits of draw i, entry 2i + 1 by its high 32 bits
   const auto threshold = static_cast<uint64_t>(std::ldexp(0.1, 32));
   for (size_t i = 0; i < mask.size(); i += 2) {
@@ -377,12 +383,7 @@ TEST(DropoutTest, LanesMaskRateStreamAndPaths) {
   Rng rng(5), twin(5);
   std::vector<float> mask(100001);
   DropoutMaskLanes<float>(rng, 0.1, 1.0f / 0.9f, mask.data(), int64_t(mask.size()));
-  int64_t dropped = 0;
-  for (float m : mask) {
-    ASSERT_TRUE(m == 0.0f || m == 1.0f / 0.9f) << m;
-    dropped += m == 0.0f;
-  }
-  EXPECT_NEAR(double(dropped) / double(mask.size()), 0.1, 0.003);  // ~3 sigma
+  ExpectMaskOfRate(mask, 0.1, 1.0f / 0.9f);
   for (int k = 0; k < 4 * kMaskLanes; ++k) twin.Next();
   EXPECT_EQ(rng.Next(), twin.Next());
   // entry l of the first 2L is the low half of stream l's first output, entry L + l the high
