@@ -11,15 +11,25 @@ here="$(cd "$(dirname "$0")" && pwd)"
 afb="${1:?usage: $0 AFBENCH_BINARY}"
 afb="$(cd "$(dirname "$afb")" && pwd)/$(basename "$afb")"
 
+# The AFTT rows plan along a subset of the held-out trajectories: the paper's search costs about
+# 0.1 s per planned step on one thread, 3 hours for all of hopper-medium's 105k steps. The subset
+# is 30 whole trajectories at evenly spaced ranks of their return (16k to 30k planned steps, 28
+# to 53 minutes at the paper's search). The AFDT and AF-Imitation planners are scored on it too,
+# so every planner has a row on the same steps; for AFDT it gives the full set's errors within
+# 4% (error on all: 0.324 against 0.328 on hopper-medium, 0.718 against 0.707 on
+# walker2d-medium, 0.575 against 0.575 on halfcheetah-medium).
+subset="--trajectories 30"
 # name, then the planner eval flags
 settings=(
   "afdt --planner afdt"
   "afdt-sliding --planner afdt --sliding-cache"
   "imi --planner imi"
-  "tt-paper --planner tt"
-  "tt-b8x2-h3 --planner tt --tt-beam 8 --tt-expansion 2 --tt-horizon 3"
-  "tt-b8x2-h3-r3 --planner tt --tt-beam 8 --tt-expansion 2 --tt-horizon 3 --tt-replan-every 3"
-  "tt-quick --planner tt --tt-beam 4 --tt-expansion 1 --tt-horizon 2 --tt-context 2 --tt-replan-every 2 --tt-weight-bits 16"
+  "afdt-subset --planner afdt $subset"
+  "imi-subset --planner imi $subset"
+  "tt-paper --planner tt $subset"
+  "tt-b8x2-h3 --planner tt --tt-beam 8 --tt-expansion 2 --tt-horizon 3 $subset"
+  "tt-b8x2-h3-r3 --planner tt --tt-beam 8 --tt-expansion 2 --tt-horizon 3 --tt-replan-every 3 $subset"
+  "tt-quick --planner tt --tt-beam 4 --tt-expansion 1 --tt-horizon 2 --tt-context 2 --tt-replan-every 2 --tt-weight-bits 16 $subset"
 )
 for task in halfcheetah-medium hopper-medium walker2d-medium; do
   for s in "${settings[@]}"; do
