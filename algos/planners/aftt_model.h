@@ -119,9 +119,11 @@ template <typename T>
 struct TtBlockCache {
   nn::LayerNormCache<T> ln1, ln2;
   nn::Mat<T> h1, q, k, v, yh, a, amask, x1, h2, fz, fh, m, mmask;  // (C|4C x BT)
-  // (T x T*B*NH) attention probabilities and their dropped-out copy; the dropout mask is not
-  // kept: where P > 0 it is Pd != 0 (keep) or 0, and where P = 0 it changes nothing
-  nn::Mat<T> att, att_drop;
+  // (T x T*B*NH) attention probabilities. Their dropped-out copy Pd is not kept: the backward
+  // draws each (sequence, head)'s mask again from the generator state it started from (so the
+  // batch's attention costs one matrix of memory traffic, not two)
+  nn::Mat<T> att;
+  std::vector<Rng> att_rng;  // (B*NH) the generator before each (sequence, head)'s mask draw
   // backward workspace
   nn::Mat<T> dx1, dm, dfh, dh2, da, dyh, dq, dk, dv, dh1;
   nn::Mat<T> dp, ds;  // (T x T)
@@ -135,6 +137,7 @@ struct TtCache {
   nn::Mat<T> bias, vis;      // (T x T) attention mask: 0 / -1e30 and 1 / 0 (key j, query i)
   Eigen::Matrix<T, 1, Eigen::Dynamic> colmax;  // (1 x T) softmax workspace
   nn::Mat<T> att_mask;                         // (T x T) one (sequence, head)'s dropout mask
+  nn::Mat<T> att_drop;                         // (T x T) its dropped-out probabilities
   nn::Mat<T> e, emask;        // (C x BT) token + position embedding, its dropout mask
   std::vector<nn::Mat<T>> x;  // L + 1 of (C x BT): block inputs, last block's output
   std::vector<TtBlockCache<T>> blk;
@@ -224,6 +227,7 @@ class TtNet {
     c->vis.resize(TT, TT);
     c->colmax.resize(TT);
     c->att_mask.resize(TT, TT);
+    c->att_drop.resize(TT, TT);
     for (int i = 0; i < TT; ++i)
       for (int j = 0; j < TT; ++j) {
         const bool on = j <= i && KeyVisible(j, M);
@@ -243,7 +247,8 @@ class TtNet {
             &b.mmask, &b.dx1, &b.dm, &b.dh2, &b.da, &b.dyh, &b.dq,    &b.dk, &b.dv, &b.dh1})
         m->resize(C, BT);
       for (nn::Mat<T>* m : {&b.fz, &b.fh, &b.dfh}) m->resize(4 * C, BT);
-      for (nn::Mat<T>* m : {&b.att, &b.att_drop}) m->resize(TT, TT * B * NH);
+      b.att.setZero(TT, TT * B * NH);
+      b.att_rng.assign(B * NH, Rng(0));
       b.dp.resize(TT, TT);
       b.ds.resize(TT, TT);
     }
@@ -345,6 +350,20 @@ class TtNet {
   static bool KeyVisible(int j, int M) { return j % M != M - 1; }
 
  private:
+  // c->att_drop = one (sequence, head)'s probabilities P (TT x TT) through attention dropout: one
+  // mask draw over the whole block from *rng (advanced), or P itself when not dropping.
+  const nn::Mat<T>& DropAttention(bool training, nn::CMatRef<T> P, Rng* rng, TtCache<T>* c) const {
+    const int TT = c->TT;
+    if (!nn::Dropout<T>(c_.dropout, nn::MaskDraw::kLanes).Active(training)) {
+      c->att_drop = P;
+      return c->att_drop;
+    }
+    nn::DropoutMaskLanes<T>(*rng, c_.dropout, T(1.0 / (1.0 - c_.dropout)), c->att_mask.data(),
+                            int64_t{TT} * TT);
+    c->att_drop = P.cwiseProduct(c->att_mask);
+    return c->att_drop;
+  }
+
   void BlockForward(const nn::ParamStore<T>& ps, int l, bool training, Rng& rng,
                     TtCache<T>* c) const {
     const Block& blk = blocks_[l];
@@ -364,7 +383,7 @@ class TtNet {
         const int col = (b * NH + h) * TT;
         auto P = bc.att.middleCols(col, TT);
         // per block of queries [q0, q1), the keys before q1 only (later ones are causally hidden:
-        // their probabilities are set to exactly 0)
+        // their probabilities stay the exact 0 AllocateCache wrote)
         for (int q0 = 0; q0 < TT; q0 += kQueryBlock) {
           const int q1 = std::min(TT, q0 + kQueryBlock), n = q1 - q0;
           auto Pb = P.block(0, q0, q1, n);
@@ -379,20 +398,9 @@ class TtNet {
           Pb.array() = Pb.array().exp() * c->vis.block(0, q0, q1, n).array();
           mx = Pb.colwise().sum();
           Pb.array().rowwise() /= mx.array();
-          P.block(q1, q0, TT - q1, n).setZero();
         }
-        auto Pd = bc.att_drop.middleCols(col, TT);
-        if (drop.Active(training)) {
-          const T keep = T(1.0 / (1.0 - c_.dropout));
-          nn::Mat<T>& mask = c->att_mask;
-          // one mask draw over the (TT x TT) block
-          Rng r = rng;
-          nn::DropoutMaskLanes<T>(r, c_.dropout, keep, mask.data(), int64_t{TT} * TT);
-          rng = r;
-          Pd = P.cwiseProduct(mask);
-        } else {
-          Pd = P;
-        }
+        bc.att_rng[b * NH + h] = rng;
+        const nn::Mat<T>& Pd = DropAttention(training, P, &rng, c);
         for (int q0 = 0; q0 < TT; q0 += kQueryBlock) {
           const int q1 = std::min(TT, q0 + kQueryBlock), n = q1 - q0;
           nn::Gemm<T>(bc.v.block(h * hs, b * TT, hs, q1), false, Pd.block(0, q0, q1, n), false,
@@ -444,7 +452,8 @@ class TtNet {
       for (int h = 0; h < NH; ++h) {
         const int col = (b * NH + h) * TT;
         const auto P = bc.att.middleCols(col, TT);
-        const auto Pd = bc.att_drop.middleCols(col, TT);
+        Rng r = bc.att_rng[b * NH + h];
+        const nn::Mat<T>& Pd = DropAttention(training, P, &r, c);
         const auto dYh = bc.dyh.block(h * hs, b * TT, hs, TT);
         // by blocks of [k0, k1) keys / queries: key j only meets queries i >= j (P = 0 above)
         for (int k0 = 0; k0 < TT; k0 += kQueryBlock) {
@@ -456,7 +465,8 @@ class TtNet {
           auto dPb = bc.dp.block(0, k0, k1, n);
           nn::Gemm<T>(bc.v.block(h * hs, b * TT, hs, k1), true, dYh.middleCols(k0, n), false, dPb,
                       false);
-          if (drop.Active(training)) {  // the mask again, from Pd (see TtBlockCache)
+          if (drop.Active(training)) {  // through the mask: where P > 0 it is Pd != 0 (keep) or 0,
+                                        // and where P = 0 it changes nothing
             const T keep = T(1.0 / (1.0 - c_.dropout));
             for (int i = 0; i < n; ++i) {
               T* d = bc.dp.col(k0 + i).data();
