@@ -350,16 +350,13 @@ class TtNet {
   static bool KeyVisible(int j, int M) { return j % M != M - 1; }
 
  private:
-  // c->att_drop = one (sequence, head)'s probabilities P (TT x TT) through attention dropout: one
-  // mask draw over the whole block from *rng (advanced), or P itself when not dropping.
-  const nn::Mat<T>& DropAttention(bool training, nn::CMatRef<T> P, Rng* rng, TtCache<T>* c) const {
-    const int TT = c->TT;
-    if (!nn::Dropout<T>(c_.dropout, nn::MaskDraw::kLanes).Active(training)) {
-      c->att_drop = P;
-      return c->att_drop;
-    }
+  // One (sequence, head)'s probabilities P (TT x TT) through attention dropout: P itself when not
+  // dropping, else c->att_drop = P * c->att_mask after one mask draw over the whole block from
+  // *rng (advanced).
+  nn::CMatRef<T> DropAttention(bool dropping, nn::CMatRef<T> P, Rng* rng, TtCache<T>* c) const {
+    if (!dropping) return P;
     nn::DropoutMaskLanes<T>(*rng, c_.dropout, T(1.0 / (1.0 - c_.dropout)), c->att_mask.data(),
-                            int64_t{TT} * TT);
+                            int64_t{c->TT} * c->TT);
     c->att_drop = P.cwiseProduct(c->att_mask);
     return c->att_drop;
   }
@@ -378,6 +375,7 @@ class TtNet {
     blk.k.Forward(ps, bc.h1, bc.k);
     blk.v.Forward(ps, bc.h1, bc.v);
     // masked causal softmax attention per (sequence, head), attention dropout
+    const bool dropping = drop.Active(training);
     for (int b = 0; b < B; ++b)
       for (int h = 0; h < NH; ++h) {
         const int col = (b * NH + h) * TT;
@@ -400,7 +398,7 @@ class TtNet {
           Pb.array().rowwise() /= mx.array();
         }
         bc.att_rng[b * NH + h] = rng;
-        const nn::Mat<T>& Pd = DropAttention(training, P, &rng, c);
+        const nn::CMatRef<T> Pd = DropAttention(dropping, P, &rng, c);
         for (int q0 = 0; q0 < TT; q0 += kQueryBlock) {
           const int q1 = std::min(TT, q0 + kQueryBlock), n = q1 - q0;
           nn::Gemm<T>(bc.v.block(h * hs, b * TT, hs, q1), false, Pd.block(0, q0, q1, n), false,
@@ -448,12 +446,13 @@ class TtNet {
     drop.Backward(training, bc.amask, bc.dx1, bc.da);
     bc.dyh.setZero();
     blk.proj.Backward(ps, bc.yh, bc.da, bc.dyh, grads);
+    const bool dropping = drop.Active(training);
     for (int b = 0; b < B; ++b)
       for (int h = 0; h < NH; ++h) {
         const int col = (b * NH + h) * TT;
         const auto P = bc.att.middleCols(col, TT);
         Rng r = bc.att_rng[b * NH + h];
-        const nn::Mat<T>& Pd = DropAttention(training, P, &r, c);
+        const nn::CMatRef<T> Pd = DropAttention(dropping, P, &r, c);
         const auto dYh = bc.dyh.block(h * hs, b * TT, hs, TT);
         // by blocks of [k0, k1) keys / queries: key j only meets queries i >= j (P = 0 above)
         for (int k0 = 0; k0 < TT; k0 += kQueryBlock) {
@@ -465,15 +464,7 @@ class TtNet {
           auto dPb = bc.dp.block(0, k0, k1, n);
           nn::Gemm<T>(bc.v.block(h * hs, b * TT, hs, k1), true, dYh.middleCols(k0, n), false, dPb,
                       false);
-          if (drop.Active(training)) {  // through the mask: where P > 0 it is Pd != 0 (keep) or 0,
-                                        // and where P = 0 it changes nothing
-            const T keep = T(1.0 / (1.0 - c_.dropout));
-            for (int i = 0; i < n; ++i) {
-              T* d = bc.dp.col(k0 + i).data();
-              const T* pd = Pd.col(k0 + i).data();
-              for (int j = 0; j < k1; ++j) d[j] *= pd[j] != T(0) ? keep : T(0);
-            }
-          }
+          if (dropping) dPb.array() *= c->att_mask.block(0, k0, k1, n).array();  // drawn again
           // softmax backward per query: dS = P (dP - <P, dP>) * scale (zero where masked)
           for (int i = k0; i < k1; ++i) {
             const auto p = P.col(i).head(k1);
