@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Every study of this folder still to run, in order, each resumable, so that one command started
+# again after any stop continues where the machine was:
+#   1. run-locomotion.sh   the locomotion and maze2d cells and their planners   STUDY_BINARY
+#   2. run-diagnosis.sh    the runs that test why we differ from the paper      STUDY_BINARY
+#   3. run-tt-planners.sh  the AF-Imitation and AFTT planners of the TT ablation TT_BINARY
+#   4. ../planner-quality/run.sh  the offline plan-quality rows of every planner made TT_BINARY
+# (run-antmaze.sh is done.) A step that fails stops the chain; committing finished cells
+# (collect.sh) and the reports (report.sh) stay by hand.
+# Usage: reports/results/paper-budget/run-all.sh STUDY_BINARY TT_BINARY [JOBS]
+#   STUDY_BINARY: the study's pinned copy (runs/bin/afbench-f6f1caa); TT_BINARY: the pinned copy
+#   for the AFTT planners and their evaluation (runs/bin/afbench-a23cd4f); JOBS: cells at a time
+#   on one thread each, and threads per pretraining (default 2)
+set -euo pipefail
+{ # read whole before it runs: editing this file cannot disturb a running study
+here="$(cd "$(dirname "$0")" && pwd)"
+[ $# -ge 2 ] || { echo "usage: $0 STUDY_BINARY TT_BINARY [JOBS]" >&2; exit 2; }
+study="$1" tt="$2" jobs="${3:-2}"
+for b in "$study" "$tt"; do
+  [ -x "$b" ] || { echo "afbench: error: not an executable afbench binary ($b)" >&2; exit 2; }
+done
+step() { echo "== $* ($(date -u +%FT%TZ))"; "$@"; }
+step "$here/run-locomotion.sh" "$study" "$jobs" "$jobs"
+step "$here/run-diagnosis.sh" "$study" "$jobs" "$jobs"
+step "$here/run-tt-planners.sh" "$tt" "$jobs"
+step "$here/../planner-quality/run.sh" "$tt"
+echo "== done ($(date -u +%FT%TZ))"
+exit
+}

@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# Runs that test the study's explanations of where it differs from the paper, beside its cells
+# (same preset, budgets and seeds), one `afbench sweep` folder per row:
+#   folder                           task                 methods        seeds  steps  tests
+#   halfcheetah-medium-af-guide-imi  halfcheetah-medium   AF-Guide[Imi]  0-3    500k   claim 9
+#   walker2d-medium-beta1            walker2d-medium      AF-Guide       0-3    1M     the guide
+# - Claim 9 (AF-Guide[Imi] close to AF-Guide on halfcheetah) is contradicted on
+#   halfcheetah-medium-replay, where the AF-Imitation planner follows the data's poor behavior
+#   from poor states. The same method with a planner pretrained on halfcheetah-medium, whose
+#   trajectories are all of one medium policy, tells whether the dataset's poor part is the
+#   cause: near AF-Guide there, the data; as far below, the method.
+# - On walker2d-medium AF-Guide falls short of SAC with short evaluation episodes (the walker
+#   falls). With a third of the paper's guidance weight (`--set beta=1`, the paper's is 3), a
+#   better score says the guide steers into the falls. This folder sets a train setting, so it is
+#   left out of the study's report and has its own (`walker2d-medium-beta1/report/`).
+# Resumable like run-locomotion.sh: finished cells are kept, checkpointed ones resume, a stopped
+# pretraining resumes from its saved state; a planner found cached takes a second.
+# Usage: reports/results/paper-budget/run-diagnosis.sh AFBENCH_BINARY [JOBS [PRETRAIN_THREADS]]
+set -euo pipefail
+{ # read whole before it runs: editing this file cannot disturb a running study
+here="$(cd "$(dirname "$0")" && pwd)"
+afb="${1:-}"
+[ -n "$afb" ] || { echo "usage: $0 AFBENCH_BINARY [JOBS [PRETRAIN_THREADS]]" >&2; exit 2; }
+afb="$(cd "$(dirname "$afb")" && pwd)/$(basename "$afb")"
+jobs="${2:-2}"
+pretrain_threads="${3:-$jobs}"
+cd "$here/../../.."
+
+# folder, task, methods, seeds, steps, then sweep flags
+rows=(
+  "halfcheetah-medium-af-guide-imi halfcheetah-medium af-guide-imi 0-3 500000"
+  "walker2d-medium-beta1 walker2d-medium af-guide 0-3 1000000 --set beta=1"
+)
+for row in "${rows[@]}"; do
+  read -r folder task methods seeds steps flags <<<"$row"
+  common=(--preset paper --backend local --progress never --tasks "$task" --methods "$methods"
+          --seeds "$seeds" --steps "$steps" --out "$here/$folder")
+  # shellcheck disable=SC2086
+  nice "$afb" sweep "${common[@]}" $flags --dry-run >/dev/null  # the manifest, written or checked
+  n="$(/usr/bin/python3 -c 'import json,sys; print(len(json.load(open(sys.argv[1]))["pretrain"]))' \
+        "$here/$folder/sweep.json")"
+  for ((j = 0; j < n; ++j)); do
+    nice "$afb" sweep pretrain "$here/$folder" --index "$j" --threads "$pretrain_threads"
+  done
+  # shellcheck disable=SC2086
+  nice "$afb" sweep "${common[@]}" $flags --jobs "$jobs" --threads 1
+done
+exit
+}
