@@ -11,11 +11,14 @@ tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 cd "$root"
 # the paper's settings only: a sweep folder whose sweep.json sets a train setting (`--set`, such
-# as maze2d-large-rtg33's return-to-go target) has its own report, made by its sweep
+# as maze2d-large-rtg33's return-to-go target) has its own report, made by its sweep, and so has
+# the AF-Guide[TT] anchor at the paper's search (run-tt-ablation.sh), whose method the chosen
+# search's folders report
 set_folders="$(/usr/bin/python3 -c '
 import glob, json, os, sys
+own = {"hopper-medium-af-guide-tt-paper"}
 for m in sorted(glob.glob(os.path.join(sys.argv[1], "*", "sweep.json"))):
-    if json.load(open(m)).get("set"):
+    if json.load(open(m)).get("set") or os.path.basename(os.path.dirname(m)) in own:
         print("reports/results/paper-budget/" + os.path.basename(os.path.dirname(m)) + "/")
 ' "$here")"
 git ls-files -z -- reports/results/paper-budget | grep -z '/seed-[0-9]*/' |

@@ -5,6 +5,8 @@
 #   2. run-diagnosis.sh    the runs that test why we differ from the paper      STUDY_BINARY
 #   3. run-tt-planners.sh  the AF-Imitation and AFTT planners of the TT ablation TT_BINARY
 #   4. ../planner-quality/run.sh  the offline plan-quality rows of every planner made TT_BINARY
+#   5. ../planner-quality/choose.py  the AF-Guide[TT] search: the cheapest within 10% of the paper's
+#   6. run-tt-ablation.sh  AF-Guide[TT] at that search, and the anchor at the paper's   TT_BINARY
 # (run-antmaze.sh is done.) A step that fails stops the chain; committing finished cells
 # (collect.sh) and the reports (report.sh) stay by hand.
 # Usage: reports/results/paper-budget/run-all.sh STUDY_BINARY TT_BINARY [JOBS]
@@ -24,6 +26,8 @@ step "$here/run-locomotion.sh" "$study" "$jobs" "$jobs"
 step "$here/run-diagnosis.sh" "$study" "$jobs" "$jobs"
 step "$here/run-tt-planners.sh" "$tt" "$jobs"
 step "$here/../planner-quality/run.sh" "$tt"
+step /usr/bin/python3 "$here/../planner-quality/choose.py"
+step "$here/run-tt-ablation.sh" "$tt" "$jobs"
 echo "== done ($(date -u +%FT%TZ))"
 exit
 }

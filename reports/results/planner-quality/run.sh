@@ -26,11 +26,10 @@ settings=(
   "imi --planner imi"
   "afdt-subset --planner afdt $subset"
   "imi-subset --planner imi $subset"
-  "tt-paper --planner tt $subset"
-  "tt-b8x2-h3 --planner tt --tt-beam 8 --tt-expansion 2 --tt-horizon 3 $subset"
-  "tt-b8x2-h3-r3 --planner tt --tt-beam 8 --tt-expansion 2 --tt-horizon 3 --tt-replan-every 3 $subset"
-  "tt-quick --planner tt --tt-beam 4 --tt-expansion 1 --tt-horizon 2 --tt-context 2 --tt-replan-every 2 --tt-weight-bits 16 $subset"
 )
+while read -r name flags; do  # the AFTT searches (tt-searches.txt)
+  settings+=("$name --planner tt $flags $subset")
+done < <(grep -v '^#' "$here/tt-searches.txt")
 for task in halfcheetah-medium hopper-medium walker2d-medium; do
   for s in "${settings[@]}"; do
     read -r name flags <<<"$s"

@@ -8,7 +8,8 @@ here = os.path.dirname(os.path.abspath(__file__))
 rows = []
 for path in sorted(glob.glob(os.path.join(here, "*.json"))):
     j = json.load(open(path))
-    rows.append(j)
+    if "task" in j:  # not choice.json (choose.py)
+        rows.append(j)
 print("| task | setting | checkpoint | held-out trajectories | planned steps | error, best 10% "
       "| error, all | r_g vs return: Pearson | Spearman | ms per planned step | commit | planner key |")
 print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---|")
