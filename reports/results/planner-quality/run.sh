@@ -5,11 +5,13 @@
 # AF-Imitation, and AFTT at the paper's search and at each cheaper setting below. A planner not
 # in the cache is skipped with a line saying how to make it (nothing is pretrained here).
 # One JSON per (task, setting) in this folder; table.py makes the README's table from them.
-# Usage: reports/results/planner-quality/run.sh AFBENCH_BINARY
+# Evaluations run JOBS at a time (default 2), each on one thread, the costliest first.
+# Usage: reports/results/planner-quality/run.sh AFBENCH_BINARY [JOBS]
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
-afb="${1:?usage: $0 AFBENCH_BINARY}"
+afb="${1:?usage: $0 AFBENCH_BINARY [JOBS]}"
 afb="$(cd "$(dirname "$afb")" && pwd)/$(basename "$afb")"
+jobs="${2:-2}"
 
 # The AFTT rows plan along a subset of the held-out trajectories: the paper's search costs about
 # 0.1 s per planned step on one thread, 3 hours for all of hopper-medium's 105k steps. The subset
@@ -30,18 +32,28 @@ settings=(
 while read -r name flags; do  # the AFTT searches (tt-searches.txt)
   settings+=("$name --planner tt $flags $subset")
 done < <(grep -v '^#' "$here/tt-searches.txt")
-for task in halfcheetah-medium hopper-medium walker2d-medium; do
-  for s in "${settings[@]}"; do
+evaluate() {  # task name flags...: one row, kept when its JSON is there
+  local task="$1" name="$2" out="$here/$1-$2.json" err="$here/.err-$1-$2"
+  shift 2
+  if [ -f "$out" ]; then echo "$task $name: kept ($out)"; return 0; fi
+  if ! "$afb" planner eval --task "$task" "$@" --threads 1 --out "$out.tmp" 2>"$err"; then
+    echo "$task $name: skipped: $(tail -n 1 "$err")"
+    rm -f "$out.tmp" "$err"
+    return 0
+  fi
+  mv "$out.tmp" "$out"
+  rm -f "$err"
+}
+# the AFTT searches first (the paper's the costliest), then the rest; JOBS at a time
+order=()
+for s in "${settings[@]}"; do [[ "$s" == tt-* ]] && order+=("$s"); done
+for s in "${settings[@]}"; do [[ "$s" == tt-* ]] || order+=("$s"); done
+for s in "${order[@]}"; do
+  for task in halfcheetah-medium hopper-medium walker2d-medium; do
     read -r name flags <<<"$s"
-    out="$here/$task-$name.json"
-    if [ -f "$out" ]; then echo "$task $name: kept ($out)"; continue; fi
+    while [ "$(jobs -rp | wc -l)" -ge "$jobs" ]; do wait -n || true; done
     # shellcheck disable=SC2086
-    if ! "$afb" planner eval --task "$task" $flags --threads 1 --out "$out.tmp" 2>"$here/.err"; then
-      echo "$task $name: skipped: $(tail -n 1 "$here/.err")"
-      rm -f "$out.tmp"
-      continue
-    fi
-    mv "$out.tmp" "$out"
+    evaluate "$task" "$name" $flags &
   done
 done
-rm -f "$here/.err"
+wait
