@@ -6,3 +6,8 @@ afb_add_test(NAME reports_test SOURCES metric_sink_test.cc aggregate_test.cc rep
 afb_add_test(NAME budget_note_test SOURCES budget_note_test.cc LIBS afb_reports)
 target_compile_definitions(budget_note_test PRIVATE AFB_REPO_DIR="${PROJECT_SOURCE_DIR}")
 afb_add_test(NAME timing_test SOURCES timing_test.cc LIBS afb_reports)
+# the AF-Guide[TT] search the plan-quality table picks (reports/results/planner-quality/choose.py)
+add_test(NAME choose_search_test COMMAND /usr/bin/python3
+                                         ${CMAKE_CURRENT_SOURCE_DIR}/choose_search_test.py
+                                         ${PROJECT_SOURCE_DIR})
+set_tests_properties(choose_search_test PROPERTIES LABELS unit TIMEOUT 60)

@@ -2,7 +2,7 @@
 """The AF-Guide[TT] search for the ablation: the cheapest of tt-searches.txt whose plan quality
 is within 10% of the paper's search (the file's first line) on every task.
 
-Within 10% on a task means both
+Within 10% on a task means both (ratios rounded to 6 decimals, so a figure at a bound is in)
   - error on the best 10% of held-out trajectories at most 1.1 times the paper search's, and
   - Pearson correlation of r_g with return at least 0.9 times the paper search's
     (when the paper search's is positive; otherwise at least the paper search's).
@@ -31,11 +31,13 @@ def searches():
 
 
 def within(row, paper):
-    if row["error_best"] > (1 + TOLERANCE) * paper["error_best"]:
+    # ratios rounded to 6 decimals, so that a figure exactly at a bound counts as inside it
+    if round(row["error_best"] / paper["error_best"], 6) > 1 + TOLERANCE:
         return False
     p = paper["pearson_rg_return"]
-    floor = (1 - TOLERANCE) * p if p > 0 else p
-    return row["pearson_rg_return"] >= floor
+    if p > 0:
+        return round(row["pearson_rg_return"] / p, 6) >= 1 - TOLERANCE
+    return round(row["pearson_rg_return"] - p, 6) >= 0
 
 
 def main():
