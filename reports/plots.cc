@@ -13,6 +13,28 @@
 namespace afb::reports {
 namespace {
 
+// Text for an SVG text node: names and titles may hold &, < or >.
+std::string XmlText(std::string_view t) {
+  std::string out;
+  out.reserve(t.size());
+  for (const char c : t) {
+    switch (c) {
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      default:
+        out += c;
+    }
+  }
+  return out;
+}
+
 // A maze drawn in "cell units": (row, col) of the layout, fractional inside a cell.
 struct MazeFrame {
   const envs::MazeLayout* layout = nullptr;
@@ -62,7 +84,7 @@ std::string PlotStart(std::string_view title) {
       "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" "
       "font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" "
       "fill=\"white\"/>\n<text x=\"{}\" y=\"22\" font-size=\"14\">{}</text>\n",
-      kW, kH, kL, title);
+      kW, kH, kL, XmlText(title));
   s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{2}\" y2=\"{1}\" stroke=\"black\"/>\n", kL,
                    kH - kB, kW - kR);
   s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{0}\" y2=\"{2}\" stroke=\"black\"/>\n", kL, kT,
@@ -105,12 +127,13 @@ std::string BandAndLine(const std::string& band, const std::string& line, const 
 std::string LegendEntry(size_t line, const std::string& method, const char* color,
                         const std::string& note = "") {
   const double ly = kT + 16 * line;
-  std::string s = fmt::format("<rect x=\"{}\" y=\"{}\" width=\"12\" height=\"3\" fill=\"{}\"/>\n",
-                              kW - kR + 10, ly, color) +
-                  fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", kW - kR + 26, ly + 5, method);
+  std::string s =
+      fmt::format("<rect x=\"{}\" y=\"{}\" width=\"12\" height=\"3\" fill=\"{}\"/>\n", kW - kR + 10,
+                  ly, color) +
+      fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", kW - kR + 26, ly + 5, XmlText(method));
   if (!note.empty())
     s += fmt::format("<text x=\"{}\" y=\"{}\" font-size=\"9\" fill=\"#555\">{}</text>\n",
-                     kW - kR + 10, ly + 19, note);
+                     kW - kR + 10, ly + 19, XmlText(note));
   return s;
 }
 
@@ -225,9 +248,9 @@ std::string TrajectoriesSvg(const std::string& env, const std::string& title,
       "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{:.0f}\" height=\"{:.0f}\" "
       "font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" "
       "fill=\"white\"/>\n<text x=\"{}\" y=\"20\" font-size=\"14\">{}</text>\n",
-      W, H, gap, title);
+      W, H, gap, XmlText(title));
   s += fmt::format("<text x=\"{}\" y=\"{:.0f}\" fill=\"#444\">{}</text>\n", gap, H - 12,
-                   !caption.empty() ? caption
+                   !caption.empty() ? XmlText(caption)
                                     : "lines: final evaluation episodes (episode 0 bold); dots: "
                                       "planner targets s̃(t+1) along episode 0; ring: start; "
                                       "star: goal");
@@ -263,7 +286,7 @@ std::string TrajectoriesSvg(const std::string& env, const std::string& title,
     std::map<int, std::vector<const TrajectoryPoint*>> episodes;
     for (const TrajectoryPoint& t : panel.points) episodes[t.episode].push_back(&t);
     s += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" fill=\"{}\">{}{}</text>\n", ox, oy - 8, color,
-                     panel.method + panel.note,
+                     XmlText(panel.method + panel.note),
                      panel.seed >= 0
                          ? fmt::format(" (seed {}, {} episodes)", panel.seed, episodes.size())
                          : std::string());

@@ -12,6 +12,7 @@
 #include <tuple>
 
 #include "core/atomic_file.h"
+#include "core/csv.h"
 #include "core/error.h"
 #include "reports/aggregate.h"
 #include "reports/shared_runs.h"
@@ -138,9 +139,7 @@ std::vector<TrajectoryPoint> ReadTrajectories(const std::string& path) {
     }
     if (line.empty()) continue;
     std::vector<std::string> f;
-    std::stringstream ss(line);
-    for (std::string cell; std::getline(ss, cell, ',');) f.push_back(cell);
-    if (line.back() == ',') f.push_back("");
+    if (!SplitCsvRow(line, &f)) Fail("{}:{}: a quoted field is not closed", path, lineno);
     if (f.size() != 7) Fail("{}:{}: expected 7 fields, found {}", path, lineno, f.size());
     try {
       out.push_back({f[0], std::stoi(f[1]), std::stoll(f[2]), ParseField(f[3]), ParseField(f[4]),

@@ -8,6 +8,7 @@
 
 #include "algos/planners/planner.h"
 #include "core/binary_io.h"
+#include "core/csv.h"
 
 namespace afb::online {
 
@@ -96,7 +97,8 @@ EvalResult EvaluateWithPaths(envs::BatchedEnv& env, uint64_t seed, const BatchPo
   *csv = std::string(kTrajectoriesHeader) + "\n";
   for (int i = 0; i < E; ++i)
     for (size_t k = 0; k < path[i].size(); ++k) {
-      *csv += fmt::format("{},{},{},{},{},", method_name, i, k, path[i][k][0], path[i][k][1]);
+      *csv +=
+          fmt::format("{},{},{},{},{},", CsvField(method_name), i, k, path[i][k][0], path[i][k][1]);
       if (i == 0 && k < targets.size() && k + 1 < path[i].size())
         *csv += fmt::format("{},{}", targets[k][0], targets[k][1]);
       else

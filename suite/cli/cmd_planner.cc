@@ -22,6 +22,7 @@
 #include "algos/planners/planner_cache.h"
 #include "algos/planners/planner_kinds.h"
 #include "core/atomic_file.h"
+#include "core/csv.h"
 #include "core/error.h"
 #include "core/rng.h"
 #include "datasets/action_free_view.h"
@@ -154,7 +155,7 @@ void AppendCsv(const std::string& method, const TracedPath& p, std::string* csv,
   for (size_t k = 0; k < p.states.size(); ++k) {
     const bool has = k < p.targets.size();
     const double gx = has ? p.targets[k][0] : NAN, gy = has ? p.targets[k][1] : NAN;
-    *csv += fmt::format("{},0,{},{},{},", method, k, p.states[k][0], p.states[k][1]);
+    *csv += fmt::format("{},0,{},{},{},", CsvField(method), k, p.states[k][0], p.states[k][1]);
     *csv += has ? fmt::format("{},{}\n", gx, gy) : std::string(",\n");
     points->push_back({method, 0, static_cast<int64_t>(k), p.states[k][0], p.states[k][1], gx, gy});
   }

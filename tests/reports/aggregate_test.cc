@@ -64,6 +64,17 @@ TEST(AggregateTest, SvgHasOneLinePerMethod) {
   EXPECT_NE(svg.find("AF-Guide"), std::string::npos);
 }
 
+TEST(AggregateTest, SvgTextIsEscaped) {
+  // a title (afbench report --title) or a label may hold XML's special characters
+  const std::string svg = CurvesSvg(Curves(Rows(), "eval/score"), "a & b <c>", "score");
+  EXPECT_NE(svg.find(">a &amp; b &lt;c&gt;</text>"), std::string::npos) << svg;
+  EXPECT_EQ(svg.find("<c>"), std::string::npos);
+  const std::string maze =
+      TrajectoriesSvg("maze2d-umaze", "t", {{"x <y> & z", -1, {}}}, "caption & more");
+  EXPECT_NE(maze.find("x &lt;y&gt; &amp; z"), std::string::npos) << maze;
+  EXPECT_NE(maze.find("caption &amp; more"), std::string::npos) << maze;
+}
+
 // Expected values from scipy 1.10: scipy.stats.trim_mean(x, 0.25), which drops int(0.25 n) values
 // at each end (a quarter of n rounded down, so 1.25 to 1.75 runs cut means 1), and numpy.median.
 TEST(AggregateTest, InterquartileMeanCutsAWholeNumberOfRunsAsScipyDoes) {

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -22,6 +23,7 @@
 #include "core/file_lock.h"
 #include "core/provenance.h"
 #include "reports/metric_sink.h"
+#include "reports/run_folders.h"
 #include "tests/run_command.h"
 
 namespace {
@@ -448,26 +450,32 @@ TEST(CliTest, PlannerTraceWritesPathsTargetsAndMeanDistances) {
   const fs::path& root = scratch.root;
   const std::string trace = scratch.bin + trace_args;
   Result r;
-  r = afb::testing_util::RunCommand(trace + " --label small --out " + (root / "t").string());
+  // a label with a comma: the CSV quotes it
+  r = afb::testing_util::RunCommand(trace + " --label 'small, \"quoted\"' --out " +
+                                    (root / "t").string());
   ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_NE(r.out.find("small: dataset (afdt checkpoint"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("small: random walk (afdt checkpoint"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("small, \"quoted\": dataset (afdt checkpoint"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("small, \"quoted\": random walk (afdt checkpoint"), std::string::npos)
+      << r.out;
   EXPECT_NE(r.out.find("40 steps"), std::string::npos) << r.out;
   // the CSV: trajectories.csv's columns, 41 states per path, targets on all but the last
   std::ifstream csv(root / "t" / "planner-trace.csv");
   std::string line;
   std::getline(csv, line);
   EXPECT_EQ(line, "method,episode,step,x,y,goal_x,goal_y");
-  int rows = 0, with_target = 0;
-  while (std::getline(csv, line)) {
-    ++rows;
-    if (line.back() != ',') ++with_target;
-  }
-  EXPECT_EQ(rows, 2 * 41);
+  std::getline(csv, line);
+  EXPECT_EQ(line.rfind("\"small, \"\"quoted\"\": dataset\",0,0,", 0), 0u) << line;
+  const std::vector<afb::reports::TrajectoryPoint> points =
+      afb::reports::ReadTrajectories((root / "t" / "planner-trace.csv").string());
+  ASSERT_EQ(points.size(), 2u * 41);
+  EXPECT_EQ(points.front().method, "small, \"quoted\": dataset");
+  EXPECT_EQ(points.back().method, "small, \"quoted\": random walk");
+  int with_target = 0;
+  for (const afb::reports::TrajectoryPoint& p : points) with_target += std::isfinite(p.goal_x);
   EXPECT_EQ(with_target, 2 * 40);
   std::ifstream svg(root / "t" / "planner-trace.svg");
   const std::string text((std::istreambuf_iterator<char>(svg)), std::istreambuf_iterator<char>());
-  EXPECT_NE(text.find("small: random walk"), std::string::npos);
+  EXPECT_NE(text.find(": random walk"), std::string::npos);
   EXPECT_NE(text.find("dots: targets s̃(t+1)"), std::string::npos);
   EXPECT_EQ(text.find("(seed "), std::string::npos);
   // a task without a maze, and labels that do not match the datasets
