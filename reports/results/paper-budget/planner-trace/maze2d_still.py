@@ -101,6 +101,42 @@ def main():
               f"{span(stuck)} | {gm} | {gs} |")
     print("\nxy gap: per seed, the mean over episode 0's steps; the range over the seeds.")
 
+    # what each maze2d-large planner proposes along its trace (planner-trace.csv: a dataset
+    # episode and a random walk from the start), as the xy step from the current state
+    print("\n| planner trace | path | proposed step (target - state): mean x, y | its sd x, y "
+          "| the real step's sd x, y |")
+    print("|---|---|---|---|---|")
+    traces = glob.glob(os.path.join(here, "maze2d-large*", "planner-trace.csv"))
+    for trace in sorted(traces, key=lambda t: (len(t), t)):  # the paper's target first
+        paths = collections.defaultdict(list)
+        for r in csv.DictReader(open(trace)):
+            paths[r["method"]].append(r)
+        for method, rows in paths.items():
+            rows_t = [r for r in rows if r["goal_x"]]
+            prop = np.array([(float(r["goal_x"]) - float(r["x"]), float(r["goal_y"]) - float(r["y"]))
+                             for r in rows_t])
+            real = np.array([(float(rows[i + 1]["x"]) - float(rows[i]["x"]),
+                              float(rows[i + 1]["y"]) - float(rows[i]["y"]))
+                             for i in range(len(rows_t))])
+            label, _, path = method.rpartition(": ")
+            m, sd, rsd = prop.mean(0), prop.std(0), real.std(0)
+            print(f"| {label} | {path} | {m[0]:+.4f}, {m[1]:+.4f} | {sd[0]:.4f}, {sd[1]:.4f} "
+                  f"| {rsd[0]:.4f}, {rsd[1]:.4f} |")
+    # the same for AF-Guide's own episode 0 where its ball stands (paper's target)
+    print("\n| folder | seed | where episode 0 ends | proposed step where the ball stands: mean x, y |")
+    print("|---|---|---|---|")
+    for path in sorted(files, key=lambda f: (len(f), f)):
+        folder, _, method, seed, _ = os.path.relpath(path, study).split(os.sep)
+        if method != "af-guide":
+            continue
+        e = [(float(r["x"]), float(r["y"]), float(r["goal_x"]), float(r["goal_y"]))
+             for r in csv.DictReader(open(path)) if r["episode"] == "0" and r["goal_x"]]
+        still = [i for i in range(len(e) - 1) if math.dist(e[i][:2], e[i + 1][:2]) <= 0.001]
+        if not still:
+            continue
+        d = np.array([(e[i][2] - e[i][0], e[i][3] - e[i][1]) for i in still]).mean(0)
+        print(f"| {folder} | {seed[5:]} | ({e[-1][0]:.2f}, {e[-1][1]:.2f}) | {d[0]:+.4f}, {d[1]:+.4f} |")
+
 
 if __name__ == "__main__":
     main()
