@@ -139,7 +139,8 @@ std::vector<TrajectoryPoint> ReadTrajectories(const std::string& path) {
     }
     if (line.empty()) continue;
     std::vector<std::string> f;
-    if (!SplitCsvRow(line, &f)) Fail("{}:{}: a quoted field is not closed", path, lineno);
+    if (!SplitCsvRow(line, &f))
+      Fail("{}:{}: a quoted field is not closed, or text follows its closing quote", path, lineno);
     if (f.size() != 7) Fail("{}:{}: expected 7 fields, found {}", path, lineno, f.size());
     try {
       out.push_back({f[0], std::stoi(f[1]), std::stoll(f[2]), ParseField(f[3]), ParseField(f[4]),

@@ -273,6 +273,10 @@ TEST(ReportTest, BadInputsAreErrors) {
   EXPECT_THROW(ReadTrajectories(dir + "/t.csv"), Error);
   WriteFileAtomic(dir + "/t.csv", "method,episode,step,x,y,goal_x,goal_y\nSAC,0,zero,1,2,,\n");
   EXPECT_THROW(ReadTrajectories(dir + "/t.csv"), Error);
+  WriteFileAtomic(dir + "/t.csv", "method,episode,step,x,y,goal_x,goal_y\n\"SAC,0,0,1,2,,\n");
+  EXPECT_THROW(ReadTrajectories(dir + "/t.csv"), Error);  // a quoted field not closed
+  WriteFileAtomic(dir + "/t.csv", "method,episode,step,x,y,goal_x,goal_y\n\"S,A\",0,0,1,2,,\n");
+  EXPECT_EQ(ReadTrajectories(dir + "/t.csv").at(0).method, "S,A");
   ReportOptions o;
   o.out_dir = dir + "/out";
   EXPECT_THROW(WriteReport(ReportData{}, o), Error);
