@@ -50,6 +50,7 @@ def main():
     files = sorted(glob.glob(os.path.join(study, "maze2d-large*", "maze2d-large", "*", "seed-*",
                                           "trajectories.csv")))
     groups = collections.defaultdict(list)
+    ends = collections.defaultdict(collections.Counter)  # where the still episodes end
     for path in files:
         folder, _, method, _, _ = os.path.relpath(path, study).split(os.sep)
         groups[(folder, method)].append(path)
@@ -72,6 +73,7 @@ def main():
                     while k > 0 and math.dist(e[k - 1][:2], end) < 0.05:
                         k -= 1
                     stuck.append(k)
+                    ends[(folder, method)][(round(end[0], 1), round(end[1], 1))] += 1
             e0 = episodes[0]
             moving, standing = [], []
             for t in range(len(e0) - 1):
@@ -100,6 +102,12 @@ def main():
         print(f"| {folder} | {method} | {n} | {goal} | {n - goal} | {len(stuck)} | "
               f"{span(stuck)} | {gm} | {gs} |")
     print("\nxy gap: per seed, the mean over episode 0's steps; the range over the seeds.")
+    print("\nWhere the still episodes end (xy to 0.1, count, share of the dataset's steps within "
+          "0.5):")
+    for (folder, method), where in sorted(ends.items(), key=lambda g: (len(g[0][0]), g[0][1])):
+        top = ", ".join(f"({x:.1f}, {y:.1f}) {n} ({share((x, y)):.3f}%)"
+                        for (x, y), n in where.most_common(4))
+        print(f"- {folder} {method}: {top}")
 
     # what each maze2d-large planner proposes along its trace (planner-trace.csv: a dataset
     # episode and a random walk from the start), as the xy step from the current state
