@@ -17,11 +17,12 @@
 set -euo pipefail
 { # read whole before it runs: editing this file cannot disturb a running study
 here="$(cd "$(dirname "$0")" && pwd)"
-[ $# -ge 2 ] || { echo "usage: $0 STUDY_BINARY TT_BINARY [JOBS]" >&2; exit 2; }
-study="$1" tt="$2" jobs="${3:-2}"
-for b in "$study" "$tt"; do
-  [ -x "$b" ] || { echo "afbench: error: not an executable afbench binary ($b)" >&2; exit 2; }
-done
+# shellcheck source=common.sh
+source "$here/common.sh"
+usage="$0 STUDY_BINARY TT_BINARY [JOBS]"
+study="$(pinned_binary "$usage" "${1:-}")" || exit 2
+tt="$(pinned_binary "$usage" "${2:-}")" || exit 2
+jobs="${3:-2}"
 step() { echo "== $* ($(date -u +%FT%TZ))"; "$@"; }
 step "$here/run-locomotion.sh" "$study" "$jobs" "$jobs"
 step "$here/run-diagnosis.sh" "$tt" "$jobs" "$jobs"

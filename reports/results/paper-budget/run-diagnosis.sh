@@ -27,9 +27,9 @@
 set -euo pipefail
 { # read whole before it runs: editing this file cannot disturb a running study
 here="$(cd "$(dirname "$0")" && pwd)"
-afb="${1:-}"
-[ -n "$afb" ] || { echo "usage: $0 AFBENCH_BINARY [JOBS [PRETRAIN_THREADS]]" >&2; exit 2; }
-afb="$(cd "$(dirname "$afb")" && pwd)/$(basename "$afb")"
+# shellcheck source=common.sh
+source "$here/common.sh"
+afb="$(pinned_binary "$0 AFBENCH_BINARY [JOBS [PRETRAIN_THREADS]]" "${1:-}")" || exit 2
 jobs="${2:-2}"
 pretrain_threads="${3:-$jobs}"
 cd "$here/../../.."
@@ -46,8 +46,7 @@ for row in "${rows[@]}"; do
           --seeds "$seeds" --steps "$steps" --out "$here/$folder")
   # shellcheck disable=SC2086
   nice "$afb" sweep "${common[@]}" $flags --dry-run >/dev/null  # the manifest, written or checked
-  n="$(/usr/bin/python3 -c 'import json,sys; print(len(json.load(open(sys.argv[1]))["pretrain"]))' \
-        "$here/$folder/sweep.json")"
+  n="$(pretrain_jobs "$here/$folder")"
   for ((j = 0; j < n; ++j)); do
     nice "$afb" sweep pretrain "$here/$folder" --index "$j" --threads "$pretrain_threads"
   done

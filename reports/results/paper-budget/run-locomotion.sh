@@ -28,9 +28,9 @@
 set -euo pipefail
 { # read whole before it runs: editing this file cannot disturb a running study
 here="$(cd "$(dirname "$0")" && pwd)"
-afb="${1:-${AFB:-}}"
-[ -n "$afb" ] || { echo "usage: $0 AFBENCH_BINARY [JOBS [PRETRAIN_THREADS]]" >&2; exit 2; }
-afb="$(cd "$(dirname "$afb")" && pwd)/$(basename "$afb")"
+# shellcheck source=common.sh
+source "$here/common.sh"
+afb="$(pinned_binary "$0 AFBENCH_BINARY [JOBS [PRETRAIN_THREADS]]" "${1:-${AFB:-}}")" || exit 2
 jobs="${2:-2}"
 pretrain_threads="${3:-$jobs}"
 cd "$here/../../.."
@@ -75,10 +75,7 @@ for row in "${rows[@]}"; do  # SAC: no dataset, no planner
   # shellcheck disable=SC2086
   [ -z "$sac" ] || sweep $row --jobs "$jobs" --threads 1 --cells "$sac"
 done
-jobs_of() {  # folder: its pretraining jobs' count
-  /usr/bin/python3 -c 'import json,sys; print(len(json.load(open(sys.argv[1]))["pretrain"]))' \
-    "$here/$1/sweep.json"
-}
+jobs_of() { pretrain_jobs "$here/$1"; }  # folder: its pretraining jobs' count
 # While a folder's cells run, the planners of the folders after it pretrain in the background,
 # one at a time on one thread at the lowest priority: they take the time the cells leave (a
 # folder's last cell alone, uneven cells). Before a folder's own pretraining the background one

@@ -16,9 +16,9 @@
 set -euo pipefail
 { # read whole before it runs: editing this file cannot disturb a running study
 here="$(cd "$(dirname "$0")" && pwd)"
-afb="${1:-}"
-[ -n "$afb" ] || { echo "usage: $0 AFBENCH_BINARY [JOBS]" >&2; exit 2; }
-afb="$(cd "$(dirname "$afb")" && pwd)/$(basename "$afb")"
+# shellcheck source=common.sh
+source "$here/common.sh"
+afb="$(pinned_binary "$0 AFBENCH_BINARY [JOBS]" "${1:-}")" || exit 2
 jobs="${2:-2}"
 choice="$here/../planner-quality/choice.json"
 [ -f "$choice" ] || {

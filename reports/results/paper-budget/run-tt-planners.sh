@@ -14,9 +14,9 @@
 set -euo pipefail
 { # read whole before it runs: editing this file cannot disturb a running pretraining
 here="$(cd "$(dirname "$0")" && pwd)"
-afb="${1:-}"
-[ -n "$afb" ] || { echo "usage: $0 AFBENCH_BINARY [THREADS]" >&2; exit 2; }
-afb="$(cd "$(dirname "$afb")" && pwd)/$(basename "$afb")"
+# shellcheck source=common.sh
+source "$here/common.sh"
+afb="$(pinned_binary "$0 AFBENCH_BINARY [THREADS]" "${1:-}")" || exit 2
 threads="${2:-2}"
 cd "$here/../../.."
 mkdir -p "$here/planners"
