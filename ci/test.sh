@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The test command: installs dependencies, checks the formatting (ci/format.sh) and the README's
-# headline table (ci/headline.py --check), builds, runs clang-tidy (ci/tidy.sh), the default
+# headline table (ci/headline.py --check) and the study READMEs' claims tables
+# (ci/claims_table.py), builds, runs clang-tidy (ci/tidy.sh), the default
 # tests (label "long" excluded), then the long tests (AFB_SKIP_LONG=1 skips them), then the Slurm
 # smoke sweep on a one-machine cluster (ci/slurm_smoke.sh; AFB_SKIP_SLURM=1 skips it).
 # Usage: ci/test.sh [release|debug|asan] [extra ctest args]
@@ -11,6 +12,7 @@ shift || true
 afb_install_deps
 "$AFB_ROOT/ci/format.sh"
 /usr/bin/python3 "$AFB_ROOT/ci/headline.py" --check
+/usr/bin/python3 "$AFB_ROOT/ci/claims_table.py"
 afb_build "$preset"
 "$AFB_ROOT/ci/tidy.sh" "$preset"
 afb_test "$preset" "$@"
