@@ -11,3 +11,8 @@ add_test(NAME choose_search_test COMMAND /usr/bin/python3
                                          ${CMAKE_CURRENT_SOURCE_DIR}/choose_search_test.py
                                          ${PROJECT_SOURCE_DIR})
 set_tests_properties(choose_search_test PROPERTIES LABELS unit TIMEOUT 60)
+# a study README's claims table against its report's claims.md (ci/claims_table.py)
+add_test(NAME claims_table_test COMMAND /usr/bin/python3
+                                        ${CMAKE_CURRENT_SOURCE_DIR}/claims_table_test.py
+                                        ${PROJECT_SOURCE_DIR})
+set_tests_properties(claims_table_test PROPERTIES LABELS unit TIMEOUT 60)
