@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <filesystem>
+#include <nlohmann/json.hpp>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -11,12 +13,16 @@
 #include <utility>
 #include <vector>
 
+#include "core/atomic_file.h"
+#include "core/error.h"
 #include "reports/aggregate.h"
 #include "reports/report_common.h"
 #include "reports/shared_runs.h"
 
 namespace afb::reports {
 namespace {
+
+namespace fs = std::filesystem;
 
 // The env steps the paper states its figures at: 500k, and 1M for walker2d and antmaze.
 constexpr int64_t kBudget = 500'000, kLongBudget = 1'000'000;
@@ -394,6 +400,8 @@ std::string ReferenceDataset(const ReportData& d, const std::map<std::string, Ta
 struct TestRow {
   std::string text;
   Outcome outcome = Outcome::kUnresolved;
+  std::string test;     // the test's name, as in the row
+  std::string verdict;  // the verdict, as in the row
 };
 
 // The row testing `t` on `task`, its second side on `reference` when that is not empty (the
@@ -453,10 +461,82 @@ std::optional<TestRow> RowOf(const ReportData& d, const std::map<std::string, Ta
                              TestName(t, f, task, reference), SideCell(a, t.quantity),
                              never ? "—" : SideCell(b, t.quantity), difference, verdict.text, paper,
                              ShortProtocol(runs)),
-                 verdict.outcome};
+                 verdict.outcome, TestName(t, f, task, reference), verdict.text};
+}
+
+bool Matches(const ClaimReason& r, int claim, const std::string& task, const TestRow& row) {
+  return r.claim == claim && r.task == task &&
+         (r.test.empty() || row.test.find(r.test) != std::string::npos);
+}
+
+// The reasons under claim `claim`'s table: each row a reason matches, with its reasons (marked
+// as measured or as a guess), and each contradicted row none matches; `used` marks the reasons
+// that matched.
+std::string ReasonsOf(const ReportOptions& o, int claim,
+                      const std::vector<std::pair<std::string, TestRow>>& rows,
+                      std::vector<bool>* used) {
+  std::string out;
+  for (const auto& [task, row] : rows) {
+    std::string found;
+    for (size_t i = 0; i < o.reasons.size(); ++i) {
+      const ClaimReason& r = o.reasons[i];
+      if (!Matches(r, claim, task, row)) continue;
+      (*used)[i] = true;
+      found += fmt::format(" {} {}", r.measured ? "**Measured:**" : "**A guess, not tested:**",
+                           r.reason);
+    }
+    if (found.empty() && row.outcome != Outcome::kContradicted) continue;
+    out += fmt::format("- {}, {} — {}.{}\n", task, row.test, row.verdict,
+                       found.empty() ? " *No reason recorded.*" : found);
+  }
+  if (out.empty()) return "";
+  return fmt::format("Why these rows differ from the paper, as this study found it ({}):\n\n",
+                     fs::path(o.reasons_file).filename().string()) +
+         out + "\n";
 }
 
 }  // namespace
+
+std::vector<ClaimReason> ReadClaimReasons(const std::string& path) {
+  if (!fs::exists(path)) Fail("no such reasons file ({})", path);
+  const nlohmann::json j = nlohmann::json::parse(ReadFile(path), nullptr, false);
+  if (j.is_discarded() || !j.is_array())
+    Fail("not a reasons file: not a JSON array of reasons ({})", path);
+  std::vector<ClaimReason> out;
+  for (size_t i = 0; i < j.size(); ++i) {
+    const nlohmann::json& e = j[i];
+    const std::string at = fmt::format("reason {}", i + 1);
+    if (!e.is_object()) Fail("{} is not a JSON object ({})", at, path);
+    for (const auto& [key, value] : e.items())
+      if (key != "claim" && key != "task" && key != "test" && key != "kind" && key != "reason")
+        Fail("{} has the key '{}'; the keys are claim, task, test, kind, reason ({})", at, key,
+             path);
+    auto text = [&](const char* key, bool required) {
+      if (!e.contains(key)) {
+        if (required) Fail("{} has no '{}' ({})", at, key, path);
+        return std::string();
+      }
+      if (!e[key].is_string() || e[key].get<std::string>().empty())
+        Fail("{}: '{}' is not a non-empty string ({})", at, key, path);
+      return e[key].get<std::string>();
+    };
+    ClaimReason r;
+    if (!e.contains("claim") || !e["claim"].is_number_integer() || e["claim"].get<int>() < 1)
+      Fail("{}: 'claim' is not a claim number of claims.md, 1 or more ({})", at, path);
+    r.claim = e["claim"].get<int>();
+    r.task = text("task", true);
+    r.test = text("test", false);
+    const std::string kind = text("kind", true);
+    if (kind != "measured" && kind != "guess")
+      Fail("{}: kind '{}' is neither 'measured' nor 'guess' ({})", at, kind, path);
+    r.measured = kind == "measured";
+    r.reason = text("reason", true);
+    if (r.reason.find('\n') != std::string::npos)
+      Fail("{}: the reason holds a line break ({})", at, path);
+    out.push_back(std::move(r));
+  }
+  return out;
+}
 
 std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
   std::string md = Header(o, "the paper's claims against these runs");
@@ -505,10 +585,12 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
       "| claim | rows | supported | contradicted | not resolved | short of the budget |\n"
       "|---|---|---|---|---|---|\n";
   std::string body;
+  std::vector<bool> used(o.reasons.size(), false);
   int index = 0;
   for (const Claim& c : PaperClaims()) {
     ++index;
     std::string rows;
+    std::vector<std::pair<std::string, TestRow>> tested;  // (task, row) for the reasons
     std::map<Outcome, int> count;
     for (const auto& [task, f] : figures) {
       const ClaimTask* covered = Covering(c, task);
@@ -526,6 +608,7 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
         if (!row) continue;
         rows += row->text;
         ++count[row->outcome];
+        tested.emplace_back(task, *row);
       }
     }
     if (rows.empty()) {
@@ -544,9 +627,16 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
         "{} of {} row(s) support it, {} contradicted, {} not resolved, {} short of the "
         "budget.\n\n",
         supported, total, contradicted, unresolved, short_rows);
+    if (!o.reasons_file.empty()) body += ReasonsOf(o, index, tested, &used);
     overview += fmt::format("| {}. {} | {} | {} | {} | {} | {} |\n", index, c.title, total,
                             supported, contradicted, unresolved, short_rows);
   }
+  for (size_t i = 0; i < used.size(); ++i)
+    if (!used[i]) {
+      const ClaimReason& r = o.reasons[i];
+      Fail("reason {} (claim {} on {}{}) matches no row of this report ({})", i + 1, r.claim,
+           r.task, r.test.empty() ? "" : fmt::format(", test '{}'", r.test), o.reasons_file);
+    }
   return md + "## Overview\n\n" +
          "\"not tested\": no task the claim covers has runs of every method it compares.\n\n" +
          overview + "\n" + body;

@@ -20,6 +20,7 @@ namespace afb::reports {
 std::vector<std::string> WriteReport(const ReportData& d, const ReportOptions& o) {
   if (d.runs.empty()) Fail("no run folder with metric rows to report");
   AFB_CHECK(!o.out_dir.empty(), "report output folder");
+  const std::string claims = ClaimsMarkdown(d, o);  // first: a bad reason writes nothing
   MakeDirs(o.out_dir);
   std::vector<std::string> written;
   auto write = [&](const std::string& name, const std::string& text) {
@@ -29,7 +30,7 @@ std::vector<std::string> WriteReport(const ReportData& d, const ReportOptions& o
   };
   write("summary.md", SummaryMarkdown(d, o));
   write("timing.md", TimingMarkdown(d, o));
-  write("claims.md", ClaimsMarkdown(d, o));
+  write("claims.md", claims);
   for (const std::string& task : Tasks(d)) {
     const std::string metric = TaskMetric(d, task);
     std::vector<Curve> curves = Curves(RowsOf(d, task), metric);

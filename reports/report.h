@@ -24,12 +24,26 @@
 
 namespace afb::reports {
 
+// Why a row of claims.md differs from the paper, as the study found it (`afbench report
+// --reasons FILE`, reports/claims.h reads the file): printed under that claim's table.
+struct ClaimReason {
+  int claim = 0;       // the claim's number in claims.md
+  std::string task;    // the row's task (an across-datasets row: its first task)
+  std::string test;    // text the row's test holds ("AUC", "AF-Guide[Imi]"); "" for every row
+  bool measured = false;  // measured, or a guess (printed as one)
+  std::string reason;     // Markdown, one paragraph; links relative to the report folder
+};
+
 struct ReportOptions {
   std::string out_dir;
   std::string title = "afbench results";
   std::string command;  // the command line that made the runs or the report (recorded)
   int last_k = 3;       // evaluations averaged for the final score
   int bootstrap_samples = 2000;
+  // With a reasons file: its reasons under their rows, every contradicted row without one named
+  // as such, and a reason that matches no row refused.
+  std::string reasons_file;
+  std::vector<ClaimReason> reasons;
 };
 
 // Writes every file listed in the header comment; returns their paths.

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "reports/claims.h"
 #include "reports/report.h"
 #include "suite/cli/commands.h"
 
@@ -18,7 +19,7 @@ namespace {
 
 struct ReportArgs {
   std::vector<std::string> dirs;
-  std::string runs, out, title = "afbench results", command;
+  std::string runs, out, title = "afbench results", command, reasons;
   int last_k = 3;
 };
 
@@ -35,6 +36,10 @@ void RunReport(const ReportArgs& a) {
   o.title = a.title;
   o.last_k = a.last_k;
   o.command = a.command;
+  if (!a.reasons.empty()) {
+    o.reasons_file = a.reasons;
+    o.reasons = reports::ReadClaimReasons(a.reasons);
+  }
   if (o.command.empty()) {
     o.command = "afbench report";
     for (const auto& r : roots) o.command += " " + r;
@@ -64,6 +69,10 @@ void AddReportCommand(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
   cmd->add_option("--command", a->command, "The command line that made the runs (recorded)");
+  cmd->add_option("--reasons", a->reasons,
+                  "A JSON file of why rows differ from the paper, printed under their claims: "
+                  "[{\"claim\": N, \"task\": ..., \"test\": ... (optional), \"kind\": "
+                  "\"measured\" or \"guess\", \"reason\": ...}]");
   cmd->callback([a] { RunReport(*a); });
 }
 

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <functional>
 
+#include "core/atomic_file.h"
+#include "core/error.h"
 #include "reports/run_folders.h"
 #include "tests/reports/run_fixture.h"
 
@@ -456,6 +458,106 @@ TEST(ClaimsTest, UntestedClaimsAndTooFewSeeds) {
   EXPECT_EQ(md.find("consistent"), std::string::npos) << md;
   EXPECT_NE(md.find("the mean of its last 3 evaluations at or before the budget"),
             std::string::npos);
+  fs::remove_all(root);
+}
+
+// The three halfcheetah datasets of the first test: claim 1 supported on medium, contradicted on
+// medium-replay, not resolved on medium-expert.
+void WriteHalfcheetahRuns(const std::string& root) {
+  WriteSeeds(root, "halfcheetah-medium", "SAC", 3, k500k, k100k, Flat(4000, 100));
+  WriteSeeds(root, "halfcheetah-medium", "AF-Guide", 3, k500k, k100k, Flat(6000, 100));
+  WriteSeeds(root, "halfcheetah-medium-replay", "AF-Guide", 3, k500k, k100k, Flat(3000, 100));
+  WriteSeeds(root, "halfcheetah-medium-expert", "AF-Guide", 3, k500k, k100k, Flat(4000, 300));
+}
+
+std::string ClaimsWithReasons(const std::string& root, const std::string& reasons_json) {
+  const std::string file = root + "/reasons.json";
+  WriteFileAtomic(file, reasons_json);
+  ReportOptions o;
+  o.reasons_file = file;
+  o.reasons = ReadClaimReasons(file);
+  return ClaimsMarkdown(LoadRunFolders(FindRunFolders({root + "/runs"})), o);
+}
+
+// A study's reasons print under their claim's table, marked as measured or as a guess, matched
+// by claim, task and a piece of the test's name; a contradicted row without a reason says so.
+TEST(ClaimsTest, ReasonsUnderTheirRows) {
+  const std::string root = FreshDir("claims_reasons");
+  WriteHalfcheetahRuns(root + "/runs");
+  const std::string md = ClaimsWithReasons(
+      root, R"([{"claim": 1, "task": "halfcheetah-medium-expert", "test": "final",
+                 "kind": "guess", "reason": "the target caps it"},
+                {"claim": 4, "task": "halfcheetah-medium-replay", "test": "AUC",
+                 "kind": "measured", "reason": "its planner follows poor data"},
+                {"claim": 4, "task": "halfcheetah-medium-replay", "kind": "guess",
+                 "reason": "an early policy visits poor states"}])");
+  const std::string claim1 = ClaimSection(md, 1);
+  EXPECT_NE(claim1.find("Why these rows differ from the paper, as this study found it "
+                        "(reasons.json):\n\n"
+                        "- halfcheetah-medium-expert, final at 500k: AF-Guide ahead of SAC — *not "
+                        "resolved at 3 + 3 seeds* (mean difference in the claimed direction). "
+                        "**A guess, not tested:** the target caps it\n"
+                        "- halfcheetah-medium-replay, final at 500k: AF-Guide ahead of SAC — "
+                        "**contradicted**. *No reason recorded.*\n"),
+            std::string::npos)
+      << claim1;
+  EXPECT_EQ(claim1.find("- halfcheetah-medium, final"), std::string::npos) << claim1;
+  const std::string claim4 = ClaimSection(md, 4);
+  EXPECT_NE(claim4.find("- halfcheetah-medium-replay, AUC to 500k: AF-Guide ahead of SAC — "
+                        "**contradicted**. **Measured:** its planner follows poor data "
+                        "**A guess, not tested:** an early policy visits poor states\n"),
+            std::string::npos)
+      << claim4;
+  // Without a reasons file there is no such section.
+  const std::string plain = Claims(root + "/runs");
+  EXPECT_EQ(plain.find("Why these rows differ"), std::string::npos);
+  EXPECT_EQ(plain.find("No reason recorded"), std::string::npos);
+  fs::remove_all(root);
+}
+
+// A reason that matches no row, and a reasons file that is not one, fail in one line naming the
+// file; nothing is guessed.
+TEST(ClaimsTest, ReasonsThatMatchNothingOrDoNotParseFail) {
+  const std::string root = FreshDir("claims_reasons_bad");
+  WriteHalfcheetahRuns(root + "/runs");
+  const std::string file = root + "/reasons.json";
+  auto error = [&](const std::string& json) {
+    try {
+      ClaimsWithReasons(root, json);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string at = " (" + file + ")";
+  EXPECT_EQ(error(R"([{"claim": 2, "task": "halfcheetah-medium", "kind": "measured",
+                      "reason": "x"}])"),
+            "reason 1 (claim 2 on halfcheetah-medium) matches no row of this report" + at);
+  EXPECT_EQ(error(R"([{"claim": 1, "task": "halfcheetah-medium", "test": "AUC",
+                      "kind": "measured", "reason": "x"}])"),
+            "reason 1 (claim 1 on halfcheetah-medium, test 'AUC') matches no row of this report" +
+                at);
+  EXPECT_EQ(error(R"({"claim": 1})"), "not a reasons file: not a JSON array of reasons" + at);
+  EXPECT_EQ(error("[1]"), "reason 1 is not a JSON object" + at);
+  EXPECT_EQ(error(R"([{"claim": 1, "task": "t", "kind": "measured", "reason": "x", "why": 1}])"),
+            "reason 1 has the key 'why'; the keys are claim, task, test, kind, reason" + at);
+  EXPECT_EQ(error(R"([{"claim": 0, "task": "t", "kind": "measured", "reason": "x"}])"),
+            "reason 1: 'claim' is not a claim number of claims.md, 1 or more" + at);
+  EXPECT_EQ(error(R"([{"claim": 1, "kind": "measured", "reason": "x"}])"),
+            "reason 1 has no 'task'" + at);
+  EXPECT_EQ(error(R"([{"claim": 1, "task": "t", "kind": "likely", "reason": "x"}])"),
+            "reason 1: kind 'likely' is neither 'measured' nor 'guess'" + at);
+  EXPECT_EQ(error(R"([{"claim": 1, "task": "t", "kind": "guess", "reason": ""}])"),
+            "reason 1: 'reason' is not a non-empty string" + at);
+  EXPECT_EQ(error("[{\"claim\": 1, \"task\": \"t\", \"kind\": \"guess\", \"reason\": "
+                  "\"a\\nb\"}]"),
+            "reason 1: the reason holds a line break" + at);
+  try {
+    ReadClaimReasons(root + "/none.json");
+    ADD_FAILURE() << "no error for a missing file";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()), "no such reasons file (" + root + "/none.json)");
+  }
   fs::remove_all(root);
 }
 

@@ -25,5 +25,6 @@ git ls-files -z -- reports/results/paper-budget | grep -z '/seed-[0-9]*/' |
   grep -z -v -F "${set_folders:-/nothing-set/}" |
   xargs -0 cp --parents -t "$tmp"
 cd "$tmp"
-"$afb" report reports/results/paper-budget --out "$here/report" \
+# reasons.json: why rows differ from the paper, as this study measured it (or guesses, marked)
+"$afb" report reports/results/paper-budget --out "$here/report" --reasons "$here/reasons.json" \
   --title "afbench at the paper's budgets" --command "reports/results/paper-budget/report.sh"
