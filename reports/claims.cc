@@ -539,7 +539,7 @@ std::vector<ClaimReason> ReadClaimReasons(const std::string& path) {
 }
 
 std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
-  std::string md = Header(o, "the paper's claims against these runs");
+  std::string md = Header(o, "the paper's claims against these runs", AllRuns(d));
   md += fmt::format(
       "- each row tests one thing a claim says on one task, at the paper's budget for that task: "
       "{} env steps, {} for walker2d and antmaze; a run's final figure is the mean of its last {} "

@@ -109,9 +109,29 @@ std::string Protocol(const std::vector<const RunInfo*>& runs) {
                           : lo == hi   ? std::to_string(hi)
                                        : fmt::format("{}-{}", lo, hi);
   return fmt::format(
-      "_preset {} · env steps run {} (budget {}) · seeds {} · eval {} · {} · commit {}_\n",
+      "_preset {} · env steps run {} (budget {}) · seeds {} · eval {} · machine {} · commit {}_\n",
       Join(presets, "unrecorded"), ran, Join(budgets, "unrecorded"), SeedList(seeds),
-      Join(evals, "unrecorded"), MachineDescription(), Join(commits, "unrecorded"));
+      Join(evals, "unrecorded"), RunMachines(runs), Join(commits, "unrecorded"));
+}
+
+std::string RunMachines(const std::vector<const RunInfo*>& runs) {
+  std::set<std::string> machines;
+  size_t unrecorded = 0;
+  for (const RunInfo* r : runs) {
+    machines.insert(r->machines.begin(), r->machines.end());
+    unrecorded += r->machines.empty();
+  }
+  if (machines.empty()) return "unrecorded";
+  std::string s = Join(machines, "");
+  if (unrecorded > 0) s += fmt::format("; {} run{} unrecorded", unrecorded, unrecorded == 1 ? "" : "s");
+  return s;
+}
+
+std::vector<const RunInfo*> AllRuns(const ReportData& data) {
+  std::vector<const RunInfo*> out;
+  for (const RunInfo& r : data.runs)
+    if (r.shared_from.empty()) out.push_back(&r);  // a shared SAC run once, in its own task
+  return out;
 }
 
 const MethodSummary* FindSummary(const std::vector<MethodSummary>& v, const std::string& method) {
@@ -120,14 +140,16 @@ const MethodSummary* FindSummary(const std::vector<MethodSummary>& v, const std:
   return nullptr;
 }
 
-std::string Header(const ReportOptions& o, const std::string& what) {
+std::string Header(const ReportOptions& o, const std::string& what,
+                   const std::vector<const RunInfo*>& runs) {
   char date[32];
   const std::time_t now = std::time(nullptr);
   std::strftime(date, sizeof(date), "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
   std::string s = fmt::format("# {}: {}\n\n", o.title, what);
   s += fmt::format("- generated {}{}\n", date,
                    o.command.empty() ? "" : fmt::format(" from `{}`", o.command));
-  s += fmt::format("- machine: {}\n", MachineDescription());
+  s += fmt::format("- the runs' machines: {}; this file made on {}\n", RunMachines(runs),
+                   MachineDescription());
   return s;
 }
 

@@ -10,10 +10,17 @@
 
 namespace afb::reports {
 
-// "# <title>: <what>", when and from which command the file was generated, the machine.
-std::string Header(const ReportOptions& options, const std::string& what);
+// "# <title>: <what>", when, from which command and on which machine the file was generated,
+// and the machines `runs` ran on.
+std::string Header(const ReportOptions& options, const std::string& what,
+                   const std::vector<const RunInfo*>& runs);
 // The protocol line stated under every table: preset, steps, seeds, eval, machine, commit.
 std::string Protocol(const std::vector<const RunInfo*>& runs);
+// The machines the runs' sessions ran on (events.log), "A/B", with the count of runs that do
+// not record one: "AMD EPYC (2 cores); 3 runs unrecorded", or "unrecorded" when none does.
+std::string RunMachines(const std::vector<const RunInfo*>& runs);
+// Every run of the data, in its order, a SAC run shown beside other datasets once.
+std::vector<const RunInfo*> AllRuns(const ReportData& data);
 // "preset quick · seeds 0-2 · 100k env steps": the curve plots' subtitle.
 std::string ShortProtocol(const std::vector<const RunInfo*>& runs);
 // A step count as the tables write it: "1M", "1.25M", "150k", "900".

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
@@ -19,6 +20,24 @@
 
 namespace afb::reports {
 namespace {
+
+// The machine="..." fields of events.log's start, resume and extend lines.
+std::set<std::string> EventMachines(const std::string& dir) {
+  std::set<std::string> out;
+  std::ifstream in(dir + "/events.log");
+  const std::string key = " machine=\"";
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("start ", 0) != 0 && line.rfind("resume ", 0) != 0 &&
+        line.rfind("extend ", 0) != 0)
+      continue;
+    const size_t a = line.find(key);
+    if (a == std::string::npos) continue;
+    const size_t b = line.find('"', a + key.size());
+    if (b != std::string::npos && b > a + key.size())
+      out.insert(line.substr(a + key.size(), b - a - key.size()));
+  }
+  return out;
+}
 
 namespace fs = std::filesystem;
 
@@ -100,6 +119,7 @@ ReportData LoadRunFolders(const std::vector<std::string>& run_dirs) {
       }
     }
     run.finished = RunFolderFinished(dir, run.total_steps);
+    run.machines = EventMachines(dir);
     if (fs::exists(dir + "/pretrain.json")) {
       const auto p = nlohmann::json::parse(ReadFile(dir + "/pretrain.json"), nullptr, false);
       if (!p.is_discarded()) {

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -45,6 +46,9 @@ struct RunInfo {
   double pretrain_s = -1;           // < 0: not recorded
   int64_t pretrain_timed_from = 0;  // > 0: pretrain_s times a resumed pretraining from there
   bool has_trajectories = false;
+  // The machines its sessions ran on: events.log's start, resume and extend events (empty when
+  // they do not say, as in runs made before afbench recorded it).
+  std::set<std::string> machines;
   // A SAC run shown beside another dataset of its env (reports/shared_runs.h): the task whose
   // folder it is; "" for the folder's own run.
   std::string shared_from;

@@ -35,7 +35,7 @@ std::string Iqm(const SeedStat& s) {
 }  // namespace
 
 std::string SummaryMarkdown(const ReportData& d, const ReportOptions& o) {
-  std::string md = Header(o, "summary");
+  std::string md = Header(o, "summary", AllRuns(d));
   for (const std::string& note : BudgetNotes(d, o)) md += "\n**Budget.** " + note + "\n\n";
   md += fmt::format(
       "- final = mean of each seed's last {} evaluations; best = each seed's best evaluation; "

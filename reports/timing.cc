@@ -122,7 +122,7 @@ std::string BreakdownTable(const ReportData& d, const std::string& task) {
 }  // namespace
 
 std::string TimingMarkdown(const ReportData& d, const ReportOptions& o) {
-  std::string md = Header(o, "timing");
+  std::string md = Header(o, "timing", AllRuns(d));
   md +=
       "- wall time of a run = sum over its evaluation intervals of steps / (env steps/s), so "
       "resumed runs count only the time spent stepping; env steps/s = steps / wall time; "

@@ -331,12 +331,12 @@ int64_t OnlineConfig::CheckpointEvery() const {
 
 std::string OnlineConfig::StartEvent() const {
   const MethodSpec& m = FindMethod(method);
-  return fmt::format("start method={} seed={} steps={} beta={}{} commit={}", m.report_name, seed,
-                     total_steps, EffectiveBeta(),
+  return fmt::format("start method={} seed={} steps={} beta={}{} commit={}{}", m.report_name,
+                     seed, total_steps, EffectiveBeta(),
                      m.planner == PlannerKind::kTrajectory
                          ? fmt::format(" tt_search=\"{}\"", tt_search.Describe())
                          : std::string(),
-                     commit);
+                     commit, MachineField());
 }
 
 bool SameRun(const OnlineConfig& a, const OnlineConfig& b) { return a.Identity() == b.Identity(); }
@@ -415,8 +415,8 @@ std::unique_ptr<RunLock> OpenRunFolder(const OnlineConfig& config, const std::st
                 "(or --overwrite to replace it)",
                 dir, extend_from, config.total_steps);
       WriteFileAtomic(dir + "/config.json", config_json);
-      LogEvent(dir, fmt::format("extend total_steps={}->{} commit={}", extend_from,
-                                config.total_steps, config.commit));
+      LogEvent(dir, fmt::format("extend total_steps={}->{} commit={}{}", extend_from,
+                                config.total_steps, config.commit, MachineField()));
     } else if (!SameRun(old, config)) {
       Fail(
           "run folder {} holds a run with a different config; pass --overwrite to replace it "

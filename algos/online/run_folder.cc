@@ -10,6 +10,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/provenance.h"
 #include "core/stop_signals.h"
 
 namespace afb::online {
@@ -48,6 +49,8 @@ void LogEvent(const std::string& dir, const std::string& line) {
   std::ofstream f(dir + "/events.log", std::ios::app);
   f << line << "\n";
 }
+
+std::string MachineField() { return fmt::format(" machine=\"{}\"", MachineDescription()); }
 
 bool IsRunFolder(const std::string& dir) {
   const std::string path = dir + "/config.json";

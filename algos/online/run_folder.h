@@ -29,6 +29,9 @@ class RunLock {
 
 // Appends one line to <dir>/events.log (best effort; never fails a run).
 void LogEvent(const std::string& dir, const std::string& line);
+// ` machine="<CPU model> (<n> cores)"`: the machine a session of a run ran on, which the start,
+// resume and extend events end with (reports read it back: reports/run_folders.h).
+std::string MachineField();
 
 // True when `dir` holds a config.json that afbench wrote (it names an afbench_version).
 bool IsRunFolder(const std::string& dir);

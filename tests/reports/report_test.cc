@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <set>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -142,6 +143,40 @@ TEST(ReportTest, CommittedRunFolderFinishedByItsEventsLog) {
   EXPECT_TRUE(data.runs[0].finished);
   EXPECT_FALSE(data.runs[1].finished);  // no events.log, no checkpoint
   EXPECT_FALSE(data.runs[2].finished);
+  fs::remove_all(root);
+}
+
+// The machines a run's sessions ran on come from events.log's start, resume and extend lines;
+// the tables name them, and the runs that do not record one.
+TEST(ReportTest, RunMachinesFromTheirEventsLogs) {
+  const std::string root = FreshDir("report_machines");
+  MakeRun(root + "/sac/seed-0", "SAC", 0, 3000, 3000, 1.0);
+  MakeRun(root + "/sac/seed-1", "SAC", 1, 3000, 3000, 1.0);
+  MakeRun(root + "/sac/seed-2", "SAC", 2, 3000, 3000, 1.0);
+  WriteFileAtomic(root + "/sac/seed-0/events.log",
+                  "start method=SAC seed=0 steps=3000 beta=0 commit=abc machine=\"CPU A (2 "
+                  "cores)\"\ncheckpoint step=1000\nresume step=1000 commit=abc machine=\"CPU B (8 "
+                  "cores)\"\nfinish step=3000 wall_s=3.0\n");
+  WriteFileAtomic(root + "/sac/seed-1/events.log",
+                  "start method=SAC seed=1 steps=3000 beta=0 commit=abc machine=\"CPU A (2 "
+                  "cores)\"\nnote machine=\"not a session\"\nfinish step=3000 wall_s=3.0\n");
+  WriteFileAtomic(root + "/sac/seed-2/events.log", "start step=0\nfinish step=3000 wall_s=3.0\n");
+  const ReportData data = LoadRunFolders(FindRunFolders({root}));
+  ASSERT_EQ(data.runs.size(), 3u);
+  EXPECT_EQ(data.runs[0].machines, (std::set<std::string>{"CPU A (2 cores)", "CPU B (8 cores)"}));
+  EXPECT_EQ(data.runs[1].machines, (std::set<std::string>{"CPU A (2 cores)"}));
+  EXPECT_TRUE(data.runs[2].machines.empty());
+  ReportOptions o;
+  o.out_dir = root + "/report";
+  WriteReport(data, o);
+  const std::string summary = ReadFile(root + "/report/summary.md");
+  EXPECT_NE(summary.find("- the runs' machines: CPU A (2 cores)/CPU B (8 cores); 1 run "
+                         "unrecorded; this file made on "),
+            std::string::npos)
+      << summary;
+  EXPECT_NE(summary.find(" · machine CPU A (2 cores)/CPU B (8 cores); 1 run unrecorded · commit "),
+            std::string::npos)
+      << summary;
   fs::remove_all(root);
 }
 

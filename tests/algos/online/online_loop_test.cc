@@ -137,6 +137,15 @@ TEST(OnlineLoopTest, ResumeAfterACrashGivesTheSameMetrics) {
   const OnlineResult r = RunOnline(Small(b));
   EXPECT_TRUE(r.resumed);
   EXPECT_EQ(Values(a), Values(b));
+  // Each session names the machine it ran on: the start line and the resume line.
+  const std::string events = ReadFile(b + "/events.log"), machine = MachineField() + "\n";
+  EXPECT_EQ(machine.rfind(" machine=\"", 0), 0u) << machine;
+  const size_t start = events.find("start "), resume = events.find("resume step=400 ");
+  ASSERT_NE(start, std::string::npos) << events;
+  ASSERT_NE(resume, std::string::npos) << events;
+  EXPECT_NE(events.find(machine, start), std::string::npos) << events;
+  EXPECT_EQ(events.substr(events.find('\n', resume) - machine.size() + 1, machine.size()), machine)
+      << events;
   fs::remove_all(a);
   fs::remove_all(b);
 }
