@@ -123,7 +123,8 @@ std::string RunMachines(const std::vector<const RunInfo*>& runs) {
   }
   if (machines.empty()) return "unrecorded";
   std::string s = Join(machines, "");
-  if (unrecorded > 0) s += fmt::format("; {} run{} unrecorded", unrecorded, unrecorded == 1 ? "" : "s");
+  if (unrecorded > 0)
+    s += fmt::format("; {} run{} unrecorded", unrecorded, unrecorded == 1 ? "" : "s");
   return s;
 }
 

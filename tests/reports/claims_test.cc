@@ -484,8 +484,8 @@ std::string ClaimsWithReasons(const std::string& root, const std::string& reason
 TEST(ClaimsTest, ReasonsUnderTheirRows) {
   const std::string root = FreshDir("claims_reasons");
   WriteHalfcheetahRuns(root + "/runs");
-  const std::string md = ClaimsWithReasons(
-      root, R"([{"claim": 1, "task": "halfcheetah-medium-expert", "test": "final",
+  const std::string md =
+      ClaimsWithReasons(root, R"([{"claim": 1, "task": "halfcheetah-medium-expert", "test": "final",
                  "kind": "guess", "reason": "the target caps it"},
                 {"claim": 4, "task": "halfcheetah-medium-replay", "test": "AUC",
                  "kind": "measured", "reason": "its planner follows poor data"},
@@ -533,10 +533,10 @@ TEST(ClaimsTest, ReasonsThatMatchNothingOrDoNotParseFail) {
   EXPECT_EQ(error(R"([{"claim": 2, "task": "halfcheetah-medium", "kind": "measured",
                       "reason": "x"}])"),
             "reason 1 (claim 2 on halfcheetah-medium) matches no row of this report" + at);
-  EXPECT_EQ(error(R"([{"claim": 1, "task": "halfcheetah-medium", "test": "AUC",
+  EXPECT_EQ(
+      error(R"([{"claim": 1, "task": "halfcheetah-medium", "test": "AUC",
                       "kind": "measured", "reason": "x"}])"),
-            "reason 1 (claim 1 on halfcheetah-medium, test 'AUC') matches no row of this report" +
-                at);
+      "reason 1 (claim 1 on halfcheetah-medium, test 'AUC') matches no row of this report" + at);
   EXPECT_EQ(error(R"({"claim": 1})"), "not a reasons file: not a JSON array of reasons" + at);
   EXPECT_EQ(error("[1]"), "reason 1 is not a JSON object" + at);
   EXPECT_EQ(error(R"([{"claim": 1, "task": "t", "kind": "measured", "reason": "x", "why": 1}])"),
