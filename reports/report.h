@@ -27,9 +27,9 @@ namespace afb::reports {
 // Why a row of claims.md differs from the paper, as the study found it (`afbench report
 // --reasons FILE`, reports/claims.h reads the file): printed under that claim's table.
 struct ClaimReason {
-  int claim = 0;       // the claim's number in claims.md
-  std::string task;    // the row's task (an across-datasets row: its first task)
-  std::string test;    // text the row's test holds ("AUC", "AF-Guide[Imi]"); "" for every row
+  int claim = 0;          // the claim's number in claims.md
+  std::string task;       // the row's task (an across-datasets row: its first task)
+  std::string test;       // text the row's test holds ("AUC", "AF-Guide[Imi]"); "" for every row
   bool measured = false;  // measured, or a guess (printed as one)
   std::string reason;     // Markdown, one paragraph; links relative to the report folder
 };

@@ -102,8 +102,8 @@ bool ResumeOrStart(const OnlineConfig& config, LoopState* state, sac::SacAgent& 
                    envs::BatchedEnv& env, envs::StepBatch& batch, planners::Planner* planner) {
   if (ResumeNewestCheckpoint(config.run_dir + "/checkpoint", state, agent, env, batch, planner,
                              FindMethod(config.method).report_name)) {
-    LogEvent(config.run_dir, fmt::format("resume step={} commit={}{}", state->step, config.commit,
-                                         MachineField()));
+    LogEvent(config.run_dir,
+             fmt::format("resume step={} commit={}{}", state->step, config.commit, MachineField()));
     return true;
   }
   const int64_t finished = reports::LastEventStep(config.run_dir, "finish");

@@ -331,8 +331,8 @@ int64_t OnlineConfig::CheckpointEvery() const {
 
 std::string OnlineConfig::StartEvent() const {
   const MethodSpec& m = FindMethod(method);
-  return fmt::format("start method={} seed={} steps={} beta={}{} commit={}{}", m.report_name,
-                     seed, total_steps, EffectiveBeta(),
+  return fmt::format("start method={} seed={} steps={} beta={}{} commit={}{}", m.report_name, seed,
+                     total_steps, EffectiveBeta(),
                      m.planner == PlannerKind::kTrajectory
                          ? fmt::format(" tt_search=\"{}\"", tt_search.Describe())
                          : std::string(),
