@@ -9,6 +9,8 @@ every row, this finds the claims.md rows of that task (a claims.md row names the
   - the same kind of verdict (supported, contradicted or not resolved, with the same seed counts
     when the README names them);
   - each side's "mean [low, high]" figure where the README gives one.
+A headline marker of the README that tallies the tests ("33 tests: 12 supported, 4
+contradicted (...), 17 not resolved") must match claims.md's "Distinct tests" line.
 So a figure in the README cannot drift from the report it came from. `ci/test.sh` runs it on
 every tracked study README that has such a table.
 Usage: ci/claims_table.py [README ...]
@@ -21,6 +23,9 @@ import sys
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FIGURE = re.compile(r"[+−-]?[\d,]+(?:\.\d+)? \[[+−-]?[\d,.]+, [+−-]?[\d,.]+\]")
 SEEDS = re.compile(r"at (\d+) \+ (\d+) seeds")
+TALLY = re.compile(r"(\d+) tests: (\d+) supported, (\d+) contradicted.*?, (\d+) not resolved")
+DISTINCT = re.compile(r"^Distinct tests [^:]*: (\d+), of which (\d+) supported, (\d+) "
+                      r"contradicted, (\d+) not resolved", re.M)
 
 
 def ascii_minus(text):
@@ -80,8 +85,16 @@ def check(readme):
     claims_path = os.path.join(os.path.dirname(readme), "report", "claims.md")
     if not os.path.exists(claims_path):
         return [f"{readme}: has a claims table but no report/claims.md beside it"]
-    claims = claims_rows(open(claims_path, encoding="utf-8").read())
+    claims_text = open(claims_path, encoding="utf-8").read()
+    claims = claims_rows(claims_text)
     errors = []
+    distinct = DISTINCT.search(claims_text)
+    for lineno, line in enumerate(text.splitlines(), 1):
+        tally = TALLY.search(line) if line.startswith("<!-- headline:") else None
+        if tally and (not distinct or tally.groups() != distinct.groups()):
+            errors.append(f"{os.path.relpath(readme, ROOT)}:{lineno}: the tally "
+                          f"{tally.group(0)!r} is not claims.md's "
+                          f"{distinct.group(0) if distinct else 'Distinct tests line (none)'!r}")
     for lineno, row in rows:
         where = f"{os.path.relpath(readme, ROOT)}:{lineno}"
         task = row["task, budget"].split(",")[0].strip()

@@ -586,6 +586,8 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
       "|---|---|---|---|---|---|\n";
   std::string body;
   std::vector<bool> used(o.reasons.size(), false);
+  // each distinct test once: claims 3 and 4 share the AUC rows of the tasks claim 3 covers
+  std::map<std::pair<std::string, std::string>, Outcome> distinct;
   int index = 0;
   for (const Claim& c : PaperClaims()) {
     ++index;
@@ -609,6 +611,7 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
         rows += row->text;
         ++count[row->outcome];
         tested.emplace_back(task, *row);
+        distinct[{reference.empty() ? task : task + " vs " + reference, row->test}] = row->outcome;
       }
     }
     if (rows.empty()) {
@@ -637,9 +640,19 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
       Fail("reason {} (claim {} on {}{}) matches no row of this report ({})", i + 1, r.claim,
            r.task, r.test.empty() ? "" : fmt::format(", test '{}'", r.test), o.reasons_file);
     }
+  std::map<Outcome, int> tally;
+  for (const auto& [test, outcome] : distinct) ++tally[outcome];
+  const std::string tests =
+      distinct.empty()
+          ? ""
+          : fmt::format(
+                "Distinct tests (a row two claims share counted once): {}, of which {} supported, "
+                "{} contradicted, {} not resolved, {} short of the budget.\n\n",
+                distinct.size(), tally[Outcome::kSupported], tally[Outcome::kContradicted],
+                tally[Outcome::kUnresolved], tally[Outcome::kShort]);
   return md + "## Overview\n\n" +
          "\"not tested\": no task the claim covers has runs of every method it compares.\n\n" +
-         overview + "\n" + body;
+         overview + "\n" + tests + body;
 }
 
 }  // namespace afb::reports

@@ -3,7 +3,8 @@
 
 Writes a made-up claims.md and README per scenario in a temp folder: a table that matches
 passes; a changed difference, a changed side's figure, another verdict and other seed counts
-each fail, naming the README line; a README without such a table passes.
+each fail, naming the README line; a README without such a table passes; a headline tally
+must match claims.md's "Distinct tests" line.
 Usage: claims_table_test.py REPO_DIR
 """
 import os
@@ -15,6 +16,8 @@ import tempfile
 repo = sys.argv[1]
 script = os.path.join(repo, "ci", "claims_table.py")
 CLAIMS = """# claims
+
+Distinct tests (a row two claims share counted once): 2, of which 0 supported, 1 contradicted, 1 not resolved, 0 short of the budget.
 
 | task | test | first | second | first − second [95% t interval] | verdict | paper | protocol |
 |---|---|---|---|---|---|---|---|
@@ -64,10 +67,14 @@ scenario("other verdict", HEAD + ROW_H + ROW_M.replace("**contradicted**", "**su
          "verdict 'supported' differs")
 scenario("other seed counts", HEAD + ROW_H.replace("at 4 + 4 seeds", "at 4 + 5 seeds") + ROW_M,
          1, "'at 4 + 5 seeds' differs")
+TALLY = "<!-- headline: 9 | claims | 2 tests: 0 supported, 1 contradicted (maze), 1 not resolved | x -->\n"
+scenario("matching tally", HEAD + ROW_H + ROW_M + "\n" + TALLY, 0)
+scenario("other tally", HEAD + ROW_H + ROW_M + "\n" + TALLY.replace("1 not resolved", "2 not resolved"),
+         1, "README.md:8: the tally '2 tests: 0 supported, 1 contradicted (maze), 2 not resolved'")
 scenario("task without rows", HEAD + ROW_H.replace("hopper-medium, 500k", "hopper-expert, 500k"),
          1, "hopper-expert has no row")
 
 for f in failures:
     print("FAIL", f)
-print(f"{8 - len(failures)} of 8 scenarios as expected")
+print(f"{10 - len(failures)} of 10 scenarios as expected")
 sys.exit(1 if failures else 0)

@@ -455,6 +455,15 @@ TEST(ClaimsTest, UntestedClaimsAndTooFewSeeds) {
                     "(AUC) | 2 | 0 | 0 | 2 | 0 |"),
             std::string::npos)
       << md;
+  // claims 3 and 4 share hopper-medium's AUC row: 3 rows in the overview, 2 distinct tests
+  EXPECT_NE(md.find("| 4. locomotion and maze2d: AF-Guide learns faster than SAC (AUC) | 1 | 0 | 0 "
+                    "| 1 | 0 |"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("Distinct tests (a row two claims share counted once): 2, of which 0 "
+                    "supported, 0 contradicted, 2 not resolved, 0 short of the budget."),
+            std::string::npos)
+      << md;
   EXPECT_EQ(md.find("consistent"), std::string::npos) << md;
   EXPECT_NE(md.find("the mean of its last 3 evaluations at or before the budget"),
             std::string::npos);
