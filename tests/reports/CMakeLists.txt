@@ -16,3 +16,9 @@ add_test(NAME claims_table_test COMMAND /usr/bin/python3
                                         ${CMAKE_CURRENT_SOURCE_DIR}/claims_table_test.py
                                         ${PROJECT_SOURCE_DIR})
 set_tests_properties(claims_table_test PROPERTIES LABELS unit TIMEOUT 60)
+# reports/results/paper-budget/compare.py against claims.md's row for the same runs (AF-Guide
+# against SAC on halfcheetah-medium at 500k: +11.7 [-8.4, +31.9], Welch t)
+add_test(NAME compare_runs_test
+         COMMAND sh -c "cd '${PROJECT_SOURCE_DIR}/reports/results/paper-budget' && /usr/bin/python3 compare.py 500000 halfcheetah-medium/halfcheetah-medium/af-guide/seed-* -- halfcheetah-medium/halfcheetah-medium/sac/seed-*")
+set_tests_properties(compare_runs_test PROPERTIES LABELS unit TIMEOUT 60
+                     PASS_REGULAR_EXPRESSION "first - second: \\+11\\.7 \\[-8\\.4, \\+31\\.9\\]")
