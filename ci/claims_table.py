@@ -105,7 +105,7 @@ def check(readme):
         diff = ascii_minus(row["first − second"]).strip()
         kind = verdict_kind(row["verdict"])
         seeds = SEEDS.search(row["verdict"])
-        wanted = [f"score {diff} ", f"return {diff} ", f"score {diff} ·", f"return {diff} ·"]
+        wanted = [f"score {diff} ", f"return {diff} "]
         matching = [c for c in candidates if any(w in c for w in wanted)]
         if not matching:
             errors.append(f"{where}: {task}: the difference {row['first − second']} is in no row "

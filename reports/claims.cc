@@ -400,6 +400,7 @@ std::string ReferenceDataset(const ReportData& d, const std::map<std::string, Ta
 struct TestRow {
   std::string text;
   Outcome outcome = Outcome::kUnresolved;
+  std::string label;    // the task column: "<task>", or "<task> vs <reference>"
   std::string test;     // the test's name, as in the row
   std::string verdict;  // the verdict, as in the row
 };
@@ -456,12 +457,12 @@ std::optional<TestRow> RowOf(const ReportData& d, const std::map<std::string, Ta
   std::vector<const RunInfo*> runs = RunsOf(d, task);
   if (!reference.empty())
     for (const RunInfo* r : RunsOf(d, reference)) runs.push_back(r);
-  return TestRow{fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} |\n",
-                             reference.empty() ? task : fmt::format("{} vs {}", task, reference),
+  const std::string label = reference.empty() ? task : fmt::format("{} vs {}", task, reference);
+  return TestRow{fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} |\n", label,
                              TestName(t, f, task, reference), SideCell(a, t.quantity),
                              never ? "—" : SideCell(b, t.quantity), difference, verdict.text, paper,
                              ShortProtocol(runs)),
-                 verdict.outcome, TestName(t, f, task, reference), verdict.text};
+                 verdict.outcome, label, TestName(t, f, task, reference), verdict.text};
 }
 
 bool Matches(const ClaimReason& r, int claim, const std::string& task, const TestRow& row) {
@@ -611,7 +612,7 @@ std::string ClaimsMarkdown(const ReportData& d, const ReportOptions& o) {
         rows += row->text;
         ++count[row->outcome];
         tested.emplace_back(task, *row);
-        distinct[{reference.empty() ? task : task + " vs " + reference, row->test}] = row->outcome;
+        distinct[{row->label, row->test}] = row->outcome;
       }
     }
     if (rows.empty()) {
